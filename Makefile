@@ -1,0 +1,27 @@
+# Two entry points for a newcomer (see README): `make demo` and `make test`.
+# Both create .venv on first use and install the project into it.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
+
+test: $(STAMP)
+	$(BIN)/ruff check geodesy tests benchmarks
+	$(BIN)/pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_similarity.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -1,0 +1,24 @@
+"""Geodetic deformation analysis: ML 3-D similarity with per-station covariances."""
+
+from geodesy.exceptions import (
+    ConvergenceError,
+    CovarianceError,
+    DegenerateGeometryError,
+    GeodesyError,
+    InputShapeError,
+    StationFileError,
+)
+from geodesy.similarity import METHODS, PARAMETER_NAMES, SimilarityResult, estimate_similarity
+
+__all__ = [
+    "METHODS",
+    "PARAMETER_NAMES",
+    "ConvergenceError",
+    "CovarianceError",
+    "DegenerateGeometryError",
+    "GeodesyError",
+    "InputShapeError",
+    "SimilarityResult",
+    "StationFileError",
+    "estimate_similarity",
+]

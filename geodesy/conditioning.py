@@ -1,0 +1,129 @@
+"""Centring, scaling and displacement form: the cure for the cancellation of seed 001 sec. 8.
+
+ECEF coordinates of a regional network share their first 4-5 digits and two epochs
+differ in the last 2-3. The estimators therefore never see raw coordinates. With a
+reference point ``c`` (default: the centroid of the source epoch) and a length
+``L`` (the RMS distance of the source stations from their centroid) they work on
+
+    x_a = (r_a - c) / L,     d_a = (r'_a - r_a) / L,     V / L^2,
+
+where the displacement ``r'_a - r_a`` is formed in the original coordinates
+first (the difference of two nearby doubles is exact). The model
+``r' = S r + t`` becomes ``x' = S x + tau`` with ``x' = x + d`` and
+
+    tau = ((S - I) c + t) / L,      t = L tau - (S - I) c,
+
+so the residual ``e = d - (S - I) x - tau`` is a sum of small terms. The cost J
+is dimensionless and unchanged by the scaling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geodesy._typing import FloatArray
+
+
+@dataclass(frozen=True)
+class ConditionedProblem:
+    """Two epochs in the coordinates the estimators work in.
+
+    Attributes
+    ----------
+    source : (n, 3) ndarray
+        ``x = (r - c) / L`` (dimensionless).
+    displacement : (n, 3) ndarray
+        ``d = (r' - r) / L`` (dimensionless).
+    target : (n, 3) ndarray
+        ``x + d``; used only by the unconditioned (``exact=False``) residual.
+    source_cov, target_cov : (n, 3, 3) ndarray
+        Covariances divided by ``L^2``.
+    centre : (3,) ndarray
+        Reference point ``c`` (m).
+    length : float
+        Scale ``L`` (m).
+    exact : bool
+        ``True``: residuals from the displacement form (conditioned).
+        ``False``: the seed's plain ``r' - S r - t`` on raw coordinates, kept to
+        show the cancellation problem (``c = 0``, ``L = 1``).
+    """
+
+    source: FloatArray
+    displacement: FloatArray
+    target: FloatArray
+    source_cov: FloatArray
+    target_cov: FloatArray
+    centre: FloatArray
+    length: float
+    exact: bool
+
+    @property
+    def n(self) -> int:
+        """Number of stations."""
+        return self.source.shape[0]
+
+    def translation_to_origin(self, tau: FloatArray, s_minus_i: FloatArray) -> FloatArray:
+        """Origin translation ``t = L tau - (S - I) c`` (m) from the conditioned one."""
+        return self.length * tau - s_minus_i @ self.centre
+
+    def translation_from_origin(self, t: FloatArray, s_minus_i: FloatArray) -> FloatArray:
+        """Conditioned translation ``tau = ((S - I) c + t) / L`` from ``t`` (m)."""
+        return (s_minus_i @ self.centre + t) / self.length
+
+
+def condition(
+    source: FloatArray,
+    target: FloatArray,
+    source_cov: FloatArray,
+    target_cov: FloatArray,
+    *,
+    centre: FloatArray | None = None,
+    enabled: bool = True,
+) -> ConditionedProblem:
+    """Build the :class:`ConditionedProblem` of two epochs.
+
+    Parameters
+    ----------
+    source, target : (n, 3) ndarray
+        ECEF coordinates of epochs 1 and 2 (m).
+    source_cov, target_cov : (n, 3, 3) ndarray
+        Covariances (m^2).
+    centre : (3,) ndarray, optional
+        Reference point for centring (m); default the source centroid. The
+        estimate does not depend on it.
+    enabled : bool
+        ``False`` keeps raw coordinates and the seed's plain residual.
+
+    Returns
+    -------
+    ConditionedProblem
+    """
+    displacement = target - source  # exact for nearby doubles (Sterbenz)
+    if not enabled:
+        return ConditionedProblem(
+            source=source,
+            displacement=displacement,
+            target=target,
+            source_cov=source_cov,
+            target_cov=target_cov,
+            centre=np.zeros(3),
+            length=1.0,
+            exact=False,
+        )
+    c = source.mean(axis=0) if centre is None else np.asarray(centre, dtype=float)
+    spread = source - source.mean(axis=0)
+    length = float(np.sqrt(np.mean(np.sum(spread * spread, axis=1))))
+    x = (source - c) / length
+    d = displacement / length
+    return ConditionedProblem(
+        source=x,
+        displacement=d,
+        target=x + d,
+        source_cov=source_cov / length**2,
+        target_cov=target_cov / length**2,
+        centre=c,
+        length=length,
+        exact=True,
+    )

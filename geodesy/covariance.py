@@ -1,0 +1,130 @@
+"""Validation and propagation of stacked 3x3 covariance blocks (m^2)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from geodesy._typing import FloatArray
+from geodesy.exceptions import CovarianceError, InputShapeError
+
+SYMMETRY_RTOL = 1e-10
+"""Allowed asymmetry ``|C - C^T|`` relative to the largest diagonal element."""
+PSD_RTOL = 1e-12
+"""Allowed negative eigenvalue relative to the largest one (rounding)."""
+
+
+def station_label(index: int, ids: Sequence[str] | None) -> str:
+    """``"station 3 ('BUDD')"`` or ``"station 3"``: how messages name a station."""
+    if ids is None:
+        return f"station {index}"
+    return f"station {index} ({ids[index]!r})"
+
+
+def validate_covariances(
+    cov: ArrayLike, n: int, *, name: str, ids: Sequence[str] | None = None, context: str = ""
+) -> FloatArray:
+    """Check an ``(n, 3, 3)`` stack of covariance blocks and return it as float64.
+
+    Each block must be finite, symmetric and positive semi-definite. A zero block
+    is allowed (coordinates taken as error-free); whether the *combined*
+    covariance of a station is regular is checked by the estimator.
+
+    Parameters
+    ----------
+    cov : (n, 3, 3) array_like
+        Covariance blocks, m^2.
+    n : int
+        Expected number of stations.
+    name : str
+        Argument name used in messages (``"source_cov"``).
+    ids : sequence of str, optional
+        Station ids, used in messages.
+    context : str
+        Prefix of messages (the caller's name).
+
+    Returns
+    -------
+    (n, 3, 3) ndarray
+
+    Raises
+    ------
+    InputShapeError
+        Wrong shape, NaN or inf.
+    CovarianceError
+        An asymmetric or indefinite block; the message names the station.
+
+    Examples
+    --------
+    >>> validate_covariances(np.eye(3)[None] * 1e-6, 1, name="cov").shape
+    (1, 3, 3)
+    """
+    c = np.asarray(cov, dtype=float)
+    if c.shape != (n, 3, 3):
+        raise InputShapeError(
+            f"{context}Expected `{name}` to have shape ({n}, 3, 3), got {c.shape}."
+        )
+    bad = ~np.isfinite(c).all(axis=(1, 2))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputShapeError(f"{context}`{name}` of {station_label(i, ids)} holds NaN or inf.")
+    scale = np.abs(np.diagonal(c, axis1=1, axis2=2)).max(axis=1)
+    asym = np.abs(c - np.swapaxes(c, 1, 2)).max(axis=(1, 2))
+    bad = asym > SYMMETRY_RTOL * scale
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise CovarianceError(
+            f"{context}`{name}` of {station_label(i, ids)} is not symmetric "
+            f"(max |C - C^T| = {asym[i]:.3g} m^2)."
+        )
+    eig = np.linalg.eigvalsh(0.5 * (c + np.swapaxes(c, 1, 2)))
+    bad = eig[:, 0] < -PSD_RTOL * np.maximum(eig[:, -1], 0.0)
+    bad |= (eig[:, -1] == 0.0) & (scale > 0)  # e.g. negative diagonal only
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise CovarianceError(
+            f"{context}`{name}` of {station_label(i, ids)} is not positive semi-definite "
+            f"(smallest eigenvalue {eig[i, 0]:.3g} m^2)."
+        )
+    return c
+
+
+def inverse_spd(
+    cov: FloatArray, *, ids: Sequence[str] | None = None, context: str = ""
+) -> FloatArray:
+    """Invert a stack of symmetric positive-definite 3x3 blocks via Cholesky.
+
+    Parameters
+    ----------
+    cov : (n, 3, 3) ndarray
+        Combined covariances ``S V S^T + V'`` (any consistent unit).
+
+    Returns
+    -------
+    (n, 3, 3) ndarray
+        The weight matrices (inverse unit).
+
+    Raises
+    ------
+    CovarianceError
+        A block is singular (e.g. both epochs have a zero covariance for it).
+    """
+    try:
+        L = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        eig = np.linalg.eigvalsh(cov)
+        i = int(np.argmin(eig[:, 0] / np.maximum(eig[:, -1], np.finfo(float).tiny)))
+        raise CovarianceError(
+            f"{context}the combined covariance S V S^T + V' of {station_label(i, ids)} is not "
+            "positive definite: at least one epoch must give it a regular covariance."
+        ) from None
+    eye = np.broadcast_to(np.eye(3), cov.shape)
+    Linv = np.linalg.solve(L, eye)
+    return np.swapaxes(Linv, -1, -2) @ Linv
+
+
+def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:
+    """First-order propagation ``J C J^T`` (batched over leading axes)."""
+    return jacobian @ cov @ np.swapaxes(jacobian, -1, -2)

@@ -1,0 +1,54 @@
+"""Exception hierarchy.
+
+Every error the library raises derives from :class:`GeodesyError` and from the
+builtin exception a caller would expect (``ValueError`` for bad input,
+``RuntimeError`` for a failed iteration), so ``except ValueError`` keeps working.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class GeodesyError(Exception):
+    """Base class of all errors raised by :mod:`geodesy`."""
+
+
+class InputShapeError(GeodesyError, ValueError):
+    """An array has the wrong shape, or holds NaN/inf."""
+
+
+class CovarianceError(GeodesyError, ValueError):
+    """A covariance block is asymmetric, indefinite or singular where it must not be."""
+
+
+class DegenerateGeometryError(GeodesyError, ValueError):
+    """Too few stations, or collinear/coincident ones: the parameters are not determined."""
+
+
+class StationFileError(GeodesyError, ValueError):
+    """A station file is malformed; the message names the file, line and field."""
+
+
+class ConvergenceError(GeodesyError, RuntimeError):
+    """An iteration hit its cap without meeting the convergence test.
+
+    Attributes
+    ----------
+    iterations : int
+        Number of iterations carried out.
+    last_step_norm : float
+        Norm of the last parameter update (conditioned units, dimensionless).
+    result : object
+        The estimate after the last iteration (a
+        :class:`geodesy.similarity.SimilarityResult` with ``converged=False``),
+        kept so that a caller can still inspect ``cost_trace``.
+    """
+
+    def __init__(
+        self, message: str, *, iterations: int, last_step_norm: float, result: Any = None
+    ) -> None:
+        super().__init__(message)
+        self.iterations = iterations
+        self.last_step_norm = last_step_norm
+        self.result = result

@@ -1,0 +1,228 @@
+"""Scale-rotation matrices from unnormalised quaternions (seed 001, eqs. 3, 10, 11).
+
+Convention, used throughout the package: a quaternion is ``q = (q0, q1, q2, q3)``,
+scalar first, *not* normalised; ``|q|^2`` is the scale factor ``s`` and
+``S = s R`` acts on column vectors in the **position-vector** convention
+(EPSG method 9606 / 1033): ``r' = S r + t`` rotates the point, not the axes.
+Rotation vectors are ``angle * axis`` (radians unless a name says otherwise);
+a positive angle turns counter-clockwise about the axis (right-handed).
+
+Near the identity ``S - I`` is a tiny matrix that must not be formed as
+``S - 1``: :func:`scale_rotation_minus_identity` evaluates it directly from the
+quaternion *increment* ``dq = q - (1, 0, 0, 0)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from geodesy._typing import FloatArray
+
+IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
+RAD2MAS = 180.0 / np.pi * 3600.0e3
+"""Radians to milliarcseconds."""
+
+
+def _cross_matrix(v: FloatArray) -> FloatArray:
+    """``[v]x`` such that ``[v]x @ y == np.cross(v, y)``; ``v`` is (..., 3)."""
+    z = np.zeros_like(v[..., 0])
+    return np.stack(
+        [
+            np.stack([z, -v[..., 2], v[..., 1]], axis=-1),
+            np.stack([v[..., 2], z, -v[..., 0]], axis=-1),
+            np.stack([-v[..., 1], v[..., 0], z], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def scale_rotation_matrix(q: ArrayLike) -> FloatArray:
+    """Scale-rotation matrix ``S = |q|^2 R`` of an unnormalised quaternion (eq. 3).
+
+    Parameters
+    ----------
+    q : (..., 4) array_like
+        Quaternion ``(q0, q1, q2, q3)``, scalar first; ``|q|^2`` is the scale.
+
+    Returns
+    -------
+    S : (..., 3, 3) ndarray
+
+    Examples
+    --------
+    >>> scale_rotation_matrix([2.0, 0.0, 0.0, 0.0])  # scale 4, no rotation
+    array([[4., 0., 0.],
+           [0., 4., 0.],
+           [0., 0., 4.]])
+    """
+    q = np.asarray(q, dtype=float)
+    q0, v = q[..., 0], q[..., 1:]
+    eye = np.broadcast_to(np.eye(3), (*q.shape[:-1], 3, 3))
+    return (
+        (q0**2 - np.sum(v * v, axis=-1))[..., None, None] * eye
+        + 2.0 * v[..., :, None] * v[..., None, :]
+        + 2.0 * q0[..., None, None] * _cross_matrix(v)
+    )
+
+
+def scale_rotation_minus_identity(dq: ArrayLike) -> FloatArray:
+    """``S - I`` for ``q = (1, 0, 0, 0) + dq``, free of cancellation.
+
+    With ``q0 = 1 + a`` and vector part ``v``,
+    ``S - I = (2a + a^2 - |v|^2) I + 2 v v^T + 2 (1 + a) [v]x``, so every term is
+    of the size of the increment and keeps full relative precision.
+
+    Parameters
+    ----------
+    dq : (..., 4) array_like
+        Quaternion increment from the identity.
+
+    Returns
+    -------
+    (..., 3, 3) ndarray
+
+    Examples
+    --------
+    >>> dq = [1e-9, 0.0, 0.0, 2e-9]
+    >>> bool(np.allclose(scale_rotation_minus_identity(dq),
+    ...                  scale_rotation_matrix(np.add([1, 0, 0, 0], dq)) - np.eye(3),
+    ...                  rtol=0, atol=1e-15))
+    True
+    """
+    dq = np.asarray(dq, dtype=float)
+    a, v = dq[..., 0], dq[..., 1:]
+    eye = np.broadcast_to(np.eye(3), (*dq.shape[:-1], 3, 3))
+    return (
+        (2.0 * a + a * a - np.sum(v * v, axis=-1))[..., None, None] * eye
+        + 2.0 * v[..., :, None] * v[..., None, :]
+        + 2.0 * (1.0 + a)[..., None, None] * _cross_matrix(v)
+    )
+
+
+def quaternion_derivative_matrices(q: ArrayLike) -> FloatArray:
+    """The matrices ``Q_i`` with ``dS/dq_i = 2 Q_i`` (eqs. 10-11).
+
+    ``S`` is quadratic in ``q``, so each ``Q_i`` is linear in ``q``.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+
+    Returns
+    -------
+    Q : (4, 3, 3) ndarray
+        ``Q[i]`` is ``Q_i`` of eq. (11).
+    """
+    q0, q1, q2, q3 = np.asarray(q, dtype=float)
+    return np.array(
+        [
+            [[q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]],
+            [[q1, q2, q3], [q2, -q1, -q0], [q3, q0, -q1]],
+            [[-q2, q1, q0], [q1, q2, q3], [-q0, q3, -q2]],
+            [[-q3, -q0, q1], [q0, -q3, q2], [q1, q2, q3]],
+        ]
+    )
+
+
+def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
+    """``U = d(S x)/dq = 2 (Q_0 x, Q_1 x, Q_2 x, Q_3 x)`` per point (eqs. 16, 31).
+
+    Parameters
+    ----------
+    Q : (4, 3, 3) ndarray
+        From :func:`quaternion_derivative_matrices`.
+    x : (n, 3) ndarray
+        Points.
+
+    Returns
+    -------
+    U : (n, 3, 4) ndarray
+    """
+    return 2.0 * np.einsum("ijk,nk->nji", Q, x)
+
+
+def quaternion_increment(scale_change: float, rotvec: ArrayLike) -> FloatArray:
+    """Increment ``dq = q - (1, 0, 0, 0)`` of ``q = sqrt(s) (cos(w/2), sin(w/2) n)``.
+
+    Evaluated without forming ``sqrt(s) cos(w/2) - 1`` so that small rotations and
+    scale changes keep their relative precision. ``q0 >= 0`` (angle <= 180 deg).
+
+    Parameters
+    ----------
+    scale_change : float
+        ``s - 1`` (dimensionless).
+    rotvec : (3,) array_like
+        Rotation vector ``w n`` (radians), position-vector convention.
+
+    Returns
+    -------
+    dq : (4,) ndarray
+
+    Examples
+    --------
+    >>> dq = quaternion_increment(0.0, [0.0, 0.0, np.pi / 2])
+    >>> bool(np.allclose(scale_rotation_matrix(dq + [1, 0, 0, 0]),
+    ...                  [[0, -1, 0], [1, 0, 0], [0, 0, 1]]))
+    True
+    """
+    w = np.asarray(rotvec, dtype=float)
+    angle = float(np.linalg.norm(w))
+    sqrt_s = np.sqrt(1.0 + scale_change)
+    sqrt_s_m1 = scale_change / (sqrt_s + 1.0)
+    # cos(w/2) - 1 = -2 sin^2(w/4); sin(w/2)/w = sinc(w / (2 pi)) / 2.
+    d0 = sqrt_s_m1 * np.cos(angle / 2.0) - 2.0 * np.sin(angle / 4.0) ** 2
+    v = sqrt_s * 0.5 * np.sinc(angle / (2.0 * np.pi)) * w
+    return np.concatenate([[d0], v])
+
+
+def rotvec_from_quaternion(q: ArrayLike) -> FloatArray:
+    """Rotation vector (radians) of the rotation part of ``q``; angle in [0, pi].
+
+    Examples
+    --------
+    >>> rotvec_from_quaternion([2.0, 0.0, 0.0, 0.0])
+    array([0., 0., 0.])
+    """
+    q = np.asarray(q, dtype=float)
+    sign = 1.0 if q[0] >= 0 else -1.0  # q and -q are the same rotation
+    q0, v = sign * q[0], sign * q[1:]
+    a = float(np.linalg.norm(v))
+    return 2.0 * _atan_ratio(a, q0) * v
+
+
+def _atan_ratio(a: float, q0: float) -> float:
+    """``atan2(a, q0) / a`` with its limit ``1 / q0`` as ``a -> 0``."""
+    if a < 1e-6 * abs(q0):
+        r = a / q0
+        return (1.0 - r * r / 3.0) / q0  # series; next term r^4/5 is below eps
+    return float(np.arctan2(a, q0) / a)
+
+
+def rotvec_jacobian(q: ArrayLike) -> FloatArray:
+    """Jacobian ``d rotvec / d q`` (radians per unit of q) of :func:`rotvec_from_quaternion`.
+
+    With ``phi = atan2(|v|, q0)`` and ``w = 2 phi v / |v|``:
+    ``dw/dq0 = -2 v / |q|^2`` and
+    ``dw/dv = 2 [q0 v v^T / (|v|^2 |q|^2) + (phi / |v|) (I - v v^T / |v|^2)]``.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+
+    Returns
+    -------
+    (3, 4) ndarray
+    """
+    q = np.asarray(q, dtype=float)
+    sign = 1.0 if q[0] >= 0 else -1.0
+    q0, v = sign * q[0], sign * q[1:]
+    a2 = float(v @ v)
+    q2 = q0 * q0 + a2
+    ratio = _atan_ratio(np.sqrt(a2), q0)  # phi / |v|
+    # Regrouped as 2 [ratio I + coeff v v^T] with coeff = (q0/|q|^2 - ratio) / |v|^2,
+    # whose limit as |v| -> 0 is -2 / (3 q0^3) (series of both terms).
+    coeff = -2.0 / (3.0 * q0**3) if a2 < 1e-12 * q0 * q0 else (q0 / q2 - ratio) / a2
+    dv = 2.0 * (ratio * np.eye(3) + coeff * np.outer(v, v))
+    d0 = -2.0 * v / q2
+    return sign * np.column_stack([d0, dv])

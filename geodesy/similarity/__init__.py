@@ -1,0 +1,6 @@
+"""3-D similarity (Helmert) estimators of seed 001."""
+
+from geodesy.similarity._result import PARAMETER_NAMES, SimilarityResult
+from geodesy.similarity.estimate import METHODS, estimate_similarity
+
+__all__ = ["METHODS", "PARAMETER_NAMES", "SimilarityResult", "estimate_similarity"]

@@ -1,0 +1,98 @@
+"""The iteration loop shared by Gauss-Newton and the Gauss-Helmert variants."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from geodesy._typing import FloatArray
+from geodesy.conditioning import ConditionedProblem
+from geodesy.exceptions import DegenerateGeometryError
+from geodesy.similarity._model import ModelState, evaluate
+
+StepFunction = Callable[[ConditionedProblem, ModelState, Any], tuple[FloatArray, Any]]
+"""``step(problem, state, memory) -> (delta_theta, memory)``; ``memory`` carries
+method-specific state between iterations (the Gauss-Helmert ``r0``)."""
+
+STEP_RTOL = 1e-15
+"""A step below ``STEP_RTOL * (1 + |theta|)`` ends the iteration too: for exactly
+consistent data J keeps falling by orders of magnitude while theta is already at
+rounding level, so the relative change of J never becomes small."""
+
+CONDITION_LIMIT = 1e13
+"""Largest accepted condition number of the Jacobi-scaled 7x7 normal matrix."""
+
+
+def solve_normal_equations(N: FloatArray, b: FloatArray) -> FloatArray:
+    """Solve the symmetric positive-definite 7x7 system ``N x = b``.
+
+    Raises
+    ------
+    DegenerateGeometryError
+        ``N`` is singular or too ill-conditioned (collinear or coincident
+        stations): the parameters are not determined by the data.
+    """
+    cond = normal_matrix_condition(N)
+    if not cond < CONDITION_LIMIT:
+        raise DegenerateGeometryError(
+            f"estimate_similarity: the normal matrix is singular (condition number {cond:.3g}); "
+            "the stations are collinear or coincident and do not determine the 7 parameters."
+        )
+    return scipy.linalg.cho_solve(scipy.linalg.cho_factor(N), b)
+
+
+def normal_matrix_condition(N: FloatArray) -> float:
+    """Condition number of ``D^-1/2 N D^-1/2``, ``D = diag(N)`` (unit-free)."""
+    d = np.sqrt(np.diag(N))
+    if not np.all(d > 0):
+        return float("inf")
+    eig = np.linalg.eigvalsh(N / np.outer(d, d))
+    return float(eig[-1] / eig[0]) if eig[0] > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class IterationOutcome:
+    """Final state and history of an iteration."""
+
+    state: ModelState
+    iterations: int
+    converged: bool
+    cost_trace: tuple[float, ...]
+    last_step_norm: float
+
+
+def iterate(
+    problem: ConditionedProblem,
+    theta0: FloatArray,
+    step: StepFunction,
+    memory: Any,
+    *,
+    tol: float,
+    max_iter: int,
+    ids: Sequence[str] | None = None,
+) -> IterationOutcome:
+    """Run ``step`` from ``theta0`` until J settles.
+
+    Convergence: ``|J_{k-1} - J_k| <= tol * J_{k-1}`` (relative change of J), or a
+    step below ``STEP_RTOL * (1 + |theta|)``. ``cost_trace`` holds J for the
+    initial value and after every iteration.
+    """
+    state = evaluate(problem, theta0, ids=ids)
+    trace = [state.cost]
+    step_norm = float("inf")
+    for k in range(1, max_iter + 1):
+        delta, memory = step(problem, state, memory)
+        theta = state.theta + delta
+        previous = state.cost
+        state = evaluate(problem, theta, ids=ids)
+        trace.append(state.cost)
+        step_norm = float(np.linalg.norm(delta))
+        if abs(previous - state.cost) <= tol * previous or step_norm <= STEP_RTOL * (
+            1.0 + float(np.linalg.norm(theta))
+        ):
+            return IterationOutcome(state, k, True, tuple(trace), step_norm)
+    return IterationOutcome(state, max_iter, False, tuple(trace), step_norm)

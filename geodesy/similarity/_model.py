@@ -1,0 +1,122 @@
+"""The eliminated-nuisance model of seed 001: residuals, weights and cost (eqs. 8-9).
+
+The unknowns are ``theta = (dq, tau)``: the quaternion increment
+``dq = q - (1, 0, 0, 0)`` (4) and the conditioned translation ``tau`` (3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from geodesy._typing import FloatArray
+from geodesy.conditioning import ConditionedProblem
+from geodesy.covariance import inverse_spd
+from geodesy.rotation import (
+    IDENTITY_QUATERNION,
+    quaternion_derivative_matrices,
+    quaternion_jacobian,
+    scale_rotation_matrix,
+    scale_rotation_minus_identity,
+)
+
+
+@dataclass(frozen=True)
+class ModelState:
+    """Everything the iterations need at one value of ``theta``.
+
+    Attributes
+    ----------
+    theta : (7,) ndarray
+        ``(dq0, dq1, dq2, dq3, tau_x, tau_y, tau_z)``, conditioned units.
+    q : (4,) ndarray
+        ``(1, 0, 0, 0) + dq``.
+    s_minus_i : (3, 3) ndarray
+        ``S - I``.
+    residuals : (n, 3) ndarray
+        ``e_a = r'_a - S r_a - t`` (eq. 8), conditioned units.
+    combined_cov : (n, 3, 3) ndarray
+        ``V_a = S V[r_a] S^T + V[r'_a]`` (eq. 12).
+    weights : (n, 3, 3) ndarray
+        ``W_a = V_a^{-1}`` (eq. 8).
+    weighted_residuals : (n, 3) ndarray
+        ``W_a e_a``.
+    cost : float
+        ``J = 1/2 sum e_a^T W_a e_a`` (eq. 9), dimensionless.
+    """
+
+    theta: FloatArray
+    q: FloatArray
+    s_minus_i: FloatArray
+    residuals: FloatArray
+    combined_cov: FloatArray
+    weights: FloatArray
+    weighted_residuals: FloatArray
+    cost: float
+
+    @property
+    def S(self) -> FloatArray:
+        """Scale-rotation matrix ``S`` (3, 3)."""
+        return self.s_minus_i + np.eye(3)
+
+    @property
+    def Q(self) -> FloatArray:
+        """``Q_i`` matrices (4, 3, 3) of eq. (11) at ``q``."""
+        return quaternion_derivative_matrices(self.q)
+
+
+def evaluate(
+    problem: ConditionedProblem, theta: FloatArray, *, ids: Sequence[str] | None = None
+) -> ModelState:
+    """Residuals, weights and cost at ``theta`` (eqs. 8, 9, 12)."""
+    dq, tau = theta[:4], theta[4:]
+    q = IDENTITY_QUATERNION + dq
+    if problem.exact:
+        s_minus_i = scale_rotation_minus_identity(dq)
+        # e = d - (S - I) x - tau: every term is of the size of the motion.
+        e = problem.displacement - problem.source @ s_minus_i.T - tau
+        S = s_minus_i + np.eye(3)
+    else:
+        # The seed's plain form on raw coordinates: S from eq. (3), e = r' - S r - t.
+        S = scale_rotation_matrix(q)
+        s_minus_i = S - np.eye(3)
+        e = problem.target - problem.source @ S.T - tau
+    V = S @ problem.source_cov @ S.T + problem.target_cov
+    W = inverse_spd(V, ids=ids, context="estimate_similarity: ")
+    u = np.einsum("nij,nj->ni", W, e)
+    cost = 0.5 * float(np.einsum("ni,ni->", e, u))
+    return ModelState(theta, q, s_minus_i, e, V, W, u, cost)
+
+
+def true_source(problem: ConditionedProblem, state: ModelState) -> FloatArray:
+    """ML estimate of the true source positions at the current ``(q, t)`` (eqs. 39, 42).
+
+    ``r0_a = r_a + V[r_a] S^T W_a e_a``, conditioned units, (n, 3).
+    """
+    y = np.einsum("nij,nj->ni", problem.source_cov @ state.S.T, state.weighted_residuals)
+    return problem.source + y
+
+
+def true_target(problem: ConditionedProblem, state: ModelState) -> FloatArray:
+    """ML estimate of the true target positions, ``r'_a - V[r'_a] W_a e_a`` (eq. 6), (n, 3)."""
+    return problem.target - np.einsum("nij,nj->ni", problem.target_cov, state.weighted_residuals)
+
+
+def design_matrix(state: ModelState, points: FloatArray) -> FloatArray:
+    """Per-station ``A_a = [U_a, I]`` (n, 3, 7), with ``U_a`` built on ``points`` (eq. 16/31)."""
+    U = quaternion_jacobian(state.Q, points)
+    eye = np.broadcast_to(np.eye(3), (points.shape[0], 3, 3))
+    return np.concatenate([U, eye], axis=2)
+
+
+def normal_matrix(A: FloatArray, W: FloatArray) -> FloatArray:
+    """``sum_a A_a^T W_a A_a`` (7, 7) without a dense 3n x 3n weight matrix."""
+    WA = W @ A
+    return A.reshape(-1, 7).T @ WA.reshape(-1, 7)
+
+
+def gradient_rhs(A: FloatArray, weighted_residuals: FloatArray) -> FloatArray:
+    """``sum_a A_a^T W_a e_a`` (7,): the right-hand side of eqs. (23), (37), (43)."""
+    return A.reshape(-1, 7).T @ weighted_residuals.reshape(-1)

@@ -1,0 +1,202 @@
+"""The result of a similarity estimate and the propagation of its uncertainty."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from geodesy._typing import FloatArray
+from geodesy.rotation import IDENTITY_QUATERNION, RAD2MAS, scale_rotation_minus_identity
+
+PARAMETER_NAMES: tuple[str, ...] = (
+    "tx_m",
+    "ty_m",
+    "tz_m",
+    "rx_mas",
+    "ry_mas",
+    "rz_mas",
+    "scale_change_ppb",
+)
+"""Order and units of :attr:`SimilarityResult.covariance` and ``sigmas``: origin
+translation (m), rotation-vector components (mas), scale change ``(s - 1) 1e9`` (ppb),
+position-vector convention."""
+
+ARCSEC_PER_MAS = 1e-3
+
+
+@dataclass(frozen=True)
+class SimilarityResult:
+    """A fitted 3-D similarity ``target = scale * rotation_matrix @ source + translation``.
+
+    Position-vector convention (EPSG method 1033/9606): the transformation moves
+    points of epoch 1 (``source``, "from") onto epoch 2 (``target``, "to");
+    a positive rotation turns counter-clockwise about its axis.
+
+    Attributes
+    ----------
+    method : str
+        Estimator used.
+    translation : (3,) ndarray
+        Translation at the frame origin (m).
+    scale : float
+        Scale factor ``s`` (dimensionless).
+    scale_change_ppb : float
+        ``(s - 1) * 1e9`` (ppb).
+    rotation_matrix : (3, 3) ndarray
+        Rotation ``R`` (orthonormal, det +1).
+    rotation_vector_mas : (3,) ndarray
+        ``angle * axis`` (mas): the rx, ry, rz of :data:`PARAMETER_NAMES`. These are
+        rotation-vector components, not the sequential angles of PROJ's ``+exact``.
+    rotation_axis : (3,) ndarray
+        Unit rotation axis (zero vector if the angle is exactly zero).
+    rotation_angle_deg : float
+        Rotation angle about ``rotation_axis``, in [0, 180] (degrees).
+    quaternion_increment : (4,) ndarray
+        ``q - (1, 0, 0, 0)`` for the unnormalised quaternion ``q = (q0, q1, q2, q3)``
+        of seed eq. (3), ``|q|^2 = s``; kept as an increment so that ``S - I`` keeps
+        full precision (see :attr:`quaternion`).
+    covariance : (7, 7) ndarray
+        A-priori covariance (input covariances taken as absolute) of
+        (tx, ty, tz [m], rx, ry, rz [mas], scale change [ppb]); the KCR lower
+        bound for the ML methods, the sandwich covariance for ``"isotropic"``.
+    rotation_axis_covariance : (3, 3) ndarray
+        Covariance of ``rotation_axis`` (dimensionless^2, rank 2).
+    rotation_angle_sigma_deg : float
+        Standard deviation of ``rotation_angle_deg`` (degrees).
+    centroid : (3,) ndarray
+        Centroid of the source stations (m).
+    centroid_displacement : (3,) ndarray
+        Motion of the network centre, ``S c + t - c`` (m).
+    centroid_displacement_covariance : (3, 3) ndarray
+        Its covariance (m^2).
+    cost : float
+        ``J = 1/2 sum e^T W e`` (seed eq. 9) with the covariances as given
+        (dimensionless; the seed's printed J uses covariances in units of 1e-8 m^2,
+        i.e. is 1e-8 times this value when the inputs are in m^2).
+    dof : int
+        Degrees of freedom ``3n - 7``.
+    iterations : int
+        Iterations carried out (0 for ``"isotropic"``).
+    converged : bool
+        Whether the convergence test was met.
+    cost_trace : tuple of float
+        J at the initial value and after every iteration.
+    residuals : (n, 3) ndarray
+        ``target - (S source + t)`` per station (m).
+    source_adjusted, target_adjusted : (n, 3) ndarray
+        ML estimates of the true positions of both epochs (m), seed eq. (6).
+    normal_matrix_condition : float
+        Condition number of the Jacobi-scaled 7x7 normal matrix at the solution.
+    conditioned : bool
+        Whether the computation was centred, scaled and in displacement form.
+    """
+
+    method: str
+    translation: FloatArray
+    scale: float
+    scale_change_ppb: float
+    rotation_matrix: FloatArray
+    rotation_vector_mas: FloatArray
+    rotation_axis: FloatArray
+    rotation_angle_deg: float
+    quaternion_increment: FloatArray
+    covariance: FloatArray
+    rotation_axis_covariance: FloatArray
+    rotation_angle_sigma_deg: float
+    centroid: FloatArray
+    centroid_displacement: FloatArray
+    centroid_displacement_covariance: FloatArray
+    cost: float
+    dof: int
+    iterations: int
+    converged: bool
+    cost_trace: tuple[float, ...]
+    residuals: FloatArray
+    source_adjusted: FloatArray
+    target_adjusted: FloatArray
+    normal_matrix_condition: float
+    conditioned: bool
+
+    def __post_init__(self) -> None:
+        for value in vars(self).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+
+    @property
+    def parameters(self) -> FloatArray:
+        """(tx, ty, tz [m], rx, ry, rz [mas], scale change [ppb]), order of PARAMETER_NAMES."""
+        return np.concatenate([self.translation, self.rotation_vector_mas, [self.scale_change_ppb]])
+
+    @property
+    def quaternion(self) -> FloatArray:
+        """Unnormalised quaternion ``(q0, q1, q2, q3)`` (4,) of seed eq. (3), ``|q|^2 = s``."""
+        return IDENTITY_QUATERNION + self.quaternion_increment
+
+    @property
+    def sigmas(self) -> FloatArray:
+        """A-priori standard deviations (7,), units of :data:`PARAMETER_NAMES`."""
+        return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def variance_factor(self) -> float:
+        """A-posteriori variance factor ``2 J / (3n - 7)`` (dimensionless)."""
+        return 2.0 * self.cost / self.dof
+
+    @property
+    def covariance_aposteriori(self) -> FloatArray:
+        """``covariance`` scaled by the variance factor (input covariances taken as relative)."""
+        return self.variance_factor * self.covariance
+
+    @property
+    def sigmas_aposteriori(self) -> FloatArray:
+        """A-posteriori standard deviations (7,), units of :data:`PARAMETER_NAMES`."""
+        return np.sqrt(np.diag(self.covariance_aposteriori))
+
+    @property
+    def centroid_displacement_sigma(self) -> FloatArray:
+        """A-priori standard deviations of ``centroid_displacement`` (3,), m."""
+        return np.sqrt(np.diag(self.centroid_displacement_covariance))
+
+    def transform(self, points: ArrayLike) -> FloatArray:
+        """Apply the similarity to epoch-1 points.
+
+        Parameters
+        ----------
+        points : (..., 3) array_like
+            ECEF coordinates (m).
+
+        Returns
+        -------
+        (..., 3) ndarray
+            ``scale * R @ p + translation`` (m), evaluated as
+            ``p + (S - I) p + t`` to keep the small motion exact.
+        """
+        p = np.asarray(points, dtype=float)
+        s_minus_i = scale_rotation_minus_identity(self.quaternion_increment)
+        return p + p @ s_minus_i.T + self.translation
+
+    def to_proj_pipeline(self) -> str:
+        """The similarity as a PROJ string for ``pyproj.Transformer.from_pipeline``.
+
+        ``+proj=helmert`` in the position-vector convention with ``+exact``:
+        PROJ builds ``R = R_x(rx) R_y(ry) R_z(rz)`` from three sequential angles,
+        so rx, ry, rz here are those angles (arcsec), *not* the rotation-vector
+        components of ``rotation_vector_mas``; translations in m, scale in ppm.
+        Digits are printed in full (``repr``) so that the pipeline reproduces
+        :meth:`transform` to well below a micrometre at ECEF scale.
+
+        Returns
+        -------
+        str
+        """
+        angles = Rotation.from_matrix(self.rotation_matrix).as_euler("XYZ")
+        rx, ry, rz = (float(a) * RAD2MAS * ARCSEC_PER_MAS for a in angles)
+        tx, ty, tz = (float(v) for v in self.translation)
+        s_ppm = float(self.scale_change_ppb) * 1e-3
+        return (
+            f"+proj=helmert +x={tx!r} +y={ty!r} +z={tz!r} +rx={rx!r} +ry={ry!r} +rz={rz!r} "
+            f"+s={s_ppm!r} +convention=position_vector +exact"
+        )

@@ -1,0 +1,305 @@
+"""``estimate_similarity``: the public entry point of the similarity estimators."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from geodesy._typing import FloatArray
+from geodesy.conditioning import ConditionedProblem, condition
+from geodesy.covariance import propagate, station_label, validate_covariances
+from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
+from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
+from geodesy.similarity._iterate import (
+    IterationOutcome,
+    StepFunction,
+    iterate,
+    normal_matrix_condition,
+)
+from geodesy.similarity._model import (
+    ModelState,
+    design_matrix,
+    evaluate,
+    normal_matrix,
+    true_source,
+    true_target,
+)
+from geodesy.similarity._result import SimilarityResult
+from geodesy.similarity._uncertainty import (
+    axis_angle_covariance,
+    centroid_jacobian,
+    isotropic_covariance,
+    kcr_covariance,
+    parameter_jacobian,
+)
+from geodesy.similarity.closed_form import isotropic_theta
+from geodesy.similarity.gauss_helmert import (
+    gauss_helmert_full_step,
+    gauss_helmert_step,
+    modified_gauss_helmert_step,
+)
+from geodesy.similarity.gauss_newton import gauss_newton_step
+
+Method = Literal[
+    "isotropic", "gauss_newton", "gauss_helmert", "gauss_helmert_full", "modified_gauss_helmert"
+]
+METHODS: tuple[str, ...] = (
+    "isotropic",
+    "gauss_newton",
+    "gauss_helmert",
+    "gauss_helmert_full",
+    "modified_gauss_helmert",
+)
+_STEPS: dict[str, StepFunction] = {
+    "gauss_newton": gauss_newton_step,
+    "gauss_helmert": gauss_helmert_step,
+    "gauss_helmert_full": gauss_helmert_full_step,
+    "modified_gauss_helmert": modified_gauss_helmert_step,
+}
+COLLINEAR_RTOL = 1e-9
+"""Second singular value of the centred source, relative to the first, below which
+the stations count as collinear."""
+_CONTEXT = "estimate_similarity: "
+
+
+def estimate_similarity(
+    source: ArrayLike,
+    target: ArrayLike,
+    source_cov: ArrayLike,
+    target_cov: ArrayLike,
+    *,
+    method: Method = "modified_gauss_helmert",
+    initial: Literal["isotropic", "identity"] = "isotropic",
+    tol: float = 1e-12,
+    max_iter: int = 100,
+    conditioning: bool = True,
+    centre: ArrayLike | None = None,
+    ids: Sequence[str] | None = None,
+) -> SimilarityResult:
+    """Maximum-likelihood 3-D similarity between two epochs with per-station covariances.
+
+    Minimises ``J = 1/2 sum_a e_a^T W_a e_a``, ``e_a = r'_a - S r_a - t``,
+    ``W_a = (S V[r_a] S^T + V[r'_a])^-1`` over the scale-rotation ``S = s R``
+    (an unnormalised quaternion, 4 unknowns) and ``t`` (3) (seed 001, eqs. 1-9).
+
+    Parameters
+    ----------
+    source : (n, 3) array_like
+        ECEF coordinates of epoch 1, the "from" epoch (m).
+    target : (n, 3) array_like
+        ECEF coordinates of epoch 2, the "to" epoch (m), same station order.
+    source_cov, target_cov : (n, 3, 3) array_like
+        Per-station covariances (m^2), taken as absolute. One epoch may have zero
+        blocks (error-free reference coordinates) as long as every combined
+        ``S V S^T + V'`` is positive definite.
+    method : str
+        ``"modified_gauss_helmert"`` (sec. 6, default), ``"gauss_helmert"``
+        (sec. 5, reduced 7x7 form of eq. 37), ``"gauss_helmert_full"`` (the
+        (3n + 7) system of eq. 34; same iterates, a validation path),
+        ``"gauss_newton"`` (sec. 3, eq. 23) or ``"isotropic"`` (closed form of
+        sec. 7, eq. 45, homogeneous isotropic noise; not ML for anisotropic data).
+    initial : {"isotropic", "identity"}
+        Initial value of the iterative methods: the isotropic closed form
+        (default) or the identity ``R = I, s = 1, t = 0`` used in the seed's tables.
+    tol : float
+        Convergence when ``|J_{k-1} - J_k| <= tol * J_{k-1}`` (relative change of
+        J), or when the update is at rounding level (exactly consistent data).
+        The default 1e-12 needs ``conditioning=True``: without it J is noisy
+        from about the 8th digit (seed Table 3) and a looser ``tol`` is needed.
+    max_iter : int
+        Iteration cap. Reaching it raises :class:`~geodesy.exceptions.ConvergenceError`,
+        which carries the unconverged result as ``err.result``.
+    conditioning : bool
+        Centre, scale and use the displacement form internally (default). ``False``
+        reproduces the seed's plain computation on raw coordinates.
+    centre : (3,) array_like, optional
+        Reference point for centring (m); default the source centroid. The
+        result does not depend on it beyond rounding.
+    ids : sequence of str, optional
+        Station ids, used in error messages.
+
+    Returns
+    -------
+    SimilarityResult
+        Parameters, their covariance (a-priori; ``covariance_aposteriori`` is
+        scaled by ``2J / (3n - 7)``), residuals, adjusted positions and the
+        convergence history.
+
+    Raises
+    ------
+    InputShapeError
+        Shapes differ, NaN/inf in the input, or ``ids`` of the wrong length.
+    CovarianceError
+        An asymmetric or indefinite block, or a singular combined covariance;
+        the message names the station.
+    DegenerateGeometryError
+        Fewer than 3 stations, or collinear/coincident stations.
+    ConvergenceError
+        ``max_iter`` reached.
+
+    Notes
+    -----
+    Position-vector convention: ``target = scale * rotation_matrix @ source +
+    translation``. The covariance is the inverse of ``sum A^T W A``,
+    ``A_a = [U_a, I]`` at the optimum (KCR lower bound), propagated by Jacobians
+    to translation (m), rotation vector (mas), scale change (ppb), axis/angle and
+    the centroid displacement.
+
+    References
+    ----------
+    .. [1] T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D
+       similarity: Gauss-Newton vs. Gauss-Helmert", IPSJ SIG CVIM (2011).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> src = 6.4e6 * np.array([0.6, 0.3, 0.7]) + rng.normal(scale=1e4, size=(6, 3))
+    >>> tgt = src + [0.01, -0.02, 0.005]      # a pure 1-2 cm shift
+    >>> cov = np.broadcast_to(np.diag([1e-6, 2e-6, 4e-6]), (6, 3, 3))
+    >>> res = estimate_similarity(src, tgt, cov, cov)
+    >>> np.round(res.centroid_displacement, 6)
+    array([ 0.01 , -0.02 ,  0.005])
+    >>> bool(res.converged), res.dof
+    (True, 11)
+    """
+    if method not in METHODS:
+        raise ValueError(f"{_CONTEXT}unknown method {method!r}; expected one of {METHODS}.")
+    if initial not in ("isotropic", "identity"):
+        raise ValueError(
+            f"{_CONTEXT}unknown initial value {initial!r}; expected 'isotropic' or 'identity'."
+        )
+    src, tgt = _validate_points(source, target, ids)
+    n = src.shape[0]
+    v_src = validate_covariances(source_cov, n, name="source_cov", ids=ids, context=_CONTEXT)
+    v_tgt = validate_covariances(target_cov, n, name="target_cov", ids=ids, context=_CONTEXT)
+    _check_geometry(src)
+    c = None if centre is None else _validate_centre(centre)
+    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=conditioning)
+
+    theta0 = isotropic_theta(problem) if initial == "isotropic" else np.zeros(7)
+    if method == "isotropic":
+        state = evaluate(problem, isotropic_theta(problem), ids=ids)
+        outcome = IterationOutcome(state, 0, True, (state.cost,), 0.0)
+        cov_theta = isotropic_covariance(problem, state)
+    else:
+        memory: Any = problem.source if method in ("gauss_helmert", "gauss_helmert_full") else None
+        outcome = iterate(
+            problem, theta0, _STEPS[method], memory, tol=tol, max_iter=max_iter, ids=ids
+        )
+        cov_theta = kcr_covariance(problem, outcome.state)
+    result = _build_result(method, problem, src, tgt, outcome, cov_theta)
+    if not outcome.converged:
+        raise ConvergenceError(
+            f"{_CONTEXT}{method} did not converge in {outcome.iterations} iterations "
+            f"(last relative change of J {_last_relative_change(outcome):.3g}, tol {tol:g}; "
+            f"last step norm {outcome.last_step_norm:.3g})."
+            + ("" if conditioning else " Without conditioning J is noisy; loosen `tol`."),
+            iterations=outcome.iterations,
+            last_step_norm=outcome.last_step_norm,
+            result=result,
+        )
+    return result
+
+
+def _last_relative_change(outcome: IterationOutcome) -> float:
+    a, b = outcome.cost_trace[-2:]
+    return abs(a - b) / a if a else float("inf")
+
+
+def _validate_points(
+    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None
+) -> tuple[FloatArray, FloatArray]:
+    src = np.asarray(source, dtype=float)
+    tgt = np.asarray(target, dtype=float)
+    if src.ndim != 2 or src.shape[1] != 3:
+        raise InputShapeError(f"{_CONTEXT}Expected `source` to have shape (n, 3), got {src.shape}.")
+    if tgt.shape != src.shape:
+        raise InputShapeError(
+            f"{_CONTEXT}Expected `target` to have shape {src.shape} like `source`, got {tgt.shape}."
+        )
+    if ids is not None and len(ids) != src.shape[0]:
+        raise InputShapeError(f"{_CONTEXT}got {len(ids)} ids for {src.shape[0]} stations.")
+    for name, arr in (("source", src), ("target", tgt)):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputShapeError(
+                f"{_CONTEXT}`{name}` of {station_label(i, ids)} holds NaN or inf."
+            )
+    if src.shape[0] < 3:
+        raise DegenerateGeometryError(
+            f"{_CONTEXT}need at least 3 stations for the 7 parameters, got {src.shape[0]}."
+        )
+    return src, tgt
+
+
+def _validate_centre(centre: ArrayLike) -> FloatArray:
+    c = np.asarray(centre, dtype=float)
+    if c.shape != (3,) or not np.isfinite(c).all():
+        raise InputShapeError(f"{_CONTEXT}Expected `centre` to be 3 finite numbers (m), got {c}.")
+    return c
+
+
+def _check_geometry(src: FloatArray) -> None:
+    sv = np.linalg.svd(src - src.mean(axis=0), compute_uv=False)
+    if not sv[0] > 0:
+        raise DegenerateGeometryError(f"{_CONTEXT}all stations coincide.")
+    if sv[1] <= COLLINEAR_RTOL * sv[0]:
+        raise DegenerateGeometryError(
+            f"{_CONTEXT}the stations are collinear: the rotation about their line is not "
+            "determined (need 3 non-collinear stations)."
+        )
+
+
+def _build_result(
+    method: str,
+    problem: ConditionedProblem,
+    src: FloatArray,
+    tgt: FloatArray,
+    outcome: IterationOutcome,
+    cov_theta: FloatArray,
+) -> SimilarityResult:
+    state: ModelState = outcome.state
+    dq, tau = state.theta[:4], state.theta[4:]
+    scale_change = 2.0 * dq[0] + float(dq @ dq)  # |q|^2 - 1
+    rotvec_rad = rotvec_from_quaternion(state.q)
+    rotvec_mas = RAD2MAS * rotvec_rad
+    cov7 = propagate(parameter_jacobian(problem, state), cov_theta)
+    axis_cov, angle_sigma_deg = axis_angle_covariance(rotvec_mas, cov7[3:6, 3:6])
+    angle_rad = float(np.linalg.norm(rotvec_rad))
+    centroid = src.mean(axis=0)
+    L = problem.length
+    A = design_matrix(state, true_source(problem, state))
+    return SimilarityResult(
+        method=method,
+        translation=problem.translation_to_origin(tau, state.s_minus_i),
+        scale=1.0 + scale_change,
+        scale_change_ppb=1e9 * scale_change,
+        rotation_matrix=Rotation.from_rotvec(rotvec_rad).as_matrix(),
+        rotation_vector_mas=rotvec_mas,
+        rotation_axis=rotvec_rad / angle_rad if angle_rad > 0 else np.zeros(3),
+        rotation_angle_deg=float(np.degrees(angle_rad)),
+        quaternion_increment=dq.copy(),
+        covariance=cov7,
+        rotation_axis_covariance=axis_cov,
+        rotation_angle_sigma_deg=angle_sigma_deg,
+        centroid=centroid,
+        centroid_displacement=L * tau + state.s_minus_i @ (centroid - problem.centre),
+        centroid_displacement_covariance=propagate(
+            centroid_jacobian(problem, state, centroid), cov_theta
+        ),
+        cost=state.cost,
+        dof=3 * problem.n - 7,
+        iterations=outcome.iterations,
+        converged=outcome.converged,
+        cost_trace=outcome.cost_trace,
+        residuals=L * state.residuals,
+        source_adjusted=src + L * (true_source(problem, state) - problem.source),
+        target_adjusted=tgt + L * (true_target(problem, state) - problem.target),
+        normal_matrix_condition=normal_matrix_condition(normal_matrix(A, state.weights)),
+        conditioned=problem.exact,
+    )

@@ -1,0 +1,80 @@
+"""Gauss-Helmert iterations for the ML similarity (seed 001 secs. 4-6).
+
+``gauss_helmert_step`` is the reduced 7x7 form (eq. 37) with the incremental
+update of the estimated true positions (eqs. 36, 38); ``gauss_helmert_full_step``
+solves the full (3n + 7) system of eq. (34) and must give the same iterates;
+``modified_gauss_helmert_step`` recomputes the true positions from the current
+``(q, t)`` every iteration (eqs. 42-44).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
+
+from geodesy._typing import FloatArray
+from geodesy.conditioning import ConditionedProblem
+from geodesy.similarity._iterate import solve_normal_equations
+from geodesy.similarity._model import (
+    ModelState,
+    design_matrix,
+    gradient_rhs,
+    normal_matrix,
+    true_source,
+)
+
+
+def _updated_true_source(
+    problem: ConditionedProblem, state: ModelState, lam: FloatArray
+) -> FloatArray:
+    """``r0 <- r - V[r] S^T lambda`` (eq. 35/38), S of the linearisation point."""
+    return problem.source - np.einsum("nij,nj->ni", problem.source_cov @ state.S.T, lam)
+
+
+def gauss_helmert_step(
+    problem: ConditionedProblem, state: ModelState, r0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """One reduced Gauss-Helmert step (eq. 37); ``r0`` starts at the data (step 1)."""
+    A = design_matrix(state, r0)
+    delta = solve_normal_equations(
+        normal_matrix(A, state.weights), gradient_rhs(A, state.weighted_residuals)
+    )
+    # eq. (36): lambda_a = W_a (U0_a dq + dt - e_a)
+    lam = np.einsum("nij,nj->ni", state.weights, A @ delta - state.residuals)
+    return delta, _updated_true_source(problem, state, lam)
+
+
+def gauss_helmert_full_step(
+    problem: ConditionedProblem, state: ModelState, r0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """One Gauss-Helmert step from the full (3n + 7) system of eq. (34), solved sparse.
+
+    ``[[-V, A], [A^T, 0]] [lambda; dtheta] = [e; 0]`` with ``V`` block diagonal.
+    A validation path for the reduced form: same iterates, more work.
+    """
+    n = problem.n
+    A = design_matrix(state, r0).reshape(3 * n, 7)
+    rows = np.repeat(np.arange(3 * n).reshape(n, 3), 3, axis=1).ravel()
+    cols = np.tile(np.arange(3 * n).reshape(n, 3), (1, 3)).ravel()
+    V = scipy.sparse.csc_matrix((-state.combined_cov.ravel(), (rows, cols)), shape=(3 * n, 3 * n))
+    A_sp = scipy.sparse.csc_matrix(A)
+    K = scipy.sparse.bmat([[V, A_sp], [A_sp.T, None]], format="csc")
+    rhs = np.concatenate([state.residuals.ravel(), np.zeros(7)])
+    sol = scipy.sparse.linalg.spsolve(K, rhs)
+    if not np.all(np.isfinite(sol)):
+        # Same diagnosis as the reduced form, whose normal matrix is the Schur complement.
+        solve_normal_equations(normal_matrix(A.reshape(n, 3, 7), state.weights), np.zeros(7))
+    lam = sol[: 3 * n].reshape(n, 3)
+    return sol[3 * n :], _updated_true_source(problem, state, lam)
+
+
+def modified_gauss_helmert_step(
+    problem: ConditionedProblem, state: ModelState, memory: None
+) -> tuple[FloatArray, None]:
+    """One modified Gauss-Helmert step (eqs. 42-44): ``r0`` from the current (q, t)."""
+    A = design_matrix(state, true_source(problem, state))
+    delta = solve_normal_equations(
+        normal_matrix(A, state.weights), gradient_rhs(A, state.weighted_residuals)
+    )
+    return delta, memory

@@ -1,0 +1,32 @@
+"""Gauss-Newton iteration for the ML similarity (seed 001 sec. 3, eq. 23)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geodesy._typing import FloatArray
+from geodesy.conditioning import ConditionedProblem
+from geodesy.similarity._iterate import solve_normal_equations
+from geodesy.similarity._model import (
+    ModelState,
+    design_matrix,
+    gradient_rhs,
+    normal_matrix,
+    true_source,
+)
+
+
+def gauss_newton_step(
+    problem: ConditionedProblem, state: ModelState, memory: Any
+) -> tuple[FloatArray, Any]:
+    """One step of eq. (23).
+
+    Left: the Gauss-Newton Hessian ``sum A^T W A`` with ``U_a`` on the data
+    ``r_a`` (eq. 22). Right: ``-grad J``; its extra term
+    ``2 (e, W Q_i V S^T W e)`` of eq. (17) equals ``U(V S^T W e)^T W e``, so the
+    whole right-hand side is ``U(r0)^T W e`` with the ML true positions
+    ``r0 = r + V S^T W e`` (eqs. 39-41).
+    """
+    N = normal_matrix(design_matrix(state, problem.source), state.weights)
+    b = gradient_rhs(design_matrix(state, true_source(problem, state)), state.weighted_residuals)
+    return solve_normal_equations(N, b), memory
