@@ -39,10 +39,11 @@ class ConvergenceError(GeodesyError, RuntimeError):
         Number of iterations carried out.
     last_step_norm : float
         Norm of the last parameter update (conditioned units, dimensionless).
-    result : object
+    result : object or None
         The estimate after the last iteration (a
         :class:`geodesy.similarity.SimilarityResult` with ``converged=False``),
-        kept so that a caller can still inspect ``cost_trace``.
+        kept so that a caller can still inspect ``cost_trace``; ``None`` when the
+        iteration diverged (singular normal matrix or non-finite J).
     """
 
     def __init__(

@@ -11,7 +11,7 @@ import scipy.linalg
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
-from geodesy.exceptions import DegenerateGeometryError
+from geodesy.exceptions import ConvergenceError, DegenerateGeometryError
 from geodesy.similarity._model import ModelState, evaluate
 
 StepFunction = Callable[[ConditionedProblem, ModelState, Any], tuple[FloatArray, Any]]
@@ -85,12 +85,29 @@ def iterate(
     trace = [state.cost]
     step_norm = float("inf")
     for k in range(1, max_iter + 1):
-        delta, memory = step(problem, state, memory)
+        try:
+            delta, memory = step(problem, state, memory)
+        except DegenerateGeometryError as err:
+            if k == 1:
+                raise  # singular at the initial value: the geometry itself
+            raise ConvergenceError(
+                f"estimate_similarity: the iteration diverged: the normal matrix became "
+                f"singular at iteration {k} ({err}). Start from initial='isotropic' or use "
+                "a Gauss-Helmert method.",
+                iterations=k - 1,
+                last_step_norm=step_norm,
+            ) from err
         theta = state.theta + delta
         previous = state.cost
         state = evaluate(problem, theta, ids=ids)
         trace.append(state.cost)
         step_norm = float(np.linalg.norm(delta))
+        if not np.isfinite(state.cost):
+            raise ConvergenceError(
+                f"estimate_similarity: the iteration diverged: J is {state.cost} at iteration {k}.",
+                iterations=k,
+                last_step_norm=step_norm,
+            )
         if abs(previous - state.cost) <= tol * previous or step_norm <= STEP_RTOL * (
             1.0 + float(np.linalg.norm(theta))
         ):
