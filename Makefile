@@ -18,6 +18,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check geodesy tests benchmarks
+	$(BIN)/ruff format --check geodesy tests benchmarks
 	$(BIN)/pytest
 
 bench: $(STAMP)

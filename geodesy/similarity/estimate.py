@@ -190,7 +190,17 @@ def estimate_similarity(
         outcome = iterate(
             problem, theta0, _STEPS[method], memory, tol=tol, max_iter=max_iter, ids=ids
         )
-        cov_theta = kcr_covariance(problem, outcome.state)
+        try:
+            cov_theta = kcr_covariance(problem, outcome.state)
+        except DegenerateGeometryError as err:
+            # The geometry passed at the initial value, so this is where the iteration went.
+            raise ConvergenceError(
+                f"{_CONTEXT}{method} diverged: it ended after {outcome.iterations} iterations "
+                f"at scale {outcome.state.q @ outcome.state.q:.6g} where the normal matrix is "
+                "singular. Start from initial='isotropic' or use a Gauss-Helmert method.",
+                iterations=outcome.iterations,
+                last_step_norm=outcome.last_step_norm,
+            ) from err
     result = _build_result(method, problem, src, tgt, outcome, cov_theta)
     if not outcome.converged:
         raise ConvergenceError(

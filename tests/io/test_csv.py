@@ -1,0 +1,76 @@
+"""The station CSV reader: the sample files, and clear errors for bad files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geodesy import StationFileError
+from geodesy.io import CSV_COLUMNS, read_station_csv
+
+HEADER = ",".join(CSV_COLUMNS)
+GOOD = "A,1000.0,2000.0,3000.0,1e-6,0,0,2e-6,0,3e-6"
+
+
+def _write(tmp_path: Path, *lines: str) -> Path:
+    p = tmp_path / "stations.csv"
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def test_sample_file(tmp_path: Path) -> None:
+    s = read_station_csv(Path(__file__).parents[2] / "data" / "istanbul_1997-10.csv")
+    assert s.ids == ("IST1", "IST2", "IST3", "IST4", "IST5")
+    np.testing.assert_array_equal(s.positions[0], [4233187.8344, 2308228.6785, 4161469.1229])
+    np.testing.assert_allclose(
+        s.covariances[1], np.array([[234, 83, 136], [83, 97, 58], [136, 58, 245]]) * 1e-8
+    )
+    assert s.epochs[0] == pytest.approx(
+        1997 + (31 + 28 + 31 + 30 + 31 + 30 + 31 + 31 + 30 + 14) / 365
+    )
+
+
+def test_columns_in_any_order_comments_and_decimal_year(tmp_path: Path) -> None:
+    p = _write(
+        tmp_path,
+        "# a comment",
+        "epoch,z_m,y_m,x_m,station,cov_zz_m2,cov_yz_m2,cov_yy_m2,cov_xz_m2,cov_xy_m2,cov_xx_m2,extra",
+        "2020.5,3,2,1,B,3e-6,0,2e-6,0,0,1e-6,ignored",
+    )
+    s = read_station_csv(p)
+    np.testing.assert_array_equal(s.positions, [[1, 2, 3]])
+    np.testing.assert_allclose(np.diag(s.covariances[0]), [1e-6, 2e-6, 3e-6])
+    assert s.epochs[0] == 2020.5
+
+
+@pytest.mark.parametrize(
+    ("lines", "message"),
+    [
+        (("station,x_m,y_m,z_m", "A,1,2,3"), r"line 1: missing column\(s\) \['cov_xx_m2'"),
+        ((HEADER,), "no station lines"),
+        (
+            (HEADER, GOOD, "B,1000.0,abc,3000.0,1e-6,0,0,2e-6,0,3e-6"),
+            r"line 3, field 'y_m': expected a finite number, got 'abc'",
+        ),
+        ((HEADER, GOOD, "B,1000.0,,3000.0,1e-6,0,0,2e-6,0,3e-6"), r"line 3, field 'y_m'"),
+        ((HEADER, "# c", GOOD, GOOD), r"line 4, field 'station': duplicate station id 'A'"),
+        (
+            (HEADER, GOOD, "C,1,2,3,1e-6,0,0,-2e-6,0,3e-6"),
+            r"station 1 \('C'\) is not positive semi-definite",
+        ),
+        ((HEADER + ",epoch", GOOD + ",15/10/1997"), r"line 2, field 'epoch': expected an ISO date"),
+        ((HEADER, " ,1,2,3,1e-6,0,0,2e-6,0,3e-6"), r"line 2, field 'station': empty id"),
+    ],
+)
+def test_bad_files_name_line_and_field(tmp_path: Path, lines, message: str) -> None:
+    with pytest.raises(StationFileError, match=message):
+        read_station_csv(_write(tmp_path, *lines))
+
+
+def test_missing_and_empty_files(tmp_path: Path) -> None:
+    with pytest.raises(StationFileError, match="cannot be read"):
+        read_station_csv(tmp_path / "nope.csv")
+    with pytest.raises(StationFileError, match="empty"):
+        read_station_csv(_write(tmp_path, ""))

@@ -1,0 +1,58 @@
+"""The ``geodesy`` command line: output and exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from geodesy.cli import main
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+E1, E2 = str(DATA / "istanbul_1997-10.csv"), str(DATA / "istanbul_1998-03.csv")
+
+
+def test_estimate_report(capsys) -> None:
+    assert main(["estimate", E1, E2]) == 0
+    out = capsys.readouterr().out
+    assert "-274.670835" in out and "0.002887644 deg" in out
+    assert "IST2" in out and "+proj=helmert" in out
+
+
+def test_console_script_runs() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "geodesy.cli", "estimate", E1, E2, "--method", "gauss_newton"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "method gauss_newton" in proc.stdout
+
+
+def test_invalid_file_exit_3(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("station,x_m\nA,1\n")
+    assert main(["estimate", str(bad), E2]) == 3
+    assert "bad.csv, line 1: missing column" in capsys.readouterr().err
+
+
+def test_too_few_common_stations_exit_3(tmp_path: Path, capsys) -> None:
+    lines = Path(E2).read_text().splitlines()
+    few = tmp_path / "few.csv"
+    few.write_text("\n".join(lines[:3]) + "\n")
+    assert main(["estimate", E1, str(few)]) == 3
+    assert "only 2 stations are common" in capsys.readouterr().err
+
+
+def test_convergence_failure_exit_4(capsys) -> None:
+    assert main(["estimate", E1, E2, "--tol", "0", "--max-iter", "1", "--initial", "identity"]) == 4
+    assert "did not converge in 1 iterations" in capsys.readouterr().err
+
+
+def test_usage_error_exit_2() -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["estimate", E1])
+    assert info.value.code == 2
