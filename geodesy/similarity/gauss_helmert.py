@@ -15,6 +15,7 @@ import scipy.sparse.linalg
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
+from geodesy.exceptions import DegenerateGeometryError
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
@@ -61,10 +62,22 @@ def gauss_helmert_full_step(
     A_sp = scipy.sparse.csc_matrix(A)
     K = scipy.sparse.bmat([[V, A_sp], [A_sp.T, None]], format="csc")
     rhs = np.concatenate([state.residuals.ravel(), np.zeros(7)])
-    sol = scipy.sparse.linalg.spsolve(K, rhs)
+    try:
+        # Natural order without pivoting eliminates the (regular) -V blocks first, so the
+        # factor keeps the arrow structure: O(n) fill instead of SuperLU's default O(n^2).
+        lu = scipy.sparse.linalg.splu(
+            K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
+        sol = lu.solve(rhs)
+    except RuntimeError:  # "Factor is exactly singular"
+        sol = np.full(rhs.shape, np.nan)
     if not np.all(np.isfinite(sol)):
         # Same diagnosis as the reduced form, whose normal matrix is the Schur complement.
         solve_normal_equations(normal_matrix(A.reshape(n, 3, 7), state.weights), np.zeros(7))
+        raise DegenerateGeometryError(
+            "estimate_similarity: the sparse factorisation of the (3n + 7) system of eq. (34) "
+            "failed although its Schur complement is regular; use method='gauss_helmert'."
+        )
     lam = sol[: 3 * n].reshape(n, 3)
     return sol[3 * n :], _updated_true_source(problem, state, lam)
 

@@ -23,7 +23,8 @@ def test_full_and_reduced_systems_give_the_same_iterates(istanbul, initial: str)
     for k in range(1, 5):
         reduced = _trace(*args, "gauss_helmert", initial=initial, max_iter=k)
         full = _trace(*args, "gauss_helmert_full", initial=initial, max_iter=k)
-        np.testing.assert_allclose(full.cost_trace, reduced.cost_trace, rtol=1e-12)
+        m = min(len(full.cost_trace), len(reduced.cost_trace))  # tol=0 may stop one early
+        np.testing.assert_allclose(full.cost_trace[:m], reduced.cost_trace[:m], rtol=1e-12)
         sig = reduced.sigmas
         assert np.all(np.abs(full.parameters - reduced.parameters) <= 1e-9 * sig)
 
