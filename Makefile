@@ -17,8 +17,8 @@ demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
 
 test: $(STAMP)
-	$(BIN)/ruff check geodesy tests benchmarks
-	$(BIN)/ruff format --check geodesy tests benchmarks
+	$(BIN)/ruff check geodesy tests benchmarks experiments
+	$(BIN)/ruff format --check geodesy tests benchmarks experiments
 	$(BIN)/pytest
 
 bench: $(STAMP)

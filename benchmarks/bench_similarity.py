@@ -55,9 +55,10 @@ def main() -> None:
     for n in opts.sizes:
         args = make_problem(n, rng)
         repeats = max(3, min(200, 200_000 // (n * 20)))
-        base, _, _ = measure(args, "isotropic", repeats)
-        for method in METHODS:
+        base = None
+        for method in METHODS:  # "isotropic" first: the baseline of the ratio column
             sec, peak, it = measure(args, method, repeats)
+            base = sec if base is None else base
             print(
                 f"{n:>8} {method:<24} {1e3 * sec:>11.3f} {sec / base:>8.2f} {it:>5} {peak:>11.3f}"
             )

@@ -123,23 +123,28 @@ def inverse_spd(
            [0.  , 0.5 , 0.  ],
            [0.  , 0.  , 1.  ]])
     """
-    a, b, c = cov[:, 0, 0], cov[:, 0, 1], cov[:, 0, 2]
-    d, e, f = cov[:, 1, 1], cov[:, 1, 2], cov[:, 2, 2]
+    # Work on each block divided by its largest diagonal element: the minors then
+    # compare with 1 and cannot overflow whatever the unit.
+    scale = np.abs(np.diagonal(cov, axis1=1, axis2=2)).max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = cov / scale[:, None, None]
+    a, b, c = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    d, e, f = m[:, 1, 1], m[:, 1, 2], m[:, 2, 2]
     # Cofactors of the symmetric matrix [[a, b, c], [b, d, e], [c, e, f]].
     c11, c12, c13 = d * f - e * e, c * e - b * f, b * e - c * d
     c22, c23, c33 = a * f - c * c, b * c - a * e, a * d - b * b
     det = a * c11 + b * c12 + c * c13
-    # Relative thresholds: a minor at rounding level of its terms counts as zero.
+    # Sylvester: leading minors positive (a minor at rounding level counts as zero).
     tiny = 64 * np.finfo(float).eps
-    scale = np.maximum.reduce([a, d, f])
-    bad = ~((a > tiny * scale) & (c33 > tiny * scale**2) & (det > tiny * scale**3))
+    bad = ~((a > tiny) & (c33 > tiny) & (det > tiny) & (scale > 0) & np.isfinite(scale))
     if bad.any():
         i = int(np.argmax(bad))
         raise CovarianceError(
             f"{context}the combined covariance S V S^T + V' of {station_label(i, ids)} is not "
             "positive definite: at least one epoch must give it a regular covariance."
         )
-    inv = np.stack([c11, c12, c13, c12, c22, c23, c13, c23, c33], axis=-1) / det[:, None]
+    inv = np.stack([c11, c12, c13, c12, c22, c23, c13, c23, c33], axis=-1)
+    inv /= (det * scale)[:, None]
     return inv.reshape(-1, 3, 3)
 
 

@@ -11,7 +11,7 @@ import scipy.linalg
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
-from geodesy.exceptions import ConvergenceError, DegenerateGeometryError
+from geodesy.exceptions import ConvergenceError, CovarianceError, DegenerateGeometryError
 from geodesy.similarity._model import ModelState, evaluate
 
 StepFunction = Callable[[ConditionedProblem, ModelState, Any], tuple[FloatArray, Any]]
@@ -99,7 +99,17 @@ def iterate(
             ) from err
         theta = state.theta + delta
         previous = state.cost
-        state = evaluate(problem, theta, ids=ids)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # diagnosed just below
+                state = evaluate(problem, theta, ids=ids)
+        except CovarianceError as err:
+            raise ConvergenceError(
+                f"estimate_similarity: at iteration {k} ({err}) The iteration has diverged "
+                "(or the covariances are degenerate for this rotation); start from "
+                "initial='isotropic' or use a Gauss-Helmert method.",
+                iterations=k,
+                last_step_norm=float(np.linalg.norm(delta)),
+            ) from err
         trace.append(state.cost)
         step_norm = float(np.linalg.norm(delta))
         if not np.isfinite(state.cost):

@@ -51,24 +51,32 @@ def gauss_helmert_full_step(
 ) -> tuple[FloatArray, FloatArray]:
     """One Gauss-Helmert step from the full (3n + 7) system of eq. (34), solved sparse.
 
-    ``[[-V, A], [A^T, 0]] [lambda; dtheta] = [e; 0]`` with ``V`` block diagonal.
+    ``[[-V, A], [A^T, 0]] [lambda; dtheta] = [e; 0]`` with ``V`` block diagonal,
+    equilibrated by a symmetric diagonal scaling before the factorisation.
     A validation path for the reduced form: same iterates, more work.
     """
     n = problem.n
     A = design_matrix(state, r0).reshape(3 * n, 7)
+    # Symmetric diagonal scaling D K D: V is of the size of the covariances (tiny),
+    # A of the coordinates; unscaled, the KKT matrix loses ~8 digits to rounding.
+    d_lam = 1.0 / np.sqrt(np.diagonal(state.combined_cov, axis1=1, axis2=2).ravel())
+    A_scaled = d_lam[:, None] * A
+    d_theta = 1.0 / np.linalg.norm(A_scaled, axis=0)
+    A_scaled *= d_theta
     rows = np.repeat(np.arange(3 * n).reshape(n, 3), 3, axis=1).ravel()
     cols = np.tile(np.arange(3 * n).reshape(n, 3), (1, 3)).ravel()
-    V = scipy.sparse.csc_matrix((-state.combined_cov.ravel(), (rows, cols)), shape=(3 * n, 3 * n))
-    A_sp = scipy.sparse.csc_matrix(A)
+    V_scaled = -state.combined_cov.ravel() * d_lam[rows] * d_lam[cols]
+    V = scipy.sparse.csc_matrix((V_scaled, (rows, cols)), shape=(3 * n, 3 * n))
+    A_sp = scipy.sparse.csc_matrix(A_scaled)
     K = scipy.sparse.bmat([[V, A_sp], [A_sp.T, None]], format="csc")
-    rhs = np.concatenate([state.residuals.ravel(), np.zeros(7)])
+    rhs = np.concatenate([d_lam * state.residuals.ravel(), np.zeros(7)])
     try:
         # Natural order without pivoting eliminates the (regular) -V blocks first, so the
         # factor keeps the arrow structure: O(n) fill instead of SuperLU's default O(n^2).
         lu = scipy.sparse.linalg.splu(
             K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
         )
-        sol = lu.solve(rhs)
+        sol = np.concatenate([d_lam, d_theta]) * lu.solve(rhs)
     except RuntimeError:  # "Factor is exactly singular"
         sol = np.full(rhs.shape, np.nan)
     if not np.all(np.isfinite(sol)):

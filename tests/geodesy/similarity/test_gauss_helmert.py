@@ -30,6 +30,11 @@ def test_full_and_reduced_systems_give_the_same_iterates(istanbul, initial: str)
 
 
 def test_full_and_reduced_agree_on_a_large_motion() -> None:
+    """A 26-degree rotation about the geocentre moves the network by ~2900 km.
+
+    The coordinates then fix J to ~9 significant digits only (estimates from the
+    identity and from the isotropic start end 2e-9 apart), hence rtol 1e-8.
+    """
     rng = np.random.default_rng(11)
     net = make_network(rng, n=15, rotvec_rad=np.array([0.2, -0.4, 0.1]), scale=1.2)
     src = perturb(rng, net.source_true, net.source_cov)
@@ -53,7 +58,7 @@ def test_full_and_reduced_agree_on_a_large_motion() -> None:
             initial="identity",
             max_iter=k,
         )
-        np.testing.assert_allclose(b.cost_trace, a.cost_trace, rtol=1e-9)
+        np.testing.assert_allclose(b.cost_trace, a.cost_trace, rtol=1e-8)
 
 
 def test_gauss_helmert_first_step_differs_from_modified(istanbul) -> None:
