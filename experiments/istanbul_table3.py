@@ -17,8 +17,10 @@ METHODS = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")
 J_UNIT = 1e-8
 
 
-def run(pair, method: str, conditioning: bool, max_iter: int) -> SimilarityResult:
-    """Iterate from the identity with tol=0 up to ``max_iter`` (the seed's table)."""
+def run(
+    pair, method: str, *, conditioning: bool = True, max_iter: int = 100, tol: float = 0.0
+) -> SimilarityResult:
+    """Iterate from the identity; with tol=0 up to ``max_iter`` (the seed's table)."""
     src, tgt = pair.source, pair.target
     try:
         return estimate_similarity(
@@ -29,7 +31,7 @@ def run(pair, method: str, conditioning: bool, max_iter: int) -> SimilarityResul
             method=method,
             initial="identity",
             conditioning=conditioning,
-            tol=0.0,
+            tol=tol,
             max_iter=max_iter,
         )
     except ConvergenceError as err:
@@ -44,7 +46,9 @@ def main() -> None:
     for conditioning in (False, True):
         state = "on" if conditioning else "off"
         print(f"J x 1e-6 per iteration from the identity, conditioning {state}")
-        traces = {m: run(pair, m, conditioning, 10).cost_trace for m in METHODS}
+        traces = {
+            m: run(pair, m, conditioning=conditioning, max_iter=10).cost_trace for m in METHODS
+        }
         print(f"{'it':>3} " + " ".join(f"{m:>22}" for m in METHODS))
         for k in range(max(len(t) for t in traces.values())):
             cells = [
@@ -55,15 +59,7 @@ def main() -> None:
         print()
     print("Iterations to convergence from the identity (default tol 1e-12, conditioning on):")
     for method in (*METHODS, "gauss_helmert_full"):
-        src, tgt = pair.source, pair.target
-        r = estimate_similarity(
-            src.positions,
-            tgt.positions,
-            src.covariances,
-            tgt.covariances,
-            method=method,
-            initial="identity",
-        )
+        r = run(pair, method, tol=1e-12)
         print(
             f"  {method:<24} {r.iterations} iterations, J = {J_UNIT * r.cost:.15e}, "
             f"t = {r.translation.round(4)}, s = {r.scale:.7f}, axis = {r.rotation_axis.round(9)}, "

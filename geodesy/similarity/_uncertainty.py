@@ -20,14 +20,13 @@ from geodesy.similarity._model import ModelState, design_matrix, normal_matrix, 
 PPB = 1e9
 
 
-def kcr_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """``(sum A^T W A)^-1`` at the optimum, ``U_a`` on the ML true positions (eqs. 16, 22).
+def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatArray:
+    """``sum A^T W A`` (7, 7) at ``state``, ``U_a`` on the ML true positions (eqs. 16, 22).
 
-    The KCR lower bound of ``theta`` (7, 7), conditioned units, with the
-    covariances taken as absolute.
+    Its inverse at the optimum is the KCR lower bound of ``theta`` (conditioned
+    units), with the covariances taken as absolute.
     """
-    A = design_matrix(state, true_source(problem, state))
-    return solve_normal_equations(normal_matrix(A, state.weights), np.eye(7))
+    return normal_matrix(design_matrix(state, true_source(problem, state)), state.weights)
 
 
 def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:

@@ -19,12 +19,11 @@ from geodesy.similarity._iterate import (
     StepFunction,
     iterate,
     normal_matrix_condition,
+    solve_normal_equations,
 )
 from geodesy.similarity._model import (
     ModelState,
-    design_matrix,
     evaluate,
-    normal_matrix,
     true_source,
     true_target,
 )
@@ -32,8 +31,8 @@ from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import (
     axis_angle_covariance,
     centroid_jacobian,
+    information_matrix,
     isotropic_covariance,
-    kcr_covariance,
     parameter_jacobian,
 )
 from geodesy.similarity.closed_form import isotropic_theta
@@ -184,14 +183,16 @@ def estimate_similarity(
     if method == "isotropic":
         state = evaluate(problem, isotropic_theta(problem), ids=ids)
         outcome = IterationOutcome(state, 0, True, (state.cost,), 0.0)
+        information = information_matrix(problem, state)
         cov_theta = isotropic_covariance(problem, state)
     else:
         memory: Any = problem.source if method in ("gauss_helmert", "gauss_helmert_full") else None
         outcome = iterate(
             problem, theta0, _STEPS[method], memory, tol=tol, max_iter=max_iter, ids=ids
         )
+        information = information_matrix(problem, outcome.state)
         try:
-            cov_theta = kcr_covariance(problem, outcome.state)
+            cov_theta = solve_normal_equations(information, np.eye(7))  # KCR lower bound
         except DegenerateGeometryError as err:
             # The geometry passed at the initial value, so this is where the iteration went.
             raise ConvergenceError(
@@ -201,7 +202,9 @@ def estimate_similarity(
                 iterations=outcome.iterations,
                 last_step_norm=outcome.last_step_norm,
             ) from err
-    result = _build_result(method, problem, src, tgt, outcome, cov_theta)
+    result = _build_result(
+        method, problem, src, tgt, outcome, cov_theta, normal_matrix_condition(information)
+    )
     if not outcome.converged:
         raise ConvergenceError(
             f"{_CONTEXT}{method} did not converge in {outcome.iterations} iterations "
@@ -272,6 +275,7 @@ def _build_result(
     tgt: FloatArray,
     outcome: IterationOutcome,
     cov_theta: FloatArray,
+    condition_number: float,
 ) -> SimilarityResult:
     state: ModelState = outcome.state
     dq, tau = state.theta[:4], state.theta[4:]
@@ -283,7 +287,6 @@ def _build_result(
     angle_rad = float(np.linalg.norm(rotvec_rad))
     centroid = src.mean(axis=0)
     L = problem.length
-    A = design_matrix(state, true_source(problem, state))
     return SimilarityResult(
         method=method,
         translation=problem.translation_to_origin(tau, state.s_minus_i),
@@ -310,6 +313,6 @@ def _build_result(
         residuals=L * state.residuals,
         source_adjusted=src + L * (true_source(problem, state) - problem.source),
         target_adjusted=tgt + L * (true_target(problem, state) - problem.target),
-        normal_matrix_condition=normal_matrix_condition(normal_matrix(A, state.weights)),
+        normal_matrix_condition=condition_number,
         conditioned=problem.exact,
     )

@@ -10,7 +10,11 @@ from geodesy import estimate_similarity
 from geodesy.conditioning import condition
 from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
 from geodesy.similarity._model import design_matrix, evaluate, gradient_rhs, true_source
-from geodesy.similarity._uncertainty import centroid_jacobian, kcr_covariance, parameter_jacobian
+from geodesy.similarity._uncertainty import (
+    centroid_jacobian,
+    information_matrix,
+    parameter_jacobian,
+)
 from geodesy.similarity.closed_form import isotropic_theta
 from tests.networks import make_network, perturb
 
@@ -35,7 +39,7 @@ def test_right_hand_side_is_minus_the_gradient_of_j(rotvec) -> None:
     """``U(r0)^T W e`` of eqs. (23)/(41) is -grad J, including the term from dW/dq."""
     problem, _ = _problem(rotvec_rad=None if rotvec is None else np.asarray(rotvec))
     theta0 = isotropic_theta(problem)
-    sigma = np.sqrt(np.diag(kcr_covariance(problem, evaluate(problem, theta0))))
+    sigma = np.sqrt(np.diag(np.linalg.inv(information_matrix(problem, evaluate(problem, theta0)))))
     # A few sigma away from the optimum, finite differences of 1e-2 sigma per parameter
     # (a 75-degree rotation about the geocentre moves the network by 5000 km: J keeps
     # only ~1e-5 absolute digits, so smaller steps drown in rounding).
