@@ -24,10 +24,10 @@ def run(
     src, tgt = pair.source, pair.target
     try:
         return estimate_similarity(
-            src.positions,
-            tgt.positions,
-            src.covariances,
-            tgt.covariances,
+            src.xyz,
+            tgt.xyz,
+            src.cov,
+            tgt.cov,
             method=method,
             initial="identity",
             conditioning=conditioning,

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from geodesy.exceptions import ConvergenceError, GeodesyError, StationFileError
-from geodesy.io import read_station_csv
+from geodesy.io import FORMATS, read_stations
 from geodesy.report import format_similarity_report
 from geodesy.similarity import METHODS, estimate_similarity
 from geodesy.stations import pair_epochs
@@ -29,12 +29,21 @@ def _parser() -> argparse.ArgumentParser:
         help="7-parameter similarity between two station files",
         description=(
             "Estimate target = scale * R @ source + t (position-vector convention) from two "
-            "station CSV files (ECEF metres, covariances in m^2), matched by station id. "
-            "FROM is epoch 1, TO is epoch 2."
+            "station files (SINEX, CSV, NGL tenv3/txyz2, PBO pos; ECEF metres, covariances in "
+            "m^2), matched by station id. FROM is epoch 1, TO is epoch 2; TO is moved into the "
+            "frame of FROM when the files name different frames."
         ),
     )
-    est.add_argument("source", metavar="FROM", help="station CSV of epoch 1")
-    est.add_argument("target", metavar="TO", help="station CSV of epoch 2")
+    est.add_argument("source", metavar="FROM", help="station file of epoch 1")
+    est.add_argument("target", metavar="TO", help="station file of epoch 2")
+    est.add_argument("--format", choices=FORMATS, help="file format (default: detected)")
+    est.add_argument(
+        "--epoch-from",
+        help="epoch of FROM (decimal year or ISO date): picks the record of a time series, "
+        "the segment of a SINEX site, and propagates SINEX velocities",
+    )
+    est.add_argument("--epoch-to", help="epoch of TO, as --epoch-from")
+    est.add_argument("--frame", help="frame of files that name none (e.g. ITRF2014)")
     est.add_argument("--method", choices=METHODS, default="modified_gauss_helmert")
     est.add_argument(
         "--initial",
@@ -58,12 +67,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        pair = pair_epochs(read_station_csv(args.source), read_station_csv(args.target))
+        pair = pair_epochs(
+            read_stations(args.source, format=args.format, epoch=args.epoch_from, frame=args.frame),
+            read_stations(args.target, format=args.format, epoch=args.epoch_to, frame=args.frame),
+            frame=args.frame,
+        )
         result = estimate_similarity(
-            pair.source.positions,
-            pair.target.positions,
-            pair.source.covariances,
-            pair.target.covariances,
+            pair.source.xyz,
+            pair.target.xyz,
+            pair.source.cov,
+            pair.target.cov,
             method=args.method,
             initial=args.initial,
             conditioning=not args.no_conditioning,
@@ -80,6 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GeodesyError as err:
         print(f"geodesy: {err}", file=sys.stderr)
         return EXIT_INPUT
+    for note in (*pair.source.notes, *pair.target.notes, *pair.notes):
+        print(f"geodesy: {note}", file=sys.stderr)
     for label, missing in (("FROM", pair.only_in_source), ("TO", pair.only_in_target)):
         if missing:
             print(

@@ -53,3 +53,7 @@ class ConvergenceError(GeodesyError, RuntimeError):
         self.iterations = iterations
         self.last_step_norm = last_step_norm
         self.result = result
+
+
+class FrameError(GeodesyError, ValueError):
+    """A reference frame is unknown, or a transformation between frames is not possible."""

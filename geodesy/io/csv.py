@@ -1,41 +1,51 @@
-"""The project's station CSV layout.
+"""The project's station CSV layout, in two variants.
 
 One line per station after a header naming the columns (any order, extra
-columns ignored)::
+columns ignored, ``#`` lines are comments)::
 
     station,x_m,y_m,z_m,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2[,epoch]
+    station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz[,epoch]
 
-ECEF coordinates in metres; the six upper-triangle covariance elements in m^2;
-``epoch`` optional, an ISO date (``1997-10-15``) or a decimal year (``1997.79``).
-Lines starting with ``#`` are comments.
+ECEF coordinates in metres; either the six upper-triangle covariance elements
+in m^2, or standard deviations in m with the correlations XY, XZ, YZ.
+``epoch`` is optional: an ISO date (``1997-10-15``) or a decimal year.
 """
 
 from __future__ import annotations
 
-import datetime as dt
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from geodesy._typing import FloatArray
-from geodesy.covariance import validate_covariances
-from geodesy.exceptions import GeodesyError, StationFileError
+from geodesy.epochs import parse_epoch
+from geodesy.io._common import (
+    check_sigma_corr,
+    checked_covariances,
+    cov_from_sigma_corr,
+    file_error,
+)
 from geodesy.stations import StationSet
 
 POSITION_COLUMNS = ("x_m", "y_m", "z_m")
 COVARIANCE_COLUMNS = ("cov_xx_m2", "cov_xy_m2", "cov_xz_m2", "cov_yy_m2", "cov_yz_m2", "cov_zz_m2")
+SIGMA_CORR_COLUMNS = ("sx_m", "sy_m", "sz_m", "rxy", "rxz", "ryz")
 CSV_COLUMNS = ("station", *POSITION_COLUMNS, *COVARIANCE_COLUMNS)
-"""Required columns, in the documented order."""
+"""Required columns of the covariance variant, in the documented order."""
+SIGMA_CSV_COLUMNS = ("station", *POSITION_COLUMNS, *SIGMA_CORR_COLUMNS)
+"""Required columns of the sigma + correlation variant."""
 _UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
-def read_station_csv(path: str | Path) -> StationSet:
-    """Read one epoch from a station CSV file.
+def read_station_csv(path: str | Path, *, frame: str | None = None) -> StationSet:
+    """Read one epoch from a station CSV file (either variant).
 
     Parameters
     ----------
     path : str or Path
+    frame : str, optional
+        Reference frame of the coordinates (the CSV layout has no place for it).
 
     Returns
     -------
@@ -45,64 +55,87 @@ def read_station_csv(path: str | Path) -> StationSet:
     ------
     StationFileError
         Missing columns, a non-numeric or empty value, a duplicate station id,
-        an invalid covariance or epoch; the message names file, line and field.
+        an invalid covariance, sigma, correlation or epoch; the message names
+        file, line and field.
 
     Examples
     --------
     >>> s = read_station_csv("data/istanbul_1997-10.csv")
-    >>> s.ids[:2], s.positions.shape, s.covariances.shape
+    >>> s.ids[:2], s.xyz.shape, s.cov.shape
     (('IST1', 'IST2'), (5, 3), (5, 3, 3))
     """
     path = Path(path)
     name = str(path)
     try:
         table = pd.read_csv(path, dtype=str, comment="#", skipinitialspace=True)
-    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:
-        raise StationFileError(f"{name}: cannot be read as CSV ({err}).") from err
     except pd.errors.EmptyDataError:
-        raise StationFileError(f"{name}: the file is empty.") from None
-    table.columns = [c.strip() for c in table.columns]
-    missing = [c for c in CSV_COLUMNS if c not in table.columns]
+        raise file_error(name, "the file is empty.") from None
+    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:
+        raise file_error(name, f"cannot be read as CSV ({err}).") from err
+    table.columns = [str(c).strip() for c in table.columns]
+    variant = CSV_COLUMNS if "cov_xx_m2" in table.columns else SIGMA_CSV_COLUMNS
+    missing = [c for c in variant if c not in table.columns]
     if missing:
-        raise StationFileError(
-            f"{name}, line 1: missing column(s) {missing}; expected {','.join(CSV_COLUMNS)}."
+        raise file_error(
+            name,
+            f"missing column(s) {missing}; expected {','.join(CSV_COLUMNS)} or "
+            f"{','.join(SIGMA_CSV_COLUMNS)}.",
+            line=1,
         )
     if table.empty:
-        raise StationFileError(f"{name}: no station lines after the header.")
+        raise file_error(name, "no station lines after the header.")
     line_of = _line_numbers(path, len(table))
 
     ids = table["station"].fillna("").str.strip()
     for row, sid in enumerate(ids):
         if not sid:
-            raise StationFileError(f"{name}, line {line_of[row]}, field 'station': empty id.")
+            raise file_error(name, "empty id.", line=line_of[row], field="station")
     duplicated = ids[ids.duplicated()]
     if not duplicated.empty:
         row = int(duplicated.index[0])
-        raise StationFileError(
-            f"{name}, line {line_of[row]}, field 'station': duplicate station id {ids[row]!r}."
+        raise file_error(
+            name, f"duplicate station id {ids[row]!r}.", line=line_of[row], field="station"
         )
-
-    values = _numeric(table, (*POSITION_COLUMNS, *COVARIANCE_COLUMNS), name, line_of)
-    positions = values[:, :3]
-    cov = np.empty((len(table), 3, 3))
-    for k, (i, j) in enumerate(_UPPER):
-        cov[:, i, j] = cov[:, j, i] = values[:, 3 + k]
     station_ids = tuple(ids)
-    try:
-        validate_covariances(cov, len(table), name="covariance", ids=station_ids)
-    except GeodesyError as err:
-        raise StationFileError(f"{name}: {err}") from err
-
-    if "epoch" in table.columns:
-        epochs = np.array(
-            [
-                _decimal_year(v, name, line_of[row])
-                for row, v in enumerate(table["epoch"].fillna(""))
-            ]
-        )
+    values = _numeric(table, variant[1:], name, line_of)
+    if variant is CSV_COLUMNS:
+        cov = np.empty((len(table), 3, 3))
+        for k, (i, j) in enumerate(_UPPER):
+            cov[:, i, j] = cov[:, j, i] = values[:, 3 + k]
     else:
-        epochs = np.full(len(table), np.nan)
-    return StationSet(station_ids, positions, cov, epochs, name)
+        check_sigma_corr(values[:, 3:6], values[:, 6:9], name, line_of, SIGMA_CORR_COLUMNS)
+        cov = cov_from_sigma_corr(values[:, 3:6], values[:, 6:9])
+    cov = checked_covariances(cov, station_ids, name)
+
+    epochs = np.full(len(table), np.nan)
+    if "epoch" in table.columns:
+        for row, text in enumerate(table["epoch"].fillna("")):
+            if text.strip():
+                try:
+                    epochs[row] = parse_epoch(text)
+                except ValueError as err:
+                    raise file_error(name, f"{err}.", line=line_of[row], field="epoch") from None
+    return StationSet(
+        station_ids,
+        values[:, :3],
+        cov,
+        epochs,
+        frame=frame,
+        source=name,
+        metadata={"format": "csv", "variant": "sigma" if variant is SIGMA_CSV_COLUMNS else "cov"},
+    )
+
+
+def write_station_csv(stations: StationSet, path: str | Path) -> None:
+    """Write the covariance variant, with every float in shortest round-trip form (bit-exact)."""
+    rows = [",".join([*CSV_COLUMNS, "epoch"])]
+    for sid, xyz, c, t in zip(
+        stations.ids, stations.xyz, stations.cov, stations.epochs, strict=True
+    ):
+        cells = [sid, *(repr(float(v)) for v in xyz), *(repr(float(c[i, j])) for i, j in _UPPER)]
+        cells.append(repr(float(t)) if np.isfinite(t) else "")
+        rows.append(",".join(cells))
+    Path(path).write_text("\n".join(rows) + "\n")
 
 
 def _line_numbers(path: Path, n_rows: int) -> list[int]:
@@ -125,30 +158,11 @@ def _numeric(
         bad = ~np.isfinite(parsed)
         if bad.any():
             row = int(np.argmax(bad))
-            raise StationFileError(
-                f"{name}, line {line_of[row]}, field {col!r}: "
-                f"expected a finite number, got {table[col].iloc[row]!r}."
+            raise file_error(
+                name,
+                f"expected a finite number, got {table[col].iloc[row]!r}.",
+                line=line_of[row],
+                field=col,
             )
         out[:, k] = parsed
     return out
-
-
-def _decimal_year(text: str, name: str, line: int) -> float:
-    """ISO date/datetime or decimal year -> decimal year; empty -> NaN."""
-    text = text.strip()
-    if not text:
-        return float("nan")
-    try:
-        return float(text)
-    except ValueError:
-        pass
-    try:
-        when = dt.datetime.fromisoformat(text)
-    except ValueError:
-        raise StationFileError(
-            f"{name}, line {line}, field 'epoch': expected an ISO date or a decimal year, "
-            f"got {text!r}."
-        ) from None
-    start = dt.datetime(when.year, 1, 1, tzinfo=when.tzinfo)
-    end = dt.datetime(when.year + 1, 1, 1, tzinfo=when.tzinfo)
-    return when.year + (when - start) / (end - start)

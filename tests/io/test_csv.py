@@ -23,9 +23,9 @@ def _write(tmp_path: Path, *lines: str) -> Path:
 def test_sample_file(tmp_path: Path) -> None:
     s = read_station_csv(Path(__file__).parents[2] / "data" / "istanbul_1997-10.csv")
     assert s.ids == ("IST1", "IST2", "IST3", "IST4", "IST5")
-    np.testing.assert_array_equal(s.positions[0], [4233187.8344, 2308228.6785, 4161469.1229])
+    np.testing.assert_array_equal(s.xyz[0], [4233187.8344, 2308228.6785, 4161469.1229])
     np.testing.assert_allclose(
-        s.covariances[1], np.array([[234, 83, 136], [83, 97, 58], [136, 58, 245]]) * 1e-8
+        s.cov[1], np.array([[234, 83, 136], [83, 97, 58], [136, 58, 245]]) * 1e-8
     )
     assert s.epochs[0] == pytest.approx(
         1997 + (31 + 28 + 31 + 30 + 31 + 30 + 31 + 31 + 30 + 14) / 365
@@ -40,15 +40,15 @@ def test_columns_in_any_order_comments_and_decimal_year(tmp_path: Path) -> None:
         "2020.5,3,2,1,B,3e-6,0,2e-6,0,0,1e-6,ignored",
     )
     s = read_station_csv(p)
-    np.testing.assert_array_equal(s.positions, [[1, 2, 3]])
-    np.testing.assert_allclose(np.diag(s.covariances[0]), [1e-6, 2e-6, 3e-6])
+    np.testing.assert_array_equal(s.xyz, [[1, 2, 3]])
+    np.testing.assert_allclose(np.diag(s.cov[0]), [1e-6, 2e-6, 3e-6])
     assert s.epochs[0] == 2020.5
 
 
 @pytest.mark.parametrize(
     ("lines", "message"),
     [
-        (("station,x_m,y_m,z_m", "A,1,2,3"), r"line 1: missing column\(s\) \['cov_xx_m2'"),
+        (("station,x_m,y_m,z_m", "A,1,2,3"), r"line 1: missing column\(s\) \['sx_m'.*expected station,x_m"),
         ((HEADER,), "no station lines"),
         (
             (HEADER, GOOD, "B,1000.0,abc,3000.0,1e-6,0,0,2e-6,0,3e-6"),

@@ -19,7 +19,7 @@ def _trace(src, tgt, cs, ct, method, **kwargs):
 @pytest.mark.parametrize("initial", ["identity", "isotropic"])
 def test_full_and_reduced_systems_give_the_same_iterates(istanbul, initial: str) -> None:
     src, tgt = istanbul
-    args = (src.positions, tgt.positions, src.covariances, tgt.covariances)
+    args = (src.xyz, tgt.xyz, src.cov, tgt.cov)
     for k in range(1, 5):
         reduced = _trace(*args, "gauss_helmert", initial=initial, max_iter=k)
         full = _trace(*args, "gauss_helmert_full", initial=initial, max_iter=k)
@@ -64,7 +64,7 @@ def test_full_and_reduced_agree_on_a_large_motion() -> None:
 def test_gauss_helmert_first_step_differs_from_modified(istanbul) -> None:
     """GH starts its true positions at the data, modified GH at eq. (42): different iterates."""
     src, tgt = istanbul
-    args = (src.positions, tgt.positions, src.covariances, tgt.covariances)
+    args = (src.xyz, tgt.xyz, src.cov, tgt.cov)
     gh = _trace(*args, "gauss_helmert", initial="identity", max_iter=1)
     mgh = _trace(*args, "modified_gauss_helmert", initial="identity", max_iter=1)
     gn = _trace(*args, "gauss_newton", initial="identity", max_iter=1)

@@ -39,7 +39,7 @@ TABLE3_J1 = {
 def _estimate(istanbul, **kwargs) -> SimilarityResult:
     src, tgt = istanbul
     return estimate_similarity(
-        src.positions, tgt.positions, src.covariances, tgt.covariances, ids=src.ids, **kwargs
+        src.xyz, tgt.xyz, src.cov, tgt.cov, ids=src.ids, **kwargs
     )
 
 

@@ -19,9 +19,9 @@ def _apply(pipeline: str, points: np.ndarray) -> np.ndarray:
 
 def test_round_trip_istanbul(istanbul) -> None:
     src, tgt = istanbul
-    r = estimate_similarity(src.positions, tgt.positions, src.covariances, tgt.covariances)
+    r = estimate_similarity(src.xyz, tgt.xyz, src.cov, tgt.cov)
     np.testing.assert_allclose(
-        _apply(r.to_proj_pipeline(), src.positions), r.transform(src.positions), rtol=0, atol=ATOL_M
+        _apply(r.to_proj_pipeline(), src.xyz), r.transform(src.xyz), rtol=0, atol=ATOL_M
     )
 
 

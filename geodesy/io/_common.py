@@ -1,0 +1,140 @@
+"""Pieces shared by the station-file readers: error messages and covariance assembly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from geodesy._typing import FloatArray
+from geodesy.covariance import validate_covariances
+from geodesy.exceptions import GeodesyError, StationFileError
+
+MAX_FILE_BYTES = 512 * 2**20
+"""Largest station file a reader accepts (512 MiB)."""
+
+
+def file_error(
+    path: str | Path,
+    message: str,
+    *,
+    line: int | None = None,
+    block: str | None = None,
+    field: str | None = None,
+) -> StationFileError:
+    """A :class:`StationFileError` whose message names file, line, block and field."""
+    where = [str(path)]
+    if line is not None:
+        where.append(f"line {line}")
+    if block is not None:
+        where.append(f"block {block}")
+    if field is not None:
+        where.append(f"field {field!r}")
+    return StationFileError(f"{', '.join(where)}: {message}")
+
+
+def read_text_lines(path: str | Path) -> list[str]:
+    """The lines of a text file (without line ends), with size and decoding checked."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise file_error(p, f"file of {size} bytes exceeds the limit of {MAX_FILE_BYTES}.")
+        data = p.read_bytes()
+    except OSError as err:
+        raise file_error(p, f"cannot be read ({err.strerror or err}).") from err
+    if b"\x00" in data:
+        raise file_error(p, "binary content (NUL bytes); expected a text file.")
+    return data.decode("utf-8", errors="replace").splitlines()
+
+
+def parse_float(
+    text: str, path: str | Path, line: int, field: str, block: str | None = None
+) -> float:
+    """A finite float from a fixed-width field; Fortran ``D`` exponents accepted."""
+    t = text.strip().replace("D", "E").replace("d", "e")
+    try:
+        value = float(t)
+    except ValueError:
+        raise file_error(
+            path, f"expected a number, got {text.strip()!r}.", line=line, block=block, field=field
+        ) from None
+    if not np.isfinite(value):
+        raise file_error(
+            path, f"expected a finite number, got {t!r}.", line=line, block=block, field=field
+        )
+    return value
+
+
+def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:
+    """(n, 3, 3) covariance from sigmas (n, 3) and correlations (n, 3) as (r01, r02, r12)."""
+    n = sigma.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    R[:, 0, 1] = R[:, 1, 0] = corr[:, 0]
+    R[:, 0, 2] = R[:, 2, 0] = corr[:, 1]
+    R[:, 1, 2] = R[:, 2, 1] = corr[:, 2]
+    return sigma[:, :, None] * R * sigma[:, None, :]
+
+
+def checked_covariances(
+    cov: FloatArray, ids: tuple[str, ...], path: str | Path, *, lines: list[int] | None = None
+) -> FloatArray:
+    """Validate covariance blocks and re-raise as a file error naming station and line."""
+    try:
+        return validate_covariances(cov, len(ids), name="covariance", ids=ids)
+    except GeodesyError as err:
+        raise file_error(path, str(err)) from err
+
+
+def check_sigma_corr(
+    sigma: FloatArray, corr: FloatArray, path: str | Path, lines: list[int], names: tuple[str, ...]
+) -> None:
+    """Sigmas must be positive, correlations in [-1, 1]; errors name line and field."""
+    bad = ~(sigma > 0)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise file_error(
+            path,
+            f"a standard deviation must be positive, got {sigma[row, col]}.",
+            line=lines[row],
+            field=names[col],
+        )
+    bad = ~(np.abs(corr) <= 1)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise file_error(
+            path,
+            f"a correlation must lie in [-1, 1], got {corr[row, col]}.",
+            line=lines[row],
+            field=names[3 + col],
+        )
+
+
+TIME_SERIES_TOLERANCE_YR = 0.5 / 365.25
+"""A time-series record is taken for an epoch when it lies within half a day of it."""
+
+
+def select_record(
+    times: FloatArray, epoch: float | None, path: str | Path, lines: list[int]
+) -> int:
+    """Index of the record of a time series at ``epoch`` (decimal years).
+
+    Raises
+    ------
+    StationFileError
+        No epoch given, or no record within :data:`TIME_SERIES_TOLERANCE_YR`.
+    """
+    if epoch is None:
+        raise file_error(
+            path,
+            f"a time-series file ({len(times)} records, {times.min():.4f}-{times.max():.4f}) "
+            "needs an epoch to pick a record.",
+        )
+    k = int(np.argmin(np.abs(times - epoch)))
+    if abs(times[k] - epoch) > TIME_SERIES_TOLERANCE_YR:
+        raise file_error(
+            path,
+            f"no record within half a day of {epoch:.4f}; the nearest is {times[k]:.4f}.",
+            line=lines[k],
+        )
+    return k
