@@ -48,7 +48,10 @@ def test_columns_in_any_order_comments_and_decimal_year(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("lines", "message"),
     [
-        (("station,x_m,y_m,z_m", "A,1,2,3"), r"line 1: missing column\(s\) \['sx_m'.*expected station,x_m"),
+        (
+            ("station,x_m,y_m,z_m", "A,1,2,3"),
+            r"line 1: missing column\(s\) \['sx_m'.*expected station,x_m",
+        ),
         ((HEADER,), "no station lines"),
         (
             (HEADER, GOOD, "B,1000.0,abc,3000.0,1e-6,0,0,2e-6,0,3e-6"),

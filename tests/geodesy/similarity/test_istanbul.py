@@ -38,9 +38,7 @@ TABLE3_J1 = {
 
 def _estimate(istanbul, **kwargs) -> SimilarityResult:
     src, tgt = istanbul
-    return estimate_similarity(
-        src.xyz, tgt.xyz, src.cov, tgt.cov, ids=src.ids, **kwargs
-    )
+    return estimate_similarity(src.xyz, tgt.xyz, src.cov, tgt.cov, ids=src.ids, **kwargs)
 
 
 def _run_to_cap(istanbul, **kwargs) -> SimilarityResult:

@@ -1,0 +1,334 @@
+"""SINEX reader: a real AUSPOS/Bernese file, the format's variants, and clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geodesy import StationFileError, estimate_similarity
+from geodesy.io import read_station_csv, read_stations, write_sinex
+from geodesy.io.sinex import format_sinex_epoch, parse_sinex_epoch, read_sinex
+from geodesy.stations import pair_epochs
+from tests.sinex_text import random_cov, sinex_text
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+AUSPOS = DATA / "sinex" / "auspos_str1_excerpt.snx"
+XYZ_M = np.array([[4.0e6, 3.0e6, 3.5e6], [4.01e6, 2.99e6, 3.49e6], [3.99e6, 3.01e6, 3.51e6]])
+CODES = ["AAAA", "BBBB", "CCCC"]
+
+
+def _write(tmp_path: Path, text: str, name: str = "t.snx") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# --- the real file -----------------------------------------------------------------------
+
+
+def test_real_auspos_values_as_printed() -> None:
+    s = read_stations(AUSPOS)
+    assert s.ids == ("ALIC", "BRDW", "CEDU", "CNWD")
+    np.testing.assert_array_equal(
+        s.xyz[0], [-4052052.96884358, 4212835.95074131, -2545104.26632942]
+    )
+    np.testing.assert_array_equal(
+        s.xyz[3], [-4474017.04941117, 2684779.36812352, -3656940.52024367]
+    )
+    # sigmas: the file's STD_DEV column, to its 6 printed digits
+    np.testing.assert_allclose(
+        np.sqrt(np.diag(s.cov[1])), [0.147360e-2, 0.107203e-2, 0.118932e-2], rtol=5e-6
+    )
+    # a correlation inside a station and one across stations, from MATRIX_ESTIMATE L COVA
+    assert s.cov[0, 0, 1] / np.sqrt(s.cov[0, 0, 0] * s.cov[0, 1, 1]) == pytest.approx(
+        -0.12446803211099e-5 / np.sqrt(0.18313251758458e-5 * 0.16261047203566e-5), rel=1e-13
+    )
+    assert s.full_cov[11, 9] == 0.10243317304501e-05 == s.full_cov[9, 11]
+    assert s.epochs[0] == pytest.approx(2025 + (332 + 43200 / 86400) / 365)
+    assert s.metadata["statistics"]["VARIANCE FACTOR"] == 2.542769992487420  # full exponent
+    assert s.metadata["domes"]["ALIC"] == "50137M001"
+    assert s.notes == ()  # STD_DEV agrees with the covariance, header count matches
+
+
+def test_real_geodepy_malformed_file_is_rejected(tmp_path: Path) -> None:
+    """GeodePy's STR1AUSPOS_new.SNX starts with a Python list repr instead of a header."""
+    bad = _write(tmp_path, "['*-----', '+FILE/REFERENCE']*---\n+SITE/ID\n-SITE/ID\n%ENDSNX\n")
+    with pytest.raises(StationFileError, match=r"line 1: not a SINEX file"):
+        read_sinex(bad)
+
+
+def test_real_version_005_file_is_rejected_clearly(tmp_path: Path) -> None:
+    """BKG08457.SNX (IfAG, Bernese 4.0, 1996) uses the SINEX 0.05 column layout."""
+    head = (
+        "%=SNX 0.05 IFG 96:098:40500 IFG 96:077:00000 96:083:86369 P 00039 0 X    \n"
+        "+SOLUTION/ESTIMATE\n"
+        "     1 STAX ANKR  A    1 96:080:43184 M    2  .41219485842170E+07  .10114195E-02\n"
+        "-SOLUTION/ESTIMATE\n%ENDSNX\n"
+    )
+    with pytest.raises(StationFileError, match=r"unsupported SINEX version '0.05'"):
+        read_sinex(_write(tmp_path, head))
+
+
+# --- epochs ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "year"),
+    [
+        ("24:001:00000", 2024.0),  # not a day late
+        ("50:001:00000", 2050.0),
+        ("51:001:00000", 1951.0),
+        ("2024:001:00000", 2024.0),
+        ("1997:365:43200", 1997 + 364.5 / 365),
+        ("24:366:86400", 2025.0),
+    ],
+)
+def test_epochs(text: str, year: float) -> None:
+    assert parse_sinex_epoch(text) == pytest.approx(year, abs=1e-12)
+
+
+def test_unset_epoch_and_round_trip() -> None:
+    assert parse_sinex_epoch("00:000:00000") is None
+    for t in ("97:288:00000", "23:365:86399", "00:001:00001"):
+        assert format_sinex_epoch(parse_sinex_epoch(t)) == t
+
+
+# --- variants of the format --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("storage", ["L", "U"])
+@pytest.mark.parametrize("kind", ["COVA", "CORR", "INFO"])
+def test_matrix_storage_and_kinds(tmp_path: Path, storage: str, kind: str) -> None:
+    rng = np.random.default_rng(4)
+    cov = random_cov(rng, 9)
+    s = read_stations(_write(tmp_path, sinex_text(CODES, XYZ_M, cov, storage=storage, kind=kind)))
+    np.testing.assert_allclose(s.full_cov, cov, rtol=1e-12 if kind != "INFO" else 1e-10)
+    np.testing.assert_allclose(s.cov[1], cov[3:6, 3:6], rtol=1e-10)
+    np.testing.assert_allclose(s.xyz, XYZ_M, rtol=0, atol=1e-7)
+
+
+def test_indices_refer_to_estimate_order_not_station_order(tmp_path: Path) -> None:
+    """A troposphere parameter at index 4, between two sites, shifts the matrix indices."""
+    rng = np.random.default_rng(5)
+    cov = random_cov(rng, 9)
+    lines = sinex_text(CODES, XYZ_M, cov).splitlines()
+    start, stop = _line(lines, "+SOLUTION/ESTIMATE"), _line(lines, "-SOLUTION/ESTIMATE")
+    est = lines[start + 1 : stop]
+    trop = "     4 TROTOT AAAA  A    1 24:001:43200 m    2  2.40000000000000E+00 1.00000E-02"
+    est = [f" {i + 1:5d}" + ln[6:] for i, ln in enumerate([*est[:3], trop, *est[3:]])]
+    full = np.zeros((10, 10))
+    order = [0, 1, 2, 4, 5, 6, 7, 8, 9]
+    full[np.ix_(order, order)] = cov
+    full[3, 3] = 1e-4
+    matrix = [
+        f" {r + 1:5d} {c0 + 1:5d} "
+        + " ".join(f"{full[r, c]:21.14E}" for c in range(c0, min(c0 + 3, r + 1)))
+        for r in range(10)
+        for c0 in range(0, r + 1, 3)
+    ]
+    text = [
+        *lines[: start + 1],
+        *est,
+        "-SOLUTION/ESTIMATE",
+        "+SOLUTION/MATRIX_ESTIMATE L COVA",
+        *matrix,
+        "-SOLUTION/MATRIX_ESTIMATE L COVA",
+        "%ENDSNX",
+    ]
+    s = read_stations(_write(tmp_path, "\n".join(text) + "\n"))
+    np.testing.assert_allclose(s.full_cov, cov, rtol=1e-12)
+    assert "header announces 9 estimates, SOLUTION/ESTIMATE has 10" in s.notes[0]
+
+
+def test_std_dev_mismatch_is_reported(tmp_path: Path) -> None:
+    cov = random_cov(np.random.default_rng(6), 9)
+    text = sinex_text(CODES, XYZ_M, cov).splitlines()
+    i = next(k for k, ln in enumerate(text) if ln[7:11] == "STAY")
+    text[i] = text[i][:69] + f"{2 * np.sqrt(cov[1, 1]):11.5E}"
+    s = read_stations(_write(tmp_path, "\n".join(text) + "\n"))
+    assert any("STD_DEV" in n and "STAY AAAA" in n for n in s.notes)
+
+
+def test_statistics_any_numeric_format(tmp_path: Path) -> None:
+    cov = random_cov(np.random.default_rng(7), 9)
+    stats = {
+        "VARIANCE FACTOR": "0.104523518849428E+01",
+        "NUMBER OF OBSERVATIONS": "123456",
+        "SAMPLING INTERVAL (SECONDS)": "30.0D+00",
+    }
+    s = read_stations(_write(tmp_path, sinex_text(CODES, XYZ_M, cov, statistics=stats)))
+    assert s.metadata["statistics"] == {
+        "VARIANCE FACTOR": 1.04523518849428,
+        "NUMBER OF OBSERVATIONS": 123456.0,
+        "SAMPLING INTERVAL (SECONDS)": 30.0,
+    }
+
+
+def test_segment_chosen_by_epoch(tmp_path: Path) -> None:
+    """A site with two solution numbers: the one valid at the requested epoch is taken."""
+    codes = ["AAAA", "AAAA", "BBBB", "CCCC"]
+    xyz = np.vstack([XYZ_M[0], XYZ_M[0] + 0.05, XYZ_M[1], XYZ_M[2]])
+    segs = [
+        ("20:001:00000", "22:100:00000"),
+        ("22:100:00001", "00:000:00000"),
+        ("20:001:00000", "00:000:00000"),
+        ("20:001:00000", "00:000:00000"),
+    ]
+    cov = np.kron(np.eye(4), np.eye(3)) * 1e-6
+    path = _write(tmp_path, sinex_text(codes, xyz, cov, solns=["1", "2", "1", "1"], segments=segs))
+    early = read_stations(path, epoch="2021-06-01")
+    late = read_stations(path, epoch=2023.0)
+    np.testing.assert_allclose(late.xyz[0] - early.xyz[0], [0.05, 0.05, 0.05], atol=1e-8)
+    assert early.metadata["solution_numbers"]["AAAA"] == "1"
+    assert any("solution number 2 taken" in n for n in late.notes)
+    with pytest.raises(
+        StationFileError, match=r"site AAAA A has solutions \['1', '2'\]; 0 of them"
+    ):
+        read_stations(path, epoch=2019.0)
+
+
+def test_velocity_propagation(tmp_path: Path) -> None:
+    rng = np.random.default_rng(8)
+    vel = rng.normal(scale=0.02, size=(3, 3))
+    cov = random_cov(rng, 18, scale=1e-6)
+    path = _write(tmp_path, sinex_text(CODES, XYZ_M, cov, velocities=vel, epoch="10:001:00000"))
+    s = read_stations(path, epoch=2020.0)
+    dt = 10.0
+    np.testing.assert_allclose(s.xyz, XYZ_M + vel * dt, rtol=0, atol=1e-8)
+    # Jacobian of x(t) = x0 + v dt: [I, dt I] on each (position, velocity) sextet
+    J = np.zeros((9, 18))
+    for a in range(3):
+        J[3 * a : 3 * a + 3, 6 * a : 6 * a + 3] = np.eye(3)
+        J[3 * a : 3 * a + 3, 6 * a + 3 : 6 * a + 6] = dt * np.eye(3)
+    np.testing.assert_allclose(s.full_cov, J @ cov @ J.T, rtol=1e-10)
+    assert np.all(s.epochs == 2020.0)
+    at_ref = read_stations(path)
+    np.testing.assert_allclose(at_ref.xyz, XYZ_M, rtol=0, atol=1e-8)
+
+
+def test_frame_from_file_reference(tmp_path: Path) -> None:
+    cov = random_cov(np.random.default_rng(9), 9)
+    path = _write(tmp_path, sinex_text(CODES, XYZ_M, cov, frame="IGS20"))
+    assert read_stations(path).frame == "IGS20"
+    with pytest.raises(StationFileError, match="the file is in IGS20, but frame='ITRF2014'"):
+        read_stations(path, frame="ITRF2014")
+
+
+# --- round trips and end to end ----------------------------------------------------------
+
+
+def test_write_read_round_trip(tmp_path: Path) -> None:
+    real = read_stations(AUSPOS)
+    write_sinex(real, tmp_path / "rt.snx")
+    back = read_stations(tmp_path / "rt.snx")
+    assert back.ids == real.ids
+    np.testing.assert_allclose(back.xyz, real.xyz, rtol=1e-14, atol=0)  # 15 printed digits
+    np.testing.assert_allclose(back.full_cov, real.full_cov, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(back.epochs, real.epochs, atol=1 / (86400 * 365))  # 1 s
+
+
+def test_istanbul_from_sinex_equals_from_csv() -> None:
+    def estimate(a, b):
+        p = pair_epochs(a, b)
+        return estimate_similarity(p.source.xyz, p.target.xyz, p.source.cov, p.target.cov)
+
+    snx = estimate(
+        read_stations(DATA / "sinex" / "istanbul_1997-10.snx"),
+        read_stations(DATA / "sinex" / "istanbul_1998-03.snx"),
+    )
+    csv = estimate(
+        read_station_csv(DATA / "istanbul_1997-10.csv"),
+        read_station_csv(DATA / "istanbul_1998-03.csv"),
+    )
+    np.testing.assert_array_equal(snx.parameters, csv.parameters)
+    assert snx.cost == csv.cost
+
+
+# --- bad files ---------------------------------------------------------------------------
+
+
+def _good() -> list[str]:
+    return sinex_text(CODES, XYZ_M, random_cov(np.random.default_rng(1), 9)).splitlines()
+
+
+def _line(lines: list[str], prefix: str) -> int:
+    return next(k for k, ln in enumerate(lines) if ln.startswith(prefix))
+
+
+def _mutations():
+    def truncated(ls):
+        return ls[: _line(ls, "+SOLUTION/MATRIX") + 3]
+
+    def no_end(ls):
+        return [ln for ln in ls if ln != "-SOLUTION/ESTIMATE"]
+
+    def no_endsnx(ls):
+        return ls[:-1]
+
+    def index_out_of_range(ls):
+        k = _line(ls, "-SOLUTION/MATRIX") - 1
+        return [*ls[:k], "    12     1  1.00000000000000E-06", *ls[k:]]
+
+    def wrong_triangle(ls):
+        k = _line(ls, "-SOLUTION/MATRIX") - 1
+        return [*ls[:k], "     2     3  1.00000000000000E-06", *ls[k:]]
+
+    def non_numeric(ls):
+        k = _line(ls, "+SOLUTION/ESTIMATE") + 2
+        return [*ls[:k], ls[k][:47] + "   not a number here  " + ls[k][69:], *ls[k + 1 :]]
+
+    def bad_unit(ls):
+        k = _line(ls, "+SOLUTION/ESTIMATE") + 1
+        return [*ls[:k], ls[k][:40] + "mm  " + ls[k][44:], *ls[k + 1 :]]
+
+    def duplicate(ls):
+        k = _line(ls, "+SOLUTION/ESTIMATE") + 1
+        dup = f" {4:5d}" + ls[k][6:]
+        rest = [
+            f" {int(ln[1:6]) + 1:5d}" + ln[6:] for ln in ls[k + 3 : _line(ls, "-SOLUTION/ESTIMATE")]
+        ]
+        return [*ls[: k + 3], dup, *rest, *ls[_line(ls, "-SOLUTION/ESTIMATE") :]]
+
+    def partial_xyz(ls):
+        k = _line(ls, "+SOLUTION/ESTIMATE") + 1
+        return [
+            *ls[:k],
+            ls[k][:7] + "STAX  " + ls[k][13:],
+            ls[k + 1][:7] + "TROTOT" + ls[k + 1][13:],
+            *ls[k + 2 :],
+        ]
+
+    def bad_epoch(ls):
+        k = _line(ls, "+SOLUTION/ESTIMATE") + 1
+        return [*ls[:k], ls[k][:27] + "24:400:00000" + ls[k][39:], *ls[k + 1 :]]
+
+    def indefinite(ls):
+        k = _line(ls, "     2     1")
+        return [*ls[:k], "     2     1  9.00000000000000E-05  1.00000000000000E-06", *ls[k + 1 :]]
+
+    return [
+        (truncated, r"file ends inside block \+SOLUTION/MATRIX_ESTIMATE"),
+        (no_end, r"block \+SOLUTION/MATRIX_ESTIMATE opens inside \+SOLUTION/ESTIMATE"),
+        (no_endsnx, r"no %ENDSNX line"),
+        (
+            index_out_of_range,
+            r"line \d+, block SOLUTION/MATRIX_ESTIMATE L COVA, field 'PARA2\+0': matrix index \(12, 1\) outside 1..9",
+        ),
+        (wrong_triangle, r"element \(2, 3\) is not in the L triangle"),
+        (non_numeric, r"line \d+, block SOLUTION/ESTIMATE, field 'VALUE': expected a number"),
+        (bad_unit, r"field 'UNIT': STAX in unit 'mm'"),
+        (duplicate, r"duplicate parameter STAX AAAA A 1"),
+        (partial_xyz, r"site AAAA A SOLN 1 has \['STAX', 'STAZ'\] but not \['STAY'\]"),
+        (bad_epoch, r"field 'REF_EPOCH': day of year or seconds out of range"),
+        (indefinite, r"station 0 \('AAAA'\) is not positive semi-definite"),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"), _mutations(), ids=lambda v: getattr(v, "__name__", "")
+)
+def test_bad_files(tmp_path: Path, mutate, message: str) -> None:
+    with pytest.raises(StationFileError, match=message):
+        read_stations(_write(tmp_path, "\n".join(mutate(_good())) + "\n"))
