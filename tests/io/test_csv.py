@@ -77,3 +77,44 @@ def test_missing_and_empty_files(tmp_path: Path) -> None:
         read_station_csv(tmp_path / "nope.csv")
     with pytest.raises(StationFileError, match="empty"):
         read_station_csv(_write(tmp_path, ""))
+
+
+def test_sigma_correlation_variant(tmp_path: Path) -> None:
+    p = _write(
+        tmp_path,
+        "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz",
+        "A,1,2,3,0.001,0.002,0.004,0.5,-0.25,0.1",
+    )
+    s = read_station_csv(p)
+    c = s.cov[0]
+    assert c[0, 0] == 1e-6 and c[1, 1] == 4e-6 and c[2, 2] == 16e-6
+    assert c[0, 1] == pytest.approx(0.5 * 0.001 * 0.002) and c[0, 2] == pytest.approx(
+        -0.25 * 0.001 * 0.004
+    )
+    assert c[1, 2] == pytest.approx(0.1 * 0.002 * 0.004)
+    with pytest.raises(StationFileError, match=r"line 2, field 'rxz': a correlation must lie"):
+        read_station_csv(
+            _write(
+                tmp_path,
+                "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz",
+                "A,1,2,3,0.001,0.002,0.004,0.5,-1.25,0.1",
+            )
+        )
+
+
+def test_write_read_is_bit_exact(tmp_path: Path) -> None:
+    from geodesy.io import write_station_csv
+
+    rng = np.random.default_rng(3)
+    original = read_station_csv(Path(__file__).parents[2] / "data" / "istanbul_1998-03.csv")
+    noisy = type(original)(
+        original.ids,
+        original.xyz + rng.normal(size=(5, 3)) * 1e-3 / 3,
+        original.cov * np.pi,
+        original.epochs,
+    )
+    write_station_csv(noisy, tmp_path / "rt.csv")
+    back = read_station_csv(tmp_path / "rt.csv")
+    np.testing.assert_array_equal(back.xyz, noisy.xyz)
+    np.testing.assert_array_equal(back.cov, noisy.cov)
+    np.testing.assert_array_equal(back.epochs, noisy.epochs)
