@@ -23,6 +23,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_similarity.py
+	$(BIN)/python benchmarks/bench_sinex.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

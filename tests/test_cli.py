@@ -56,3 +56,18 @@ def test_usage_error_exit_2() -> None:
     with pytest.raises(SystemExit) as info:
         main(["estimate", E1])
     assert info.value.code == 2
+
+
+def test_estimate_from_sinex_files(capsys) -> None:
+    snx = DATA / "sinex"
+    assert (
+        main(["estimate", str(snx / "istanbul_1997-10.snx"), str(snx / "istanbul_1998-03.snx")])
+        == 0
+    )
+    assert "-274.670835" in capsys.readouterr().out
+
+
+def test_time_series_without_epoch_exit_3(capsys) -> None:
+    ts = str(DATA / "ngl" / "AREQ.IGS08.txyz2")
+    assert main(["estimate", ts, ts]) == 3
+    assert "needs an epoch" in capsys.readouterr().err

@@ -22,7 +22,7 @@ Epochs are ``YY:DDD:SSSSS`` (YY <= 50 means 20YY) or ``YYYY:DDD:SSSSS``;
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -214,7 +214,25 @@ def read_sinex(path: str | Path) -> SinexSolution:
     )
 
 
-_Block = tuple[int, str, list[tuple[int, str]]]  # (opening line, header text, data lines)
+@dataclass(frozen=True)
+class _Block:
+    """One +NAME ... -NAME block: iterating gives (line number, text) of its data lines."""
+
+    opened_at: int  # 1-based line of +NAME
+    header: str
+    lines: list[str]  # the whole file
+    start: int  # index of the first line after +NAME
+    stop: int  # index of the -NAME line
+
+    def __iter__(self) -> Iterator[tuple[int, str]]:
+        for i in range(self.start, self.stop):
+            text = self.lines[i]
+            if text[:1] != "*" and text.strip():
+                yield i + 1, text
+
+    def data_lines(self) -> list[str]:
+        """The data lines (comments and blank lines dropped), without numbers."""
+        return [t for t in self.lines[self.start : self.stop] if t[:1] == " " and t.strip()]
 
 
 def _parse_header(line: str, path: str) -> dict[str, Any]:
@@ -244,60 +262,67 @@ def _parse_header(line: str, path: str) -> dict[str, Any]:
 
 
 def _split_blocks(lines: list[str], path: str) -> dict[str, _Block]:
-    """Blocks by name; checks that every +NAME has its -NAME and the file ends with %ENDSNX."""
+    """Blocks by name; checks that every +NAME has its -NAME and the file ends with %ENDSNX.
+
+    Only the marker lines (+, -, %) are visited in Python, so that a matrix block of
+    a million elements costs nothing here.
+    """
     blocks: dict[str, _Block] = {}
+    markers = [i for i, t in enumerate(lines) if i > 0 and t[:1] in "+-%" and t]
     current: str | None = None
-    opened_at = 0
-    header_text = ""
-    data: list[tuple[int, str]] = []
-    for number, text in enumerate(lines[1:], start=2):
-        if text.startswith("%ENDSNX"):
+    opened = 0
+    previous_end = 1
+    for i in markers:
+        text, number = lines[i], i + 1
+        if current is None:
+            _no_stray_data(lines, previous_end, i, path)
+        if text.startswith("%"):
+            if not text.startswith("%ENDSNX"):
+                continue
             if current is not None:
                 raise file_error(
                     path,
-                    f"block +{current} opened at line {opened_at} has no "
+                    f"block +{current} opened at line {opened + 1} has no "
                     f"-{current} before %ENDSNX.",
                     line=number,
                 )
             return blocks
-        if text.startswith("*") or not text.strip():
-            continue
+        name = (text[1:].split() or [""])[0]
         if text.startswith("+"):
             if current is not None:
                 raise file_error(
                     path,
-                    f"block +{text[1:].split()[0]} opens inside +{current} "
-                    f"(opened at line {opened_at}).",
+                    f"block +{name} opens inside +{current} (opened at line {opened + 1}).",
                     line=number,
                 )
-            parts = text[1:].split()
-            if not parts:
+            if not name:
                 raise file_error(path, "a '+' line without a block name.", line=number)
-            current, opened_at, header_text, data = parts[0], number, text, []
-            if current in blocks:
-                raise file_error(path, f"block +{current} appears twice.", line=number)
+            if name in blocks:
+                raise file_error(path, f"block +{name} appears twice.", line=number)
+            current, opened = name, i
             continue
-        if text.startswith("-"):
-            closing = text[1:].split()[0] if text[1:].split() else ""
-            if closing != current:
-                raise file_error(
-                    path,
-                    f"-{closing} closes a block that is not open (open: {current or 'none'}).",
-                    line=number,
-                )
-            blocks[current] = (opened_at, header_text, data)
-            current = None
-            continue
-        if current is None:
-            raise file_error(path, "data line outside any block.", line=number)
-        data.append((number, text))
+        if name != current:
+            raise file_error(
+                path,
+                f"-{name} closes a block that is not open (open: {current or 'none'}).",
+                line=number,
+            )
+        blocks[current] = _Block(opened + 1, lines[opened], lines, opened + 1, i)
+        current, previous_end = None, i + 1
     if current is not None:
         raise file_error(
             path,
-            f"file ends inside block +{current} (opened at line {opened_at}): truncated?",
+            f"file ends inside block +{current} (opened at line {opened + 1}): truncated?",
             line=len(lines),
         )
     raise file_error(path, "no %ENDSNX line: the file is truncated.", line=len(lines))
+
+
+def _no_stray_data(lines: list[str], start: int, stop: int, path: str) -> None:
+    for i in range(start, stop):
+        text = lines[i]
+        if text[:1] != "*" and text.strip():
+            raise file_error(path, "data line outside any block.", line=i + 1)
 
 
 def _field(text: str, start: int, stop: int, path: str, line: int, block: str, name: str) -> str:
@@ -314,7 +339,7 @@ def _parse_estimates(block: _Block | None, path: str) -> list[Estimate]:
     name = "SOLUTION/ESTIMATE"
     out: list[Estimate] = []
     seen: dict[tuple[str, str, str, str], int] = {}
-    for number, text in block[2]:
+    for number, text in block:
         try:
             index = int(_field(text, 1, 6, path, number, name, "INDEX"))
         except ValueError:
@@ -377,7 +402,7 @@ def _parse_statistics(block: _Block | None, path: str) -> dict[str, float]:
     out: dict[str, float] = {}
     if block is None:
         return out
-    for number, text in block[2]:
+    for number, text in block:
         label = text[1:31].strip()
         if not label:
             continue
@@ -389,7 +414,7 @@ def _parse_sites(block: _Block | None) -> dict[tuple[str, str], dict[str, str]]:
     out: dict[tuple[str, str], dict[str, str]] = {}
     if block is None:
         return out
-    for _, text in block[2]:
+    for _, text in block:
         out[(text[1:5].strip(), text[6:8].strip())] = {
             "domes": text[9:18].strip(),
             "description": text[21:43].strip(),
@@ -404,7 +429,7 @@ def _parse_epochs(
     if block is None:
         return out
     name = "SOLUTION/EPOCHS"
-    for number, text in block[2]:
+    for number, text in block:
         key = (text[1:5].strip(), text[6:8].strip(), text[9:13].strip())
         out[key] = tuple(  # type: ignore[assignment]
             parse_sinex_epoch(
@@ -422,7 +447,7 @@ def _parse_epochs(
 def _parse_frame(block: _Block | None) -> str | None:
     if block is None:
         return None
-    for _, text in block[2]:
+    for _, text in block:
         if text[1:19].strip().upper() == "REFERENCE FRAME":
             return text[20:].strip() or None
     return None
@@ -434,7 +459,8 @@ def _parse_matrix(
     names = [b for b in blocks if b == "SOLUTION/MATRIX_ESTIMATE"]
     if not names:
         return None, None
-    opened_at, header_text, data = blocks["SOLUTION/MATRIX_ESTIMATE"]
+    matrix = blocks["SOLUTION/MATRIX_ESTIMATE"]
+    opened_at, header_text = matrix.opened_at, matrix.header
     parts = header_text[1:].split()
     if len(parts) < 3 or parts[1] not in ("L", "U") or parts[2] not in ("COVA", "CORR", "INFO"):
         raise file_error(
@@ -446,9 +472,9 @@ def _parse_matrix(
     storage, kind = parts[1], parts[2]
     block = f"SOLUTION/MATRIX_ESTIMATE {storage} {kind}"
     try:
-        M = _matrix_fast(data, p, storage)
+        M = _matrix_fast(matrix.data_lines(), p, storage)
     except ValueError:
-        M = _matrix_checked(data, p, storage, path, block)  # finds and names the bad field
+        M = _matrix_checked(list(matrix), p, storage, path, block)  # names the bad field
     M = np.tril(M) + np.tril(M, -1).T if storage == "L" else np.triu(M) + np.triu(M, 1).T
     if kind == "CORR":
         d = np.diag(M).copy()
@@ -473,13 +499,13 @@ def _parse_matrix(
 _CELLS = ((13, 34), (35, 56), (57, 78))
 
 
-def _matrix_fast(data: list[tuple[int, str]], p: int, storage: str) -> FloatArray:
+def _matrix_fast(data: list[str], p: int, storage: str) -> FloatArray:
     """Vectorised parse of the matrix lines; ValueError on anything unexpected."""
     M = np.zeros((p, p))
     if not data:
         return M
     width = 78
-    raw = "".join(text[:width].ljust(width) for _, text in data).encode("ascii")
+    raw = "".join([text[:width].ljust(width) for text in data]).encode("ascii")
     grid = np.frombuffer(raw, dtype=np.uint8).reshape(len(data), width)
     row = np.ascontiguousarray(grid[:, 1:6]).view("S5").ravel().astype(np.int64)
     col = np.ascontiguousarray(grid[:, 7:12]).view("S5").ravel().astype(np.int64)
