@@ -10,7 +10,7 @@ import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy.exceptions import DegenerateGeometryError, FrameError
-from geodesy.frames import transform_frame
+from geodesy.frames import normalize_frame, transform_frame
 
 
 @dataclass(frozen=True)
@@ -168,10 +168,10 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
     src_frame, tgt_frame = source.frame or frame, target.frame or frame
     if src_frame and tgt_frame:
         source = replace(source, frame=src_frame)
-        moved = replace(target, frame=tgt_frame).to_frame(src_frame)
-        if moved is not target and moved.frame != target.frame:
-            notes.append(moved.notes[-1])
-        target = moved
+        target = replace(target, frame=tgt_frame)
+        if normalize_frame(src_frame) != normalize_frame(tgt_frame):
+            target = target.to_frame(src_frame)
+            notes.append(target.notes[-1])
     elif src_frame or tgt_frame:
         notes.append(
             f"only one epoch names its frame ({src_frame or tgt_frame}); the other is "

@@ -76,9 +76,7 @@ def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:
     return sigma[:, :, None] * R * sigma[:, None, :]
 
 
-def checked_covariances(
-    cov: FloatArray, ids: tuple[str, ...], path: str | Path, *, lines: list[int] | None = None
-) -> FloatArray:
+def checked_covariances(cov: FloatArray, ids: tuple[str, ...], path: str | Path) -> FloatArray:
     """Validate covariance blocks and re-raise as a file error naming station and line."""
     try:
         return validate_covariances(cov, len(ids), name="covariance", ids=ids)
@@ -89,25 +87,20 @@ def checked_covariances(
 def check_sigma_corr(
     sigma: FloatArray, corr: FloatArray, path: str | Path, lines: list[int], names: tuple[str, ...]
 ) -> None:
-    """Sigmas must be positive, correlations in [-1, 1]; errors name line and field."""
-    bad = ~(sigma > 0)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise file_error(
-            path,
-            f"a standard deviation must be positive, got {sigma[row, col]}.",
-            line=lines[row],
-            field=names[col],
-        )
-    bad = ~(np.abs(corr) <= 1)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise file_error(
-            path,
-            f"a correlation must lie in [-1, 1], got {corr[row, col]}.",
-            line=lines[row],
-            field=names[3 + col],
-        )
+    """Sigmas must be positive, correlations in [-1, 1]; errors name line and field.
+
+    ``names`` are the six field names: three sigmas, then three correlations.
+    """
+    checks = (
+        (sigma, sigma > 0, 0, "a standard deviation must be positive"),
+        (corr, np.abs(corr) <= 1, 3, "a correlation must lie in [-1, 1]"),
+    )
+    for values, ok, offset, rule in checks:
+        if not ok.all():
+            row, col = np.argwhere(~ok)[0]
+            raise file_error(
+                path, f"{rule}, got {values[row, col]}.", line=lines[row], field=names[offset + col]
+            )
 
 
 TIME_SERIES_TOLERANCE_YR = 0.5 / 365.25
