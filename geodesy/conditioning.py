@@ -48,6 +48,9 @@ class ConditionedProblem:
         ``True``: residuals from the displacement form (conditioned).
         ``False``: the seed's plain ``r' - S r - t`` on raw coordinates, kept to
         show the cancellation problem (``c = 0``, ``L = 1``).
+    model : str
+        Parameters estimated: ``"similarity"`` (7), ``"rigid"`` (6) or
+        ``"translation"`` (3); see :mod:`geodesy.similarity._parameters`.
     """
 
     source: FloatArray
@@ -58,6 +61,7 @@ class ConditionedProblem:
     centre: FloatArray
     length: float
     exact: bool
+    model: str = "similarity"
 
     @property
     def n(self) -> int:
@@ -81,6 +85,7 @@ def condition(
     *,
     centre: FloatArray | None = None,
     enabled: bool = True,
+    model: str = "similarity",
 ) -> ConditionedProblem:
     """Build the :class:`ConditionedProblem` of two epochs.
 
@@ -111,6 +116,7 @@ def condition(
             centre=np.zeros(3),
             length=1.0,
             exact=False,
+            model=model,
         )
     c = source.mean(axis=0) if centre is None else np.asarray(centre, dtype=float)
     spread = source - source.mean(axis=0)
@@ -126,4 +132,5 @@ def condition(
         centre=c,
         length=length,
         exact=True,
+        model=model,
     )

@@ -13,6 +13,7 @@ from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
 from geodesy.exceptions import ConvergenceError, CovarianceError, DegenerateGeometryError
 from geodesy.similarity._model import ModelState, evaluate
+from geodesy.similarity._parameters import restrict
 
 StepFunction = Callable[[ConditionedProblem, ModelState, Any], tuple[FloatArray, Any]]
 """``step(problem, state, memory) -> (delta_theta, memory)``; ``memory`` carries
@@ -27,8 +28,13 @@ CONDITION_LIMIT = 1e13
 """Largest accepted condition number of the Jacobi-scaled 7x7 normal matrix."""
 
 
-def solve_normal_equations(N: FloatArray, b: FloatArray) -> FloatArray:
+def solve_normal_equations(
+    N: FloatArray, b: FloatArray, basis: FloatArray | None = None
+) -> FloatArray:
     """Solve the symmetric positive-definite 7x7 system ``N x = b``.
+
+    With a ``basis`` P (7, m) of the estimated parameters, solves
+    ``(P^T N P) y = P^T b`` and returns ``P y`` (``b`` may have several columns).
 
     Raises
     ------
@@ -36,6 +42,8 @@ def solve_normal_equations(N: FloatArray, b: FloatArray) -> FloatArray:
         ``N`` is singular or too ill-conditioned (collinear or coincident
         stations): the parameters are not determined by the data.
     """
+    if basis is not None:
+        return basis @ solve_normal_equations(basis.T @ N @ basis, basis.T @ b)
     cond = normal_matrix_condition(N)
     if not cond < CONDITION_LIMIT:
         raise DegenerateGeometryError(
@@ -97,7 +105,7 @@ def iterate(
                 iterations=k - 1,
                 last_step_norm=step_norm,
             ) from err
-        theta = state.theta + delta
+        theta = restrict(state.theta + delta, problem.model)
         previous = state.cost
         try:
             with np.errstate(over="ignore", invalid="ignore"):  # diagnosed just below

@@ -70,14 +70,18 @@ class SimilarityResult:
         Centroid of the source stations (m).
     centroid_displacement : (3,) ndarray
         Motion of the network centre, ``S c + t - c`` (m).
-    centroid_displacement_covariance : (3, 3) ndarray
-        Its covariance (m^2).
+    centroid_form_covariance : (7, 7) ndarray
+        A-priori covariance of the Molodensky-Badekas form (rotation and scale
+        about ``centroid``): centroid displacement dX, dY, dZ [m], rx, ry, rz
+        [mas], scale change [ppb]. Rotation and scale are those of the origin form.
     cost : float
         ``J = 1/2 sum e^T W e`` (seed eq. 9) with the covariances as given
         (dimensionless; the seed's printed J uses covariances in units of 1e-8 m^2,
         i.e. is 1e-8 times this value when the inputs are in m^2).
     dof : int
-        Degrees of freedom ``3n - 7``.
+        Degrees of freedom ``3n - m``, ``m`` = 7, 6 or 3 parameters of ``model``.
+    model : str
+        ``"similarity"``, ``"rigid"`` or ``"translation"``.
     iterations : int
         Iterations carried out (0 for ``"isotropic"``).
     converged : bool
@@ -108,9 +112,10 @@ class SimilarityResult:
     rotation_angle_sigma_deg: float
     centroid: FloatArray
     centroid_displacement: FloatArray
-    centroid_displacement_covariance: FloatArray
+    centroid_form_covariance: FloatArray
     cost: float
     dof: int
+    model: str
     iterations: int
     converged: bool
     cost_trace: tuple[float, ...]
@@ -154,6 +159,18 @@ class SimilarityResult:
     def sigmas_aposteriori(self) -> FloatArray:
         """A-posteriori standard deviations (7,), units of :data:`PARAMETER_NAMES`."""
         return np.sqrt(np.diag(self.covariance_aposteriori))
+
+    @property
+    def centroid_form_parameters(self) -> FloatArray:
+        """Molodensky-Badekas parameters (dX, dY, dZ [m], rx, ry, rz [mas], scale change [ppb])."""
+        return np.concatenate(
+            [self.centroid_displacement, self.rotation_vector_mas, [self.scale_change_ppb]]
+        )
+
+    @property
+    def centroid_displacement_covariance(self) -> FloatArray:
+        """Covariance (3, 3) of ``centroid_displacement`` (m^2)."""
+        return self.centroid_form_covariance[:3, :3]
 
     @property
     def centroid_displacement_sigma(self) -> FloatArray:

@@ -16,8 +16,16 @@ from geodesy.covariance import propagate
 from geodesy.rotation import RAD2MAS, rotvec_jacobian
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import ModelState, design_matrix, normal_matrix, true_source
+from geodesy.similarity._parameters import parameter_basis
 
 PPB = 1e9
+
+
+def kcr_covariance(
+    information: FloatArray, problem: ConditionedProblem, state: ModelState
+) -> FloatArray:
+    """``P (P^T N P)^-1 P^T`` (7, 7): KCR bound of the estimated parameters, 0 for fixed ones."""
+    return solve_normal_equations(information, np.eye(7), parameter_basis(problem.model, state.q))
 
 
 def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatArray:
@@ -38,7 +46,8 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
     """
     A = design_matrix(state, problem.source)
     eye = np.broadcast_to(np.eye(3), state.weights.shape)
-    H_inv = solve_normal_equations(normal_matrix(A, eye), np.eye(7))
+    P = parameter_basis(problem.model, state.q)
+    H_inv = solve_normal_equations(normal_matrix(A, eye), np.eye(7), P)
     return H_inv @ normal_matrix(A, state.combined_cov) @ H_inv
 
 

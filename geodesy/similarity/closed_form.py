@@ -20,14 +20,20 @@ def isotropic_theta(problem: ConditionedProblem) -> FloatArray:
     """Isotropic closed-form estimate as ``theta = (dq, tau)`` (conditioned units).
 
     Everything is computed from centred coordinates and centred displacements,
-    so that ``s - 1`` and the rotation keep their relative precision.
+    so that ``s - 1`` and the rotation keep their relative precision. For the
+    ``"rigid"`` model the scale is 1 (the Kabsch rotation is then the least-squares
+    rigid motion), for ``"translation"`` the motion is the mean displacement.
     """
+    if problem.model == "translation":
+        return np.concatenate([np.zeros(4), problem.displacement.mean(axis=0)])
     x = problem.source - problem.source.mean(axis=0)
     d = problem.displacement - problem.displacement.mean(axis=0)
     sxx = float(np.sum(x * x))
     # s^2 - 1 = (2 sum x.d + sum d.d) / sum x.x   (eq. 45 without forming s^2 then - 1)
     s2_minus_1 = (2.0 * float(np.sum(x * d)) + float(np.sum(d * d))) / sxx
-    scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
+    scale_change = 0.0
+    if problem.model == "similarity":
+        scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
     H = (x + d).T @ x  # sum x'_a x_a^T; R maximises tr(R^T H)
     U, _, Vt = np.linalg.svd(H)
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])  # a rotation, not a reflection

@@ -19,7 +19,6 @@ from geodesy.similarity._iterate import (
     StepFunction,
     iterate,
     normal_matrix_condition,
-    solve_normal_equations,
 )
 from geodesy.similarity._model import (
     ModelState,
@@ -27,12 +26,19 @@ from geodesy.similarity._model import (
     true_source,
     true_target,
 )
+from geodesy.similarity._parameters import (
+    FIXED_PARAMETERS,
+    MODELS,
+    N_PARAMETERS,
+    TransformModel,
+)
 from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import (
     axis_angle_covariance,
     centroid_jacobian,
     information_matrix,
     isotropic_covariance,
+    kcr_covariance,
     parameter_jacobian,
 )
 from geodesy.similarity.closed_form import isotropic_theta
@@ -72,6 +78,7 @@ def estimate_similarity(
     target_cov: ArrayLike,
     *,
     method: Method = "modified_gauss_helmert",
+    model: TransformModel = "similarity",
     initial: Literal["isotropic", "identity"] = "isotropic",
     tol: float = 1e-12,
     max_iter: int = 100,
@@ -101,6 +108,10 @@ def estimate_similarity(
         (3n + 7) system of eq. 34; same iterates, a validation path),
         ``"gauss_newton"`` (sec. 3, eq. 23) or ``"isotropic"`` (closed form of
         sec. 7, eq. 45, homogeneous isotropic noise; not ML for anisotropic data).
+    model : {"similarity", "rigid", "translation"}
+        Parameters estimated: the 7-parameter similarity (default), a rigid
+        motion (6: scale fixed at 1), or a translation only (3). Fixed
+        parameters have zero variance in ``covariance``; ``dof = 3n - m``.
     initial : {"isotropic", "identity"}
         Initial value of the iterative methods: the isotropic closed form
         (default) or the identity ``R = I, s = 1, t = 0`` used in the seed's tables.
@@ -167,6 +178,8 @@ def estimate_similarity(
     """
     if method not in METHODS:
         raise ValueError(f"{_CONTEXT}unknown method {method!r}; expected one of {METHODS}.")
+    if model not in MODELS:
+        raise ValueError(f"{_CONTEXT}unknown model {model!r}; expected one of {MODELS}.")
     if initial not in ("isotropic", "identity"):
         raise ValueError(
             f"{_CONTEXT}unknown initial value {initial!r}; expected 'isotropic' or 'identity'."
@@ -175,9 +188,10 @@ def estimate_similarity(
     n = src.shape[0]
     v_src = validate_covariances(source_cov, n, name="source_cov", ids=ids, context=_CONTEXT)
     v_tgt = validate_covariances(target_cov, n, name="target_cov", ids=ids, context=_CONTEXT)
-    _check_geometry(src)
+    if model != "translation":
+        _check_geometry(src)
     c = None if centre is None else _validate_centre(centre)
-    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=conditioning)
+    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=conditioning, model=model)
 
     theta0 = isotropic_theta(problem) if initial == "isotropic" else np.zeros(7)
     if method == "isotropic":
@@ -192,7 +206,7 @@ def estimate_similarity(
         )
         information = information_matrix(problem, outcome.state)
         try:
-            cov_theta = solve_normal_equations(information, np.eye(7))  # KCR lower bound
+            cov_theta = kcr_covariance(information, problem, outcome.state)
         except DegenerateGeometryError as err:
             # The geometry passed at the initial value, so this is where the iteration went.
             raise ConvergenceError(
@@ -279,13 +293,21 @@ def _build_result(
 ) -> SimilarityResult:
     state: ModelState = outcome.state
     dq, tau = state.theta[:4], state.theta[4:]
-    scale_change = 2.0 * dq[0] + float(dq @ dq)  # |q|^2 - 1
+    # |q|^2 - 1; exactly 0 when the model fixes the scale (restrict() leaves rounding)
+    scale_change = 0.0 if problem.model != "similarity" else 2.0 * dq[0] + float(dq @ dq)
     rotvec_rad = rotvec_from_quaternion(state.q)
     rotvec_mas = RAD2MAS * rotvec_rad
-    cov7 = propagate(parameter_jacobian(problem, state), cov_theta)
+    centroid = src.mean(axis=0)
+    G = parameter_jacobian(problem, state)
+    G_centroid = G.copy()  # Molodensky-Badekas: translation of the centroid instead of the origin
+    G_centroid[0:3] = centroid_jacobian(problem, state, centroid)
+    fixed = list(FIXED_PARAMETERS[problem.model])
+    cov7, cov_mb = propagate(G, cov_theta), propagate(G_centroid, cov_theta)
+    for c in (cov7, cov_mb):
+        c[fixed, :] = 0.0
+        c[:, fixed] = 0.0
     axis_cov, angle_sigma_deg = axis_angle_covariance(rotvec_mas, cov7[3:6, 3:6])
     angle_rad = float(np.linalg.norm(rotvec_rad))
-    centroid = src.mean(axis=0)
     L = problem.length
     return SimilarityResult(
         method=method,
@@ -302,11 +324,10 @@ def _build_result(
         rotation_angle_sigma_deg=angle_sigma_deg,
         centroid=centroid,
         centroid_displacement=L * tau + state.s_minus_i @ (centroid - problem.centre),
-        centroid_displacement_covariance=propagate(
-            centroid_jacobian(problem, state, centroid), cov_theta
-        ),
+        centroid_form_covariance=cov_mb,
         cost=state.cost,
-        dof=3 * problem.n - 7,
+        dof=3 * problem.n - N_PARAMETERS[problem.model],
+        model=problem.model,
         iterations=outcome.iterations,
         converged=outcome.converged,
         cost_trace=outcome.cost_trace,

@@ -24,6 +24,7 @@ from geodesy.similarity._model import (
     normal_matrix,
     true_source,
 )
+from geodesy.similarity._parameters import parameter_basis
 
 
 def _updated_true_source(
@@ -39,7 +40,9 @@ def gauss_helmert_step(
     """One reduced Gauss-Helmert step (eq. 37); ``r0`` starts at the data (step 1)."""
     A = design_matrix(state, r0)
     delta = solve_normal_equations(
-        normal_matrix(A, state.weights), gradient_rhs(A, state.weighted_residuals)
+        normal_matrix(A, state.weights),
+        gradient_rhs(A, state.weighted_residuals),
+        parameter_basis(problem.model, state.q),
     )
     # eq. (36): lambda_a = W_a (U0_a dq + dt - e_a)
     lam = np.einsum("nij,nj->ni", state.weights, A @ delta - state.residuals)
@@ -56,7 +59,9 @@ def gauss_helmert_full_step(
     A validation path for the reduced form: same iterates, more work.
     """
     n = problem.n
-    A = design_matrix(state, r0).reshape(3 * n, 7)
+    P = parameter_basis(problem.model, state.q)
+    A_full = design_matrix(state, r0).reshape(3 * n, 7)
+    A = A_full if P is None else A_full @ P
     # Symmetric diagonal scaling D K D: V is of the size of the covariances (tiny),
     # A of the coordinates; unscaled, the KKT matrix loses ~8 digits to rounding.
     d_lam = 1.0 / np.sqrt(np.diagonal(state.combined_cov, axis1=1, axis2=2).ravel())
@@ -69,7 +74,7 @@ def gauss_helmert_full_step(
     V = scipy.sparse.csc_matrix((V_scaled, (rows, cols)), shape=(3 * n, 3 * n))
     A_sp = scipy.sparse.csc_matrix(A_scaled)
     K = scipy.sparse.bmat([[V, A_sp], [A_sp.T, None]], format="csc")
-    rhs = np.concatenate([d_lam * state.residuals.ravel(), np.zeros(7)])
+    rhs = np.concatenate([d_lam * state.residuals.ravel(), np.zeros(A.shape[1])])
     try:
         # Natural order without pivoting eliminates the (regular) -V blocks first, so the
         # factor keeps the arrow structure: O(n) fill instead of SuperLU's default O(n^2).
@@ -77,11 +82,15 @@ def gauss_helmert_full_step(
             K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
         )
         sol = np.concatenate([d_lam, d_theta]) * lu.solve(rhs)
+        if P is not None:
+            sol = np.concatenate([sol[: 3 * n], P @ sol[3 * n :]])
     except RuntimeError:  # "Factor is exactly singular"
-        sol = np.full(rhs.shape, np.nan)
+        sol = np.full(3 * n + 7, np.nan)
     if not np.all(np.isfinite(sol)):
         # Same diagnosis as the reduced form, whose normal matrix is the Schur complement.
-        solve_normal_equations(normal_matrix(A.reshape(n, 3, 7), state.weights), np.zeros(7))
+        solve_normal_equations(
+            normal_matrix(A_full.reshape(n, 3, 7), state.weights), np.zeros(7), P
+        )
         raise DegenerateGeometryError(
             "estimate_similarity: the sparse factorisation of the (3n + 7) system of eq. (34) "
             "failed although its Schur complement is regular; use method='gauss_helmert'."
@@ -96,6 +105,8 @@ def modified_gauss_helmert_step(
     """One modified Gauss-Helmert step (eqs. 42-44): ``r0`` from the current (q, t)."""
     A = design_matrix(state, true_source(problem, state))
     delta = solve_normal_equations(
-        normal_matrix(A, state.weights), gradient_rhs(A, state.weighted_residuals)
+        normal_matrix(A, state.weights),
+        gradient_rhs(A, state.weighted_residuals),
+        parameter_basis(problem.model, state.q),
     )
     return delta, memory

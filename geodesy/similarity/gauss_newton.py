@@ -14,6 +14,7 @@ from geodesy.similarity._model import (
     normal_matrix,
     true_source,
 )
+from geodesy.similarity._parameters import parameter_basis
 
 
 def gauss_newton_step(
@@ -29,4 +30,4 @@ def gauss_newton_step(
     """
     N = normal_matrix(design_matrix(state, problem.source), state.weights)
     b = gradient_rhs(design_matrix(state, true_source(problem, state)), state.weighted_residuals)
-    return solve_normal_equations(N, b), memory
+    return solve_normal_equations(N, b, parameter_basis(problem.model, state.q)), memory
