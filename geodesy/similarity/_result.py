@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
-from geodesy.rotation import IDENTITY_QUATERNION, RAD2MAS, scale_rotation_minus_identity
+from geodesy.rotation import (
+    IDENTITY_QUATERNION,
+    RAD2MAS,
+    quaternion_derivative_matrices,
+    quaternion_jacobian,
+    scale_rotation_minus_identity,
+)
 
 PARAMETER_NAMES: tuple[str, ...] = (
     "tx_m",
@@ -92,6 +98,12 @@ class SimilarityResult:
         ``target - (S source + t)`` per station (m).
     source_adjusted, target_adjusted : (n, 3) ndarray
         ML estimates of the true positions of both epochs (m), seed eq. (6).
+    combined_covariance : (n, 3, 3) ndarray
+        ``S V[r] S^T + V[r']`` per station (m^2): the covariance of the misclosure
+        ``target - (S source + t)`` at the true parameters.
+    residual_covariance : (n, 3, 3) ndarray
+        Covariance of the fitted ``residuals`` (m^2),
+        ``combined_covariance - A Sigma A^T`` (the adjustment's, not the input's).
     normal_matrix_condition : float
         Condition number of the Jacobi-scaled 7x7 normal matrix at the solution.
     conditioned : bool
@@ -122,8 +134,15 @@ class SimilarityResult:
     residuals: FloatArray
     source_adjusted: FloatArray
     target_adjusted: FloatArray
+    combined_covariance: FloatArray
+    residual_covariance: FloatArray
     normal_matrix_condition: float
     conditioned: bool
+    # Internal parameterisation, kept for transform_covariance(): (dq, tau) covariance in
+    # conditioned units and the conditioning (centre in m, length in m).
+    _theta_covariance: FloatArray = field(repr=False, default_factory=lambda: np.zeros((7, 7)))
+    _centre: FloatArray = field(repr=False, default_factory=lambda: np.zeros(3))
+    _length: float = field(repr=False, default=1.0)
 
     def __post_init__(self) -> None:
         for value in vars(self).values():
@@ -194,6 +213,24 @@ class SimilarityResult:
         p = np.asarray(points, dtype=float)
         s_minus_i = scale_rotation_minus_identity(self.quaternion_increment)
         return p + p @ s_minus_i.T + self.translation
+
+    def transform_covariance(self, points: ArrayLike) -> FloatArray:
+        """Covariance (n, 3, 3), m^2, of :meth:`transform` of error-free points.
+
+        ``A Sigma A^T`` with ``A_a = [U(x_a), I]`` (seed eq. 16) at the estimate: the
+        part of a predicted position's uncertainty due to the estimated parameters.
+        Add the points' own propagated covariance for a full prediction.
+
+        Parameters
+        ----------
+        points : (n, 3) array_like
+            ECEF coordinates (m) of epoch-1 points.
+        """
+        x = (np.atleast_2d(np.asarray(points, dtype=float)) - self._centre) / self._length
+        Q = quaternion_derivative_matrices(self.quaternion)
+        U = quaternion_jacobian(Q, x)
+        A = np.concatenate([U, np.broadcast_to(np.eye(3), (x.shape[0], 3, 3))], axis=2)
+        return self._length**2 * (A @ self._theta_covariance @ np.swapaxes(A, 1, 2))
 
     def to_proj_pipeline(self) -> str:
         """The similarity as a PROJ string for ``pyproj.Transformer.from_pipeline``.

@@ -51,6 +51,28 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
     return H_inv @ normal_matrix(A, state.combined_cov) @ H_inv
 
 
+def residual_covariance(
+    problem: ConditionedProblem, state: ModelState, cov_theta: FloatArray, method: str
+) -> FloatArray:
+    """Covariance (n, 3, 3) of the fitted residuals, conditioned units.
+
+    ML (weights ``W = V^-1``): ``V - A Sigma A^T``. Unit-weight least squares
+    (``"isotropic"``): the residuals are ``(I - A H^-1 A^T) e``, whose blocks are
+    ``V - A H^-1 A^T V - V A H^-1 A^T + A Sigma A^T`` with the sandwich ``Sigma``.
+    """
+    V = state.combined_cov
+    if method != "isotropic":
+        A = design_matrix(state, true_source(problem, state))
+        return V - A @ cov_theta @ np.swapaxes(A, 1, 2)
+    A = design_matrix(state, problem.source)
+    eye = np.broadcast_to(np.eye(3), V.shape)
+    H_inv = solve_normal_equations(
+        normal_matrix(A, eye), np.eye(7), parameter_basis(problem.model, state.q)
+    )
+    K = A @ H_inv @ np.swapaxes(A, 1, 2) @ V
+    return V - K - np.swapaxes(K, 1, 2) + A @ cov_theta @ np.swapaxes(A, 1, 2)
+
+
 def parameter_jacobian(problem: ConditionedProblem, state: ModelState) -> FloatArray:
     """``d(tx, ty, tz [m], rx, ry, rz [mas], scale change [ppb]) / d theta`` (7, 7).
 

@@ -40,6 +40,7 @@ from geodesy.similarity._uncertainty import (
     isotropic_covariance,
     kcr_covariance,
     parameter_jacobian,
+    residual_covariance,
 )
 from geodesy.similarity.closed_form import isotropic_theta
 from geodesy.similarity.gauss_helmert import (
@@ -334,6 +335,11 @@ def _build_result(
         residuals=L * state.residuals,
         source_adjusted=src + L * (true_source(problem, state) - problem.source),
         target_adjusted=tgt + L * (true_target(problem, state) - problem.target),
+        combined_covariance=L**2 * state.combined_cov,
+        residual_covariance=L**2 * residual_covariance(problem, state, cov_theta, method),
         normal_matrix_condition=condition_number,
         conditioned=problem.exact,
+        _theta_covariance=cov_theta,
+        _centre=problem.centre,
+        _length=L,
     )
