@@ -1,5 +1,6 @@
 """Geodetic deformation analysis: ML 3-D similarity with per-station covariances."""
 
+from geodesy.deformation import DeformationResult, analyze_deformation
 from geodesy.exceptions import (
     ConvergenceError,
     CovarianceError,
@@ -16,11 +17,13 @@ __all__ = [
     "PARAMETER_NAMES",
     "ConvergenceError",
     "CovarianceError",
+    "DeformationResult",
     "DegenerateGeometryError",
     "FrameError",
     "GeodesyError",
     "InputShapeError",
     "SimilarityResult",
     "StationFileError",
+    "analyze_deformation",
     "estimate_similarity",
 ]

@@ -1,0 +1,458 @@
+"""Deformation analysis of two epochs: which stations did not follow the network's similarity.
+
+Stable-point detection (congruence analysis), three ways:
+
+* ``"exclusion"`` (default): fit all stations; while the global test fails,
+  remove the station with the smallest per-station p-value and refit (one at a
+  time). The classical iterative data snooping of congruence analysis.
+* ``"robust"``: iteratively reweighted fit (IWST-style, Huber weights on each
+  station's Mahalanobis norm with threshold ``sqrt(chi^2_3(1 - alpha))``); stations
+  whose weight stays below 1 and whose displacement test is significant are
+  taken as moved, then the stable set is refitted and tested.
+* ``"combinatorial"`` (n <= 12): the largest subset of stations that passes the
+  global test, ties broken by the smallest J.
+
+The search never goes below 3 stations (and never to a collinear set); when the
+global test still fails there, the result says the network is undecidable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import stats
+
+from geodesy._typing import FloatArray
+from geodesy.covariance import inverse_spd, validate_covariances
+from geodesy.deformation.statistics import (
+    Ellipse,
+    GlobalTest,
+    global_test,
+    horizontal_ellipses,
+    point_tests,
+)
+from geodesy.exceptions import DegenerateGeometryError, InputShapeError
+from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.similarity import SimilarityResult, estimate_similarity
+
+Detection = Literal["exclusion", "robust", "combinatorial"]
+DETECTIONS = ("exclusion", "robust", "combinatorial")
+MIN_STATIONS = 3
+COMBINATORIAL_MAX_STATIONS = 12
+ROBUST_MAX_ITER = 50
+
+
+@dataclass(frozen=True)
+class StationRecord:
+    """What the analysis says about one station.
+
+    Displacements are ``target - (S source + t)`` of the similarity fitted to the
+    stable set: the fitted residual for a station in that set, the motion
+    relative to the stable network for one outside it. ENU is the local frame at
+    the station's source position (GRS80).
+
+    Attributes
+    ----------
+    id : str
+    stable : bool
+        In the stable set the final similarity is fitted to.
+    moved : bool
+        Detected as moved (excluded by the detection).
+    displacement_ecef_m, displacement_enu_m : (3,) ndarray
+        m.
+    covariance_enu_m2 : (3, 3) ndarray
+        Covariance of ``displacement_enu_m`` (m^2): the adjustment's residual
+        covariance in the fit, the prediction covariance outside.
+    sigma_enu_m : (3,) ndarray
+    ellipse : Ellipse
+        Horizontal error ellipse of the displacement.
+    statistic, dof, p_value : float
+        Per-station test (see :mod:`geodesy.deformation.statistics`).
+    significant : bool
+        ``p_value < alpha``.
+    w_enu : (3,) ndarray
+        Baarda w-tests in E, N, U.
+    redundancy_enu : (3,) ndarray
+        Redundancy numbers in E, N, U (NaN outside the fit).
+    mdb_enu_m : (3,) ndarray
+        Minimal detectable displacement in E, N, U (m).
+    """
+
+    id: str
+    stable: bool
+    moved: bool
+    displacement_ecef_m: FloatArray
+    displacement_enu_m: FloatArray
+    covariance_enu_m2: FloatArray
+    sigma_enu_m: FloatArray
+    ellipse: Ellipse
+    statistic: float
+    dof: float
+    p_value: float
+    significant: bool
+    w_enu: FloatArray
+    redundancy_enu: FloatArray
+    mdb_enu_m: FloatArray
+
+
+@dataclass(frozen=True)
+class DeformationResult:
+    """The outcome of :func:`analyze_deformation`.
+
+    Attributes
+    ----------
+    stable_ids, moved_ids : tuple of str
+    similarity : SimilarityResult
+        The similarity fitted to the stable set.
+    global_test : GlobalTest
+        Of that fit.
+    stations : tuple of StationRecord
+        In the order of the input.
+    decided : bool
+        False when the global test still fails with the minimum of stations left.
+    history : tuple of str
+        The decisions taken, in order.
+    detection : str
+    alpha : float
+    power : float
+        Power ``1 - beta`` the MDBs refer to.
+    """
+
+    stable_ids: tuple[str, ...]
+    moved_ids: tuple[str, ...]
+    similarity: SimilarityResult
+    global_test: GlobalTest
+    stations: tuple[StationRecord, ...]
+    decided: bool
+    history: tuple[str, ...]
+    detection: str
+    alpha: float
+    power: float
+
+    def station(self, station_id: str) -> StationRecord:
+        """The record of one station (KeyError if absent)."""
+        for rec in self.stations:
+            if rec.id == station_id:
+                return rec
+        raise KeyError(station_id)
+
+
+def analyze_deformation(
+    source: ArrayLike,
+    target: ArrayLike,
+    source_cov: ArrayLike,
+    target_cov: ArrayLike,
+    *,
+    ids: Sequence[str] | None = None,
+    alpha: float = 0.05,
+    power: float = 0.80,
+    detection: Detection = "exclusion",
+    method: str = "modified_gauss_helmert",
+    model: str = "similarity",
+    variance_known: bool = True,
+    prior_variance: float = 1.0,
+    prior_dof: float = np.inf,
+) -> DeformationResult:
+    """Find the stations that moved relative to the rest of the network.
+
+    Parameters
+    ----------
+    source, target : (n, 3) array_like
+        ECEF coordinates of epoch 1 ("from") and epoch 2 ("to"), m.
+    source_cov, target_cov : (n, 3, 3) array_like
+        Covariances, m^2.
+    ids : sequence of str, optional
+        Station ids (default ``"0"``, ``"1"``, ...).
+    alpha : float
+        Significance level of every test (global and per station).
+    power : float
+        Power for the minimal detectable displacements.
+    detection : {"exclusion", "robust", "combinatorial"}
+        Stable-point search (see the module docstring).
+    method, model : str
+        Estimator and parameter subset of :func:`geodesy.estimate_similarity`.
+    variance_known : bool
+        True: covariances are absolute, chi^2 tests. False: relative, F tests
+        with the a-priori variance factor ``prior_variance`` and its ``prior_dof``.
+
+    Returns
+    -------
+    DeformationResult
+
+    Raises
+    ------
+    DegenerateGeometryError
+        Fewer than 3 usable stations.
+    """
+    if detection not in DETECTIONS:
+        raise ValueError(
+            f"analyze_deformation: unknown detection {detection!r}; expected {DETECTIONS}."
+        )
+    if not 0 < alpha < 1 or not 0 < power < 1:
+        raise ValueError("analyze_deformation: alpha and power must lie in (0, 1).")
+    src = np.asarray(source, dtype=float)
+    tgt = np.asarray(target, dtype=float)
+    n = src.shape[0] if src.ndim == 2 else 0
+    names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
+    if len(names) != n or len(set(names)) != n:
+        raise InputShapeError("analyze_deformation: ids must be unique, one per station.")
+    cs = validate_covariances(source_cov, n, name="source_cov", ids=names)
+    ct = validate_covariances(target_cov, n, name="target_cov", ids=names)
+    ctx = _Context(
+        src,
+        tgt,
+        cs,
+        ct,
+        names,
+        alpha,
+        power,
+        method,
+        model,
+        variance_known,
+        prior_variance,
+        prior_dof,
+    )
+    fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
+    if detection == "exclusion":
+        stable, history, decided = _exclusion(ctx, fit_all)
+    elif detection == "robust":
+        stable, history, decided = _robust(ctx)
+    else:
+        stable, history, decided = _combinatorial(ctx)
+    return ctx.result(stable, history, decided, detection)
+
+
+@dataclass
+class _Context:
+    src: FloatArray
+    tgt: FloatArray
+    cs: FloatArray
+    ct: FloatArray
+    ids: tuple[str, ...]
+    alpha: float
+    power: float
+    method: str
+    model: str
+    variance_known: bool
+    prior_variance: float
+    prior_dof: float
+
+    def fit(self, mask: FloatArray, scale: FloatArray | None = None) -> SimilarityResult:
+        cs, ct = self.cs[mask], self.ct[mask]
+        if scale is not None:  # robust down-weighting: inflate both epochs' covariance
+            cs, ct = cs / scale[mask, None, None], ct / scale[mask, None, None]
+        return estimate_similarity(
+            self.src[mask],
+            self.tgt[mask],
+            cs,
+            ct,
+            method=self.method,
+            model=self.model,
+            ids=[i for i, m in zip(self.ids, mask, strict=True) if m],
+        )
+
+    def test(self, fit: SimilarityResult) -> GlobalTest:
+        return global_test(
+            2 * fit.cost,
+            fit.dof,
+            alpha=self.alpha,
+            variance_known=self.variance_known,
+            prior_variance=self.prior_variance,
+            prior_dof=self.prior_dof,
+        )
+
+    def station_tests(self, mask: FloatArray, fit: SimilarityResult):
+        """Displacements, covariances, weights and tests of all stations w.r.t. ``fit``."""
+        S = fit.scale * fit.rotation_matrix
+        d = self.tgt - fit.transform(self.src)
+        V = S @ self.cs @ S.T + self.ct
+        pred = fit.transform_covariance(self.src)
+        Q = V + pred  # outside the fit: prediction
+        Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
+        d[mask] = fit.residuals
+        lon, lat, _ = ecef2geodetic(self.src)
+        enu = ecef2enu_matrix(lon, lat)
+        W = inverse_spd(V, ids=self.ids)
+        tests = point_tests(
+            d,
+            Q,
+            W,
+            enu,
+            fitted=mask,
+            two_j=2 * fit.cost,
+            dof=fit.dof,
+            alpha=self.alpha,
+            power=self.power,
+            variance_known=self.variance_known,
+        )
+        return d, Q, enu, tests
+
+    def usable(self, mask: FloatArray) -> bool:
+        """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
+        if mask.sum() < MIN_STATIONS:
+            return False
+        if self.model == "translation":
+            return True
+        x = self.src[mask] - self.src[mask].mean(axis=0)
+        sv = np.linalg.svd(x, compute_uv=False)
+        return bool(sv[1] > 1e-9 * sv[0])
+
+    def result(
+        self, stable: FloatArray, history: list[str], decided: bool, detection: str
+    ) -> DeformationResult:
+        fit = self.fit(stable)
+        gt = self.test(fit)
+        d, Q, enu, t = self.station_tests(stable, fit)
+        d_enu = np.einsum("nij,nj->ni", enu, d)
+        q_enu = enu @ Q @ np.swapaxes(enu, 1, 2)
+        ellipses = horizontal_ellipses(q_enu)
+        records = tuple(
+            StationRecord(
+                id=sid,
+                stable=bool(stable[a]),
+                moved=not stable[a],
+                displacement_ecef_m=d[a],
+                displacement_enu_m=d_enu[a],
+                covariance_enu_m2=q_enu[a],
+                sigma_enu_m=np.sqrt(np.clip(np.diag(q_enu[a]), 0, None)),
+                ellipse=ellipses[a],
+                statistic=float(t.statistic[a]),
+                dof=float(t.dof[a]),
+                p_value=float(t.p_value[a]),
+                significant=bool(t.p_value[a] < self.alpha),
+                w_enu=t.w_enu[a],
+                redundancy_enu=t.redundancy_enu[a],
+                mdb_enu_m=t.mdb_enu_m[a],
+            )
+            for a, sid in enumerate(self.ids)
+        )
+        if not gt.passed and decided:
+            decided = False
+            history.append("the global test fails on the final stable set: undecidable.")
+        return DeformationResult(
+            stable_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if m),
+            moved_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if not m),
+            similarity=fit,
+            global_test=gt,
+            stations=records,
+            decided=decided,
+            history=tuple(history),
+            detection=detection,
+            alpha=self.alpha,
+            power=self.power,
+        )
+
+
+def _describe(gt: GlobalTest, n: int) -> str:
+    verdict = "passes" if gt.passed else "fails"
+    return (
+        f"{n} stations: global test {gt.distribution} = {gt.statistic:.3f}, "
+        f"p = {gt.p_value:.3g} {verdict} (alpha {gt.alpha:g})"
+    )
+
+
+def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[FloatArray, list[str], bool]:
+    mask = np.ones(len(ctx.ids), dtype=bool)
+    history: list[str] = []
+    while True:
+        gt = ctx.test(fit)
+        history.append(_describe(gt, int(mask.sum())))
+        if gt.passed:
+            return mask, history, True
+        _, _, _, tests = ctx.station_tests(mask, fit)
+        p = np.where(mask, tests.p_value, np.inf)
+        worst = int(np.argmin(p))
+        trial = mask.copy()
+        trial[worst] = False
+        if not ctx.usable(trial):
+            history.append(
+                f"cannot exclude {ctx.ids[worst]}: fewer than {MIN_STATIONS} "
+                "non-collinear stations would remain; the network cannot be decided."
+            )
+            return mask, history, False
+        history.append(f"exclude {ctx.ids[worst]} (station test p = {p[worst]:.3g}, the smallest).")
+        mask = trial
+        fit = ctx.fit(mask)
+
+
+def _robust(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
+    n = len(ctx.ids)
+    everything = np.ones(n, dtype=bool)
+    weights = np.ones(n)
+    k = float(np.sqrt(stats.chi2.ppf(1 - ctx.alpha, 3)))
+    history = []
+    iteration = 0
+    for iteration in range(1, ROBUST_MAX_ITER + 1):  # noqa: B007 (reported below)
+        fit = ctx.fit(everything, weights)
+        S = fit.scale * fit.rotation_matrix
+        d = ctx.tgt - fit.transform(ctx.src)
+        V = S @ ctx.cs @ S.T + ctx.ct
+        norm = np.sqrt(np.einsum("ni,nij,nj->n", d, inverse_spd(V, ids=ctx.ids), d))
+        new = np.minimum(1.0, k / np.maximum(norm, 1e-300))
+        if np.allclose(new, weights, rtol=0, atol=1e-6):
+            break
+        weights = new
+    history.append(
+        f"robust (Huber, k = {k:.3f}) reweighting settled after {iteration} iterations; "
+        f"down-weighted: {[s for s, w in zip(ctx.ids, weights, strict=True) if w < 1]}."
+    )
+    candidates = weights < 1.0
+    mask = everything.copy()
+    if candidates.any():
+        core = ~candidates
+        if ctx.usable(core):
+            fit = ctx.fit(core)
+            _, _, _, tests = ctx.station_tests(core, fit)
+            moved = candidates & (tests.p_value < ctx.alpha)
+            mask = ~moved
+            for a in np.flatnonzero(moved):
+                history.append(
+                    f"exclude {ctx.ids[a]} (down-weighted, displacement test "
+                    f"p = {tests.p_value[a]:.3g})."
+                )
+        else:
+            history.append("the stations with full weight are too few to decide.")
+            return mask, history, False
+    gt = ctx.test(ctx.fit(mask))
+    history.append(_describe(gt, int(mask.sum())))
+    return mask, history, gt.passed
+
+
+def _combinatorial(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
+    n = len(ctx.ids)
+    if n > COMBINATORIAL_MAX_STATIONS:
+        raise ValueError(
+            f"analyze_deformation: combinatorial search is limited to "
+            f"{COMBINATORIAL_MAX_STATIONS} stations (got {n}); use 'exclusion'."
+        )
+    history = []
+    for size in range(n, MIN_STATIONS - 1, -1):
+        best: tuple[float, FloatArray] | None = None
+        passing = 0
+        for subset in combinations(range(n), size):
+            mask = np.zeros(n, dtype=bool)
+            mask[list(subset)] = True
+            if not ctx.usable(mask):
+                continue
+            try:
+                fit = ctx.fit(mask)
+            except DegenerateGeometryError:
+                continue
+            if ctx.test(fit).passed:
+                passing += 1
+                if best is None or fit.cost < best[0]:
+                    best = (fit.cost, mask)
+        if best is not None:
+            history.append(
+                f"{passing} subsets of {size} stations pass the global test; the one "
+                f"with the smallest J is taken."
+            )
+            return best[1], history, True
+        history.append(f"no subset of {size} stations passes the global test.")
+    history.append("no subset of 3 or more stations passes: the network cannot be decided.")
+    return np.ones(n, dtype=bool), history, False

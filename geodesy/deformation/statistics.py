@@ -1,0 +1,218 @@
+"""Test statistics of a fitted similarity: global test, per-station tests, MDB, ellipses.
+
+Conventions (one place for all of them):
+
+* **Global test.** ``T = 2J = sum e^T W e``. Covariances taken as absolute:
+  ``T ~ chi^2(f)``, ``f = 3n - m``. Taken as relative (``variance_known=False``):
+  ``F = (T / f) / sigma0^2 ~ F(f, f0)`` with the a-priori variance factor
+  ``sigma0^2`` and its degrees of freedom ``f0`` (``inf`` reduces it to the chi^2
+  form). The hypothesis "all stations follow one similarity" is rejected when
+  the p-value is below ``alpha``.
+* **Per-station test** (the 3-D congruence test of one point). For a station in
+  the fit, ``T_a = e_a^T Q_a^+ e_a`` with the residual covariance ``Q_a`` of the
+  adjustment; it is the likelihood-ratio statistic for a displacement of that
+  station alone, ``chi^2(r)`` with ``r = rank(Q_a)`` (3 unless the station has no
+  redundancy in some direction). For a station outside the fit, ``d_a`` (its
+  displacement relative to the fitted similarity) with covariance
+  ``V_a + A_a Sigma A_a^T`` and ``T_a = d_a^T Q^-1 d_a ~ chi^2(3)``. With relative
+  covariances, ``F_a = (T_a / r) / s_a^2 ~ F(r, f - r)`` where ``s_a^2 = (2J - T_a)
+  / (f - r)`` is the variance factor without that station's contribution.
+* **w-test** (Baarda) in the direction ``c`` (East, North, Up):
+  ``w = c^T W e / sqrt(c^T W Q W c) ~ N(0, 1)``.
+* **MDB** (minimal detectable bias) of the 3-D test in direction ``c``, at level
+  ``alpha`` and power ``1 - beta``: ``sqrt(lambda0 / (c^T W Q W c))`` with
+  ``lambda0`` the non-centrality at which ``chi^2(r, lambda0)`` exceeds the
+  critical value with probability ``1 - beta``.
+* **Redundancy**: ``R_a = Q_a W_a``; its trace summed over the stations is ``f``.
+* **Ellipses**: from the 2x2 East/North block; semi-axes are square roots of its
+  eigenvalues (1 sigma, 39.4 %), times ``sqrt(chi^2_2(0.95)) = 2.4477`` for 95 %;
+  azimuth of the major axis clockwise from North, in [0, 180) degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from scipy import optimize, stats
+
+from geodesy._typing import FloatArray
+
+ELLIPSE_95_SCALE = float(np.sqrt(stats.chi2.ppf(0.95, 2)))
+"""Factor from 1-sigma to 95 % horizontal error ellipse (2.4477)."""
+
+
+@dataclass(frozen=True)
+class GlobalTest:
+    """The test that all stations follow one similarity.
+
+    Attributes
+    ----------
+    statistic : float
+        ``2J`` (chi^2 form) or ``2J / f / sigma0^2`` (F form).
+    distribution : str
+        ``"chi2(f)"`` or ``"F(f, f0)"``.
+    dof : int
+        ``f = 3n - m``.
+    critical_value : float
+        Quantile ``1 - alpha`` of the distribution.
+    p_value : float
+    alpha : float
+    passed : bool
+        ``p_value >= alpha``: no evidence against a common similarity.
+    variance_factor : float
+        A-posteriori variance factor ``2J / f``.
+    """
+
+    statistic: float
+    distribution: str
+    dof: int
+    critical_value: float
+    p_value: float
+    alpha: float
+    passed: bool
+    variance_factor: float
+
+
+def global_test(
+    two_j: float,
+    dof: int,
+    *,
+    alpha: float = 0.05,
+    variance_known: bool = True,
+    prior_variance: float = 1.0,
+    prior_dof: float = np.inf,
+) -> GlobalTest:
+    """Global test of a fit with ``2J = two_j`` and ``dof`` degrees of freedom.
+
+    Examples
+    --------
+    >>> g = global_test(29.0, 29)
+    >>> g.passed, round(g.p_value, 3)
+    (True, 0.465)
+    """
+    vf = two_j / dof
+    if variance_known or not np.isfinite(prior_dof):
+        dist = stats.chi2(dof)
+        statistic = two_j / prior_variance
+        name = f"chi2({dof})"
+    else:
+        dist = stats.f(dof, prior_dof)
+        statistic = vf / prior_variance
+        name = f"F({dof}, {prior_dof:g})"
+    p = float(dist.sf(statistic))
+    return GlobalTest(
+        statistic=float(statistic),
+        distribution=name,
+        dof=dof,
+        critical_value=float(dist.ppf(1 - alpha)),
+        p_value=p,
+        alpha=alpha,
+        passed=p >= alpha,
+        variance_factor=float(vf),
+    )
+
+
+@dataclass(frozen=True)
+class Ellipse:
+    """A horizontal error ellipse (m, degrees)."""
+
+    semi_major_m: float
+    semi_minor_m: float
+    azimuth_deg: float
+    semi_major_95_m: float
+    semi_minor_95_m: float
+
+
+def horizontal_ellipses(cov_enu: FloatArray) -> list[Ellipse]:
+    """Ellipses of the East/North blocks of (n, 3, 3) ENU covariances (m^2)."""
+    ev, vec = np.linalg.eigh(cov_enu[:, :2, :2])
+    out = []
+    for (lo, hi), v in zip(np.sqrt(np.clip(ev, 0, None)), vec, strict=True):
+        east, north = v[0, 1], v[1, 1]  # eigenvector of the larger eigenvalue
+        az = float(np.degrees(np.arctan2(east, north)) % 180.0)
+        out.append(Ellipse(float(hi), float(lo), az, ELLIPSE_95_SCALE * hi, ELLIPSE_95_SCALE * lo))
+    return out
+
+
+@cache
+def noncentrality(df: int, alpha: float, power: float) -> float:
+    """``lambda0`` with ``P(chi^2(df, lambda0) > chi^2_{1-alpha}(df)) = power``."""
+    crit = stats.chi2.ppf(1 - alpha, df)
+    return float(optimize.brentq(lambda lam: stats.ncx2.sf(crit, df, lam) - power, 1e-9, 1e4))
+
+
+@dataclass(frozen=True)
+class PointTest:
+    """Per-station statistics (arrays over stations)."""
+
+    statistic: FloatArray  # (n,) chi^2 or F value
+    dof: FloatArray  # (n,) r (numerator degrees of freedom)
+    p_value: FloatArray  # (n,)
+    w_enu: FloatArray  # (n, 3)
+    redundancy_enu: FloatArray  # (n, 3); nan for stations outside the fit
+    mdb_enu_m: FloatArray  # (n, 3)
+
+
+def point_tests(
+    d: FloatArray,
+    Q: FloatArray,
+    W: FloatArray,
+    enu: FloatArray,
+    *,
+    fitted: FloatArray,
+    two_j: float,
+    dof: int,
+    alpha: float,
+    power: float,
+    variance_known: bool,
+) -> PointTest:
+    """Per-station tests; all arrays are in m / m^2 (see the module conventions).
+
+    Parameters
+    ----------
+    d : (n, 3) ndarray
+        Residual (stations in the fit) or displacement (outside), ECEF, m.
+    Q : (n, 3, 3) ndarray
+        Its covariance, m^2.
+    W : (n, 3, 3) ndarray
+        Weights ``(S V S^T + V')^-1``, 1/m^2.
+    enu : (n, 3, 3) ndarray
+        ECEF -> ENU rotations (rows E, N, U).
+    fitted : (n,) bool ndarray
+        Whether each station is in the fit.
+    two_j, dof : float, int
+        ``2J`` and ``f`` of the fit, for the relative-covariance F form.
+    """
+    n = d.shape[0]
+    ev, vec = np.linalg.eigh(Q)
+    tol = 1e-9 * ev[:, -1:]
+    keep = ev > tol
+    proj = np.einsum("nij,ni->nj", vec, d)  # components on the eigenvectors
+    T = np.sum(np.where(keep, proj**2 / np.where(keep, ev, 1.0), 0.0), axis=1)
+    r = keep.sum(axis=1).astype(float)
+    # In the fit the statistic is of e (bias seen through the redundancy Q W);
+    # outside it, d is itself the bias estimate: its "W Q W" is Q^-1.
+    M = np.where(
+        fitted[:, None, None], W @ Q @ W, np.linalg.pinv(Q, hermitian=True)
+    )  # (n, 3, 3): information about a bias at the station
+    g = np.where(fitted[:, None], np.einsum("nij,nj->ni", W, d), np.einsum("nij,nj->ni", M, d))
+    mc = np.einsum("nki,nij,nkj->nk", enu, M, enu)  # c^T M c for c = E, N, U
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.einsum("nki,ni->nk", enu, g) / np.sqrt(mc)
+        lam = np.array([noncentrality(int(k), alpha, power) if k > 0 else np.nan for k in r])
+        mdb = np.sqrt(lam[:, None] / mc)
+    redundancy = np.full((n, 3), np.nan)
+    R = np.einsum("nki,nij,njl,nkl->nk", enu, Q, W, enu)
+    redundancy[fitted] = R[fitted]
+    if variance_known:
+        p = stats.chi2.sf(T, r)
+        stat = T
+    else:
+        rest = np.where(fitted, two_j - T, two_j)
+        dof_rest = np.where(fitted, dof - r, dof)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            stat = (T / r) / (rest / dof_rest)
+        p = stats.f.sf(stat, r, dof_rest)
+    return PointTest(stat, r, p, w, redundancy, mdb)
