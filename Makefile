@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
+	$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv
 
 test: $(STAMP)
 	$(BIN)/ruff check geodesy tests benchmarks experiments

@@ -1,5 +1,5 @@
 """Human-readable reports of estimation results."""
 
-from geodesy.report.text import format_similarity_report
+from geodesy.report.text import format_deformation_report, format_similarity_report
 
-__all__ = ["format_similarity_report"]
+__all__ = ["format_deformation_report", "format_similarity_report"]

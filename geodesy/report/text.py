@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from geodesy.deformation import DeformationResult
 from geodesy.similarity import PARAMETER_NAMES, SimilarityResult
 
 _LABELS = {
@@ -81,4 +82,65 @@ def format_similarity_report(
             f"  {sid:<10}{e[0]:>10.2f}{e[1]:>10.2f}{e[2]:>10.2f}{np.linalg.norm(e):>10.2f}"
         )
     lines += ["", "PROJ pipeline (pyproj.Transformer.from_pipeline):", "  " + r.to_proj_pipeline()]
+    return "\n".join(lines) + "\n"
+
+
+def format_deformation_report(
+    result: DeformationResult, *, title: str = "Deformation analysis"
+) -> str:
+    """A plain-text page in the layout of Bernese HELMR1: residuals N/E/U in mm with flags.
+
+    Flags: ``M`` moved (outside the stable set), ``*`` significant station test.
+    """
+    r, sim, gt = result, result.similarity, result.global_test
+    lines = [
+        title,
+        "=" * len(title),
+        f"detection {r.detection}, alpha {r.alpha:g}, MDB power {r.power:g}, "
+        f"estimator {sim.method}, model {sim.model}",
+        "",
+        "GLOBAL TEST (stable set)",
+        f"  {gt.distribution} = {gt.statistic:.4f}, critical value {gt.critical_value:.4f}, "
+        f"p = {gt.p_value:.4g}: {'passed' if gt.passed else 'FAILED'}",
+        f"  variance factor 2J/dof = {gt.variance_factor:.4f}",
+        f"  decision: {'decided' if r.decided else 'UNDECIDABLE (see history)'}",
+        f"  stable stations: {', '.join(r.stable_ids)}",
+        f"  moved stations:  {', '.join(r.moved_ids) or 'none'}",
+        "",
+        "RESIDUALS IN LOCAL SYSTEM (NORTH, EAST, UP) [mm], relative to the stable-set similarity;",
+        "  flags: M moved (outside the stable set), * station test significant;",
+        "  T: station test statistic; ell95: 95 % horizontal ellipse semi-axes; az: azimuth [deg]",
+        f"  {'NUM':>3} {'NAME':<8} {'FLG':<3} {'N':>9} {'E':>9} {'U':>9}   "
+        f"{'sN':>6} {'sE':>6} {'sU':>6}  {'T':>9} {'dof':>3} {'p':>9}  "
+        f"{'ell95 a/b [mm]':>14} {'az':>5}",
+    ]
+    for k, s in enumerate(r.stations, start=1):
+        flag = ("M" if s.moved else "") + ("*" if s.significant else "")
+        e, n, u = 1e3 * s.displacement_enu_m
+        se, sn, su = 1e3 * s.sigma_enu_m
+        ell = s.ellipse
+        lines.append(
+            f"  {k:>3} {s.id:<8} {flag:<3} {n:>9.2f} {e:>9.2f} {u:>9.2f}   {sn:>6.2f} {se:>6.2f} "
+            f"{su:>6.2f}  {s.statistic:>9.2f} {s.dof:>3.0f} {s.p_value:>9.3g}  "
+            f"{1e3 * ell.semi_major_95_m:>6.2f}/{1e3 * ell.semi_minor_95_m:<7.2f} "
+            f"{ell.azimuth_deg:>5.1f}"
+        )
+    stable = np.array([s.displacement_enu_m for s in r.stations if s.stable])
+    rms = 1e3 * np.sqrt(np.mean(stable**2, axis=0))
+    lines += [
+        f"  {'RMS / COMPONENT (stable)':<24} {rms[1]:>9.2f} {rms[0]:>9.2f} {rms[2]:>9.2f}",
+        "",
+        f"NUMBER OF PARAMETERS    {3 * len(r.stable_ids) - sim.dof}",
+        f"NUMBER OF COORDINATES   {3 * len(r.stable_ids)}",
+        f"NUMBER OF ITERATIONS    {sim.iterations}",
+        "",
+        "PARAMETERS (stable set; a-priori sigmas)",
+    ]
+    for name, value, sigma in zip(PARAMETER_NAMES, sim.parameters, sim.sigmas, strict=True):
+        lines.append(f"  {_LABELS[name]:<20}{value:>18.6f} +- {sigma:.6f}")
+    mb_sigma = np.sqrt(np.diag(sim.centroid_form_covariance))[:3]
+    lines += ["  centroid form (Molodensky-Badekas), translation of the network centre [mm]:"]
+    for axis, value, sigma in zip("XYZ", sim.centroid_displacement, mb_sigma, strict=True):
+        lines.append(f"    d{axis} {1e3 * value:>10.2f} +- {1e3 * sigma:.2f}")
+    lines += ["", "HISTORY"] + [f"  {h}" for h in r.history]
     return "\n".join(lines) + "\n"
