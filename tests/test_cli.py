@@ -71,3 +71,10 @@ def test_time_series_without_epoch_exit_3(capsys) -> None:
     ts = str(DATA / "ngl" / "AREQ.IGS08.txyz2")
     assert main(["estimate", ts, ts]) == 3
     assert "needs an epoch" in capsys.readouterr().err
+
+
+def test_analyze_report(capsys) -> None:
+    assert main(["analyze", E1, E2]) == 0
+    out = capsys.readouterr().out
+    assert "GLOBAL TEST" in out and "RESIDUALS IN LOCAL SYSTEM (NORTH, EAST, UP)" in out
+    assert "UNDECIDABLE" in out and "HISTORY" in out

@@ -7,8 +7,9 @@ Stable-point detection (congruence analysis), three ways:
   time). The classical iterative data snooping of congruence analysis.
 * ``"robust"``: iteratively reweighted fit (IWST-style, Huber weights on each
   station's Mahalanobis norm with threshold ``sqrt(chi^2_3(1 - alpha))``); stations
-  whose weight stays below 1 and whose displacement test is significant are
-  taken as moved, then the stable set is refitted and tested.
+  whose weight stays below 1 and whose displacement test, relative to a fit of
+  the fully weighted stations, is significant at ``alpha / n`` (Bonferroni: all n
+  stations are tested) are taken as moved; the stable set is refitted and tested.
 * ``"combinatorial"`` (n <= 12): the largest subset of stations that passes the
   global test, ties broken by the smallest J.
 
@@ -408,12 +409,13 @@ def _robust(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
         if ctx.usable(core):
             fit = ctx.fit(core)
             _, _, _, tests = ctx.station_tests(core, fit)
-            moved = candidates & (tests.p_value < ctx.alpha)
+            level = ctx.alpha / n  # Bonferroni: every station is tested, keep the family rate
+            moved = candidates & (tests.p_value < level)
             mask = ~moved
             for a in np.flatnonzero(moved):
                 history.append(
                     f"exclude {ctx.ids[a]} (down-weighted, displacement test "
-                    f"p = {tests.p_value[a]:.3g})."
+                    f"p = {tests.p_value[a]:.3g} < alpha/n = {level:.3g})."
                 )
         else:
             history.append("the stations with full weight are too few to decide.")
