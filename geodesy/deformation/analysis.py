@@ -1,6 +1,7 @@
 """Deformation analysis of two epochs: which stations did not follow the network's similarity.
 
-Stable-point detection (congruence analysis), three ways:
+Stable-point detection (congruence analysis), three ways (``"none"`` keeps every
+station and only tests):
 
 * ``"exclusion"`` (default): fit all stations; while the global test fails,
   remove the station with the smallest per-station p-value and refit (one at a
@@ -41,8 +42,8 @@ from geodesy.exceptions import DegenerateGeometryError, InputShapeError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.similarity import SimilarityResult, estimate_similarity
 
-Detection = Literal["exclusion", "robust", "combinatorial"]
-DETECTIONS = ("exclusion", "robust", "combinatorial")
+Detection = Literal["none", "exclusion", "robust", "combinatorial"]
+DETECTIONS = ("none", "exclusion", "robust", "combinatorial")
 MIN_STATIONS = 3
 COMBINATORIAL_MAX_STATIONS = 12
 ROBUST_MAX_ITER = 50
@@ -155,6 +156,8 @@ def analyze_deformation(
     detection: Detection = "exclusion",
     method: str = "modified_gauss_helmert",
     model: str = "similarity",
+    initial: str = "isotropic",
+    conditioning: bool = True,
     variance_known: bool = True,
     prior_variance: float = 1.0,
     prior_dof: float = np.inf,
@@ -173,10 +176,10 @@ def analyze_deformation(
         Significance level of every test (global and per station).
     power : float
         Power for the minimal detectable displacements.
-    detection : {"exclusion", "robust", "combinatorial"}
-        Stable-point search (see the module docstring).
-    method, model : str
-        Estimator and parameter subset of :func:`geodesy.estimate_similarity`.
+    detection : {"exclusion", "robust", "combinatorial", "none"}
+        Stable-point search (see the module docstring); ``"none"`` fits all stations.
+    method, model, initial, conditioning
+        Passed to :func:`geodesy.estimate_similarity` for every fit.
     variance_known : bool
         True: covariances are absolute, chi^2 tests. False: relative, F tests
         with the a-priori variance factor ``prior_variance`` and its ``prior_dof``.
@@ -214,12 +217,16 @@ def analyze_deformation(
         power,
         method,
         model,
+        initial,
+        conditioning,
         variance_known,
         prior_variance,
         prior_dof,
     )
     fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
-    if detection == "exclusion":
+    if detection == "none":
+        stable, history, decided = np.ones(n, dtype=bool), [_describe(ctx.test(fit_all), n)], True
+    elif detection == "exclusion":
         stable, history, decided = _exclusion(ctx, fit_all)
     elif detection == "robust":
         stable, history, decided = _robust(ctx)
@@ -239,6 +246,8 @@ class _Context:
     power: float
     method: str
     model: str
+    initial: str
+    conditioning: bool
     variance_known: bool
     prior_variance: float
     prior_dof: float

@@ -11,7 +11,9 @@ from geodesy.epochs import EpochLike
 from geodesy.exceptions import StationFileError
 from geodesy.io.csv import CSV_COLUMNS, SIGMA_CSV_COLUMNS, read_station_csv, write_station_csv
 from geodesy.io.ngl import read_tenv3, read_txyz2
+from geodesy.io.ngl import record_epochs as ngl_record_epochs
 from geodesy.io.pbo import read_pos
+from geodesy.io.pbo import record_epochs as pos_record_epochs
 from geodesy.io.sinex import read_sinex, sinex_stations, write_sinex
 from geodesy.stations import StationSet
 
@@ -23,11 +25,13 @@ __all__ = [
     "CSV_COLUMNS",
     "FORMATS",
     "SIGMA_CSV_COLUMNS",
+    "TIME_SERIES_FORMATS",
     "detect_format",
     "read_sinex",
     "read_station_csv",
     "read_stations",
     "sinex_stations",
+    "time_series_epochs",
     "write_sinex",
     "write_station_csv",
 ]
@@ -68,6 +72,22 @@ def detect_format(path: str | Path) -> str:
         f"{path}: line 1: the format is not recognised (expected one of {FORMATS}); "
         "pass format= to read it as one."
     )
+
+
+def time_series_epochs(path: str | Path, *, format: str | None = None) -> tuple[str, np.ndarray]:
+    """Station id and the epochs (decimal years) of the records of a time-series file.
+
+    Raises
+    ------
+    StationFileError
+        Not a time-series format, or a malformed file.
+    """
+    fmt = format or detect_format(path)
+    if fmt not in TIME_SERIES_FORMATS:
+        raise StationFileError(f"{path}: {fmt} is not a time-series format {TIME_SERIES_FORMATS}.")
+    if fmt == "pos":
+        return pos_record_epochs(path)
+    return ngl_record_epochs(path, fmt)
 
 
 def _is_number(text: str) -> bool:

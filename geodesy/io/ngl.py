@@ -156,3 +156,10 @@ def read_txyz2(
         notes=(f"{site}: record of {rows[k][1]} (line {lines[k]}).",),
         metadata={"format": "txyz2", "line": lines[k]},
     )
+
+
+def record_epochs(path: str | Path, fmt: str) -> tuple[str, np.ndarray]:
+    """Site and record epochs (decimal years) of a ``tenv3`` or ``txyz2`` file."""
+    fields, minimum = (TENV3_FIELDS, len(TENV3_FIELDS)) if fmt == "tenv3" else (TXYZ2_FIELDS, 12)
+    rows, lines = _records(path, fields, minimum)
+    return _one_site(rows, lines, path), _numbers(rows, lines, [2], fields, path)[:, 0]

@@ -46,6 +46,36 @@ def read_pos(
         No ``4-character ID`` header line, too few fields, non-numeric values,
         bad sigmas or correlations, no record at the epoch.
     """
+    site, file_frame, rows, lines, times = _read(path)
+    k = select_record(times, None if epoch is None else parse_epoch(epoch), path, lines)
+    v = np.array(
+        [parse_float(x, path, lines[k], POS_FIELDS[3 + i]) for i, x in enumerate(rows[k][3:12])]
+    )
+    check_sigma_corr(v[None, 3:6], v[None, 6:9], path, [lines[k]], POS_FIELDS[6:12])
+    cov = checked_covariances(cov_from_sigma_corr(v[None, 3:6], v[None, 6:9]), (site,), path)
+    if frame is not None and file_frame is not None:
+        from geodesy.frames import normalize_frame
+
+        if normalize_frame(frame) != normalize_frame(file_frame):
+            raise file_error(path, f"the file is in {file_frame}, but frame={frame!r} was given.")
+    return StationSet(
+        ids=(site,),
+        xyz=v[None, :3],
+        cov=cov,
+        epochs=times[k : k + 1],
+        frame=file_frame or frame,
+        source=str(path),
+        notes=(f"{site}: record of {rows[k][0]} {rows[k][1]} (line {lines[k]}).",),
+        metadata={
+            "format": "pos",
+            "line": lines[k],
+            "solution": rows[k][24] if len(rows[k]) > 24 else "",
+        },
+    )
+
+
+def _read(path: str | Path) -> tuple[str, str | None, list[list[str]], list[int], np.ndarray]:
+    """Site, frame, data rows, their line numbers and epochs (decimal years) of a .pos file."""
     lines_text = read_text_lines(path)
     site, file_frame = None, None
     rows, lines = [], []
@@ -81,28 +111,10 @@ def read_pos(
                 path, f"not a date and time: {parts[0]} {parts[1]}.", line=line, field="YYYYMMDD"
             ) from None
         times[r] = decimal_year(when)
-    k = select_record(times, None if epoch is None else parse_epoch(epoch), path, lines)
-    v = np.array(
-        [parse_float(x, path, lines[k], POS_FIELDS[3 + i]) for i, x in enumerate(rows[k][3:12])]
-    )
-    check_sigma_corr(v[None, 3:6], v[None, 6:9], path, [lines[k]], POS_FIELDS[6:12])
-    cov = checked_covariances(cov_from_sigma_corr(v[None, 3:6], v[None, 6:9]), (site,), path)
-    if frame is not None and file_frame is not None:
-        from geodesy.frames import normalize_frame
+    return site, file_frame, rows, lines, times
 
-        if normalize_frame(frame) != normalize_frame(file_frame):
-            raise file_error(path, f"the file is in {file_frame}, but frame={frame!r} was given.")
-    return StationSet(
-        ids=(site,),
-        xyz=v[None, :3],
-        cov=cov,
-        epochs=times[k : k + 1],
-        frame=file_frame or frame,
-        source=str(path),
-        notes=(f"{site}: record of {rows[k][0]} {rows[k][1]} (line {lines[k]}).",),
-        metadata={
-            "format": "pos",
-            "line": lines[k],
-            "solution": rows[k][24] if len(rows[k]) > 24 else "",
-        },
-    )
+
+def record_epochs(path: str | Path) -> tuple[str, np.ndarray]:
+    """Site and record epochs (decimal years) of a ``.pos`` file."""
+    site, _, _, _, times = _read(path)
+    return site, times

@@ -1,0 +1,225 @@
+"""Request and response models; every field description states its unit."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Vector3 = tuple[float, float, float]
+Matrix3 = tuple[Vector3, Vector3, Vector3]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", ser_json_inf_nan="null")
+
+
+class StationIn(_Model):
+    """One station of an epoch: ECEF position with a covariance or sigmas + correlations."""
+
+    id: str = Field(min_length=1, max_length=64, description="Station id, unique in the epoch.")
+    xyz: Vector3 = Field(description="ECEF X, Y, Z (m).")
+    cov: Matrix3 | None = Field(None, description="3x3 covariance of X, Y, Z (m^2).")
+    sigma: Vector3 | None = Field(None, description="Standard deviations of X, Y, Z (m).")
+    corr: Vector3 | None = Field(None, description="Correlations XY, XZ, YZ (dimensionless).")
+
+    @model_validator(mode="after")
+    def _one_covariance(self) -> StationIn:
+        if (self.cov is None) == (self.sigma is None):
+            raise ValueError(f"station {self.id!r}: give either cov or sigma (+ corr)")
+        if self.cov is None and self.corr is None:
+            object.__setattr__(self, "corr", (0.0, 0.0, 0.0))
+        return self
+
+
+class EpochIn(_Model):
+    stations: list[StationIn] = Field(min_length=1, description="The stations of this epoch.")
+    epoch: str | None = Field(None, description="Epoch: ISO date or decimal year.")
+    frame: str | None = Field(None, description="Reference frame, e.g. ITRF2014.")
+
+
+Method = Literal[
+    "modified_gauss_helmert", "gauss_helmert", "gauss_helmert_full", "gauss_newton", "isotropic"
+]
+
+
+class Options(_Model):
+    """Estimation and analysis options."""
+
+    method: Method = Field("modified_gauss_helmert", description="Estimator (seed 001 secs. 3-7).")
+    initial: Literal["isotropic", "identity"] = Field("isotropic", description="Initial value.")
+    model: Literal["similarity", "rigid", "translation"] = Field(
+        "similarity", description="Parameters: 7, 6 (scale 1) or 3 (translation only)."
+    )
+    conditioning: bool = Field(True, description="Centre, scale and use the displacement form.")
+    uncertainty: Literal["apriori", "aposteriori"] = Field(
+        "apriori",
+        description="Which covariance `covariance`/`sigmas` report: input covariances as "
+        "absolute (apriori) or scaled by the variance factor (aposteriori).",
+    )
+    detection: Literal["none", "exclusion", "robust", "combinatorial"] = Field(
+        "none", description="Stable-point detection; none keeps every station."
+    )
+    alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of every test.")
+
+
+class SimilarityRequest(Options):
+    source: EpochIn = Field(description="Epoch 1 (from).")
+    target: EpochIn = Field(description="Epoch 2 (to); stations matched to source by id.")
+
+
+class EllipseOut(_Model):
+    semi_major_m: float = Field(description="1-sigma semi-major axis (m).")
+    semi_minor_m: float = Field(description="1-sigma semi-minor axis (m).")
+    azimuth_deg: float = Field(description="Azimuth of the major axis, clockwise from North (deg).")
+    semi_major_95_m: float = Field(description="95 % semi-major axis (m).")
+    semi_minor_95_m: float = Field(description="95 % semi-minor axis (m).")
+
+
+class StationOut(_Model):
+    id: str
+    stable: bool = Field(description="In the stable set the similarity is fitted to.")
+    moved: bool = Field(description="Detected as moved.")
+    significant: bool = Field(description="Station test p-value below alpha.")
+    residual_ecef_m: Vector3 = Field(description="target - (S source + t), ECEF (m).")
+    displacement_enu_m: Vector3 = Field(description="The same in local East, North, Up (m).")
+    sigma_enu_m: Vector3 = Field(description="Its standard deviations E, N, U (m).")
+    covariance_enu_m2: Matrix3 = Field(description="Its covariance in E, N, U (m^2).")
+    ellipse: EllipseOut
+    statistic: float = Field(description="Station test statistic (chi2 or F).")
+    dof: float = Field(description="Its degrees of freedom (numerator).")
+    p_value: float
+    w_enu: tuple[float | None, float | None, float | None] = Field(
+        description="Baarda w-tests E, N, U."
+    )
+    redundancy_enu: tuple[float | None, float | None, float | None] = Field(
+        description="Redundancy numbers E, N, U (null outside the fit)."
+    )
+    mdb_enu_m: tuple[float | None, float | None, float | None] = Field(
+        description="Minimal detectable displacement E, N, U (m), power 0.8."
+    )
+
+
+class GlobalTestOut(_Model):
+    statistic: float
+    distribution: str
+    dof: int
+    critical_value: float
+    p_value: float
+    alpha: float
+    passed: bool
+    variance_factor: float = Field(description="2J / dof (dimensionless).")
+
+
+class SimilarityResponse(_Model):
+    """The result; field names as in geodesy.SimilarityResult."""
+
+    method: str
+    model: str
+    uncertainty: str
+    parameter_names: list[str] = Field(description="Order and units of covariance/sigmas.")
+    parameters: list[float] = Field(
+        description="tx, ty, tz (m), rx, ry, rz (mas), scale change (ppb)."
+    )
+    translation: Vector3 = Field(
+        description="Translation at the origin (m), position-vector convention."
+    )
+    scale: float = Field(description="Scale factor (dimensionless).")
+    scale_change_ppb: float = Field(description="(scale - 1) * 1e9 (ppb).")
+    rotation_matrix: Matrix3
+    rotation_vector_mas: Vector3 = Field(description="Rotation vector (mas).")
+    rotation_axis: Vector3 = Field(description="Unit rotation axis.")
+    rotation_angle_deg: float = Field(description="Rotation angle (deg).")
+    rotation_angle_sigma_deg: float | None = Field(description="Its standard deviation (deg).")
+    covariance: list[list[float]] = Field(
+        description="7x7 covariance in the order of parameter_names (m, mas, ppb)."
+    )
+    sigmas: list[float] = Field(description="Standard deviations (m, mas, ppb).")
+    centroid: Vector3 = Field(description="Source centroid (m).")
+    centroid_displacement: Vector3 = Field(description="Motion of the centroid (m).")
+    centroid_form_parameters: list[float] = Field(
+        description="Molodensky-Badekas: centroid dX, dY, dZ (m), rx, ry, rz (mas), scale (ppb)."
+    )
+    centroid_form_covariance: list[list[float]] = Field(
+        description="Its 7x7 covariance (m, mas, ppb)."
+    )
+    cost: float = Field(description="J = 1/2 sum e^T W e (dimensionless).")
+    dof: int
+    variance_factor: float
+    iterations: int
+    converged: bool
+    cost_trace: list[float]
+    proj_pipeline: str = Field(description="PROJ string reproducing the transformation.")
+    global_test: GlobalTestOut
+    detection: str
+    decided: bool
+    stable_ids: list[str]
+    moved_ids: list[str]
+    history: list[str]
+    stations: list[StationOut]
+    notes: list[str] = Field(default_factory=list, description="What reading and pairing did.")
+
+
+class DatasetOut(_Model):
+    id: str
+    name: str
+    format: str
+    files: list[str] = Field(description="Original file names.")
+    n_stations: int
+    station_ids: list[str]
+    epoch: float | None = Field(description="Mean epoch (decimal year); null for time series.")
+    frame: str | None
+    created: str
+    notes: list[str] = Field(default_factory=list)
+
+
+class DatasetRef(_Model):
+    dataset: str = Field(description="Dataset id.")
+    epoch: str | None = Field(
+        None, description="Epoch to read (ISO date or decimal year); required for time series."
+    )
+
+
+class AnalysisRequest(Options):
+    source: DatasetRef
+    target: DatasetRef
+    detection: Literal["none", "exclusion", "robust", "combinatorial"] = Field(
+        "exclusion", description="Stable-point detection."
+    )
+
+
+class JobOut(_Model):
+    id: str
+    kind: str
+    state: Literal["queued", "running", "succeeded", "failed"]
+    progress: float = Field(description="Fraction done, 0..1.")
+    error: dict | None = None
+    result_url: str | None = None
+
+
+class AnalysisOut(_Model):
+    id: str
+    result: SimilarityResponse
+
+
+class BatchRequest(Options):
+    reference: DatasetRef = Field(description="The reference epoch (from).")
+    epochs: list[DatasetRef] = Field(min_length=1, max_length=10000, description="Epochs (to).")
+
+
+class BatchRow(_Model):
+    dataset: str
+    epoch: float | None = Field(description="Epoch of the target (decimal year).")
+    n_stations: int
+    parameters: list[float] | None = Field(
+        description="tx, ty, tz (m), rx, ry, rz (mas), scale change (ppb)."
+    )
+    sigmas: list[float] | None
+    variance_factor: float | None
+    error: str | None = None
+
+
+class BatchOut(_Model):
+    id: str
+    parameter_names: list[str]
+    rows: list[BatchRow]

@@ -1,0 +1,28 @@
+"""API keys: required on every /v1 endpoint when configured, compared in constant time."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, Request
+from fastapi.security import APIKeyHeader
+
+from app.errors import ProblemError
+
+api_key_header = APIKeyHeader(
+    name="X-API-Key", auto_error=False, description="API key of the client."
+)
+
+
+def require_api_key(request: Request, key: Annotated[str | None, Depends(api_key_header)]) -> None:
+    """401 without a key, 403 with a wrong one; nothing when the service has no keys."""
+    keys: tuple[str, ...] = request.app.state.api_keys
+    if not keys:
+        return
+    if key is None:
+        raise ProblemError(401, "Unauthorized", "this endpoint needs an X-API-Key header")
+    # compare against every key so that the time does not depend on which one matches
+    matches = [hmac.compare_digest(key.encode(), k.encode()) for k in keys]
+    if not any(matches):
+        raise ProblemError(403, "Forbidden", "the API key is not valid")
