@@ -78,6 +78,7 @@ class EllipseOut(_Model):
 
 class StationOut(_Model):
     id: str
+    xyz_m: Vector3 = Field(description="ECEF position at epoch 1 (m).")
     stable: bool = Field(description="In the stable set the similarity is fitted to.")
     moved: bool = Field(description="Detected as moved.")
     significant: bool = Field(description="Station test p-value below alpha.")

@@ -151,3 +151,19 @@ def inverse_spd(
 def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:
     """First-order propagation ``J C J^T`` (batched over leading axes)."""
     return jacobian @ cov @ np.swapaxes(jacobian, -1, -2)
+
+
+def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:
+    """(n, 3, 3) covariance from sigmas (n, 3) and correlations (n, 3) ordered (r01, r02, r12).
+
+    Examples
+    --------
+    >>> cov_from_sigma_corr(np.array([[1.0, 2.0, 3.0]]), np.array([[0.5, 0.0, 0.0]]))[0, 0, 1]
+    np.float64(1.0)
+    """
+    n = sigma.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    R[:, 0, 1] = R[:, 1, 0] = corr[:, 0]
+    R[:, 0, 2] = R[:, 2, 0] = corr[:, 1]
+    R[:, 1, 2] = R[:, 2, 1] = corr[:, 2]
+    return sigma[:, :, None] * R * sigma[:, None, :]

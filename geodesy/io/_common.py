@@ -66,16 +66,6 @@ def parse_float(
     return value
 
 
-def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:
-    """(n, 3, 3) covariance from sigmas (n, 3) and correlations (n, 3) as (r01, r02, r12)."""
-    n = sigma.shape[0]
-    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-    R[:, 0, 1] = R[:, 1, 0] = corr[:, 0]
-    R[:, 0, 2] = R[:, 2, 0] = corr[:, 1]
-    R[:, 1, 2] = R[:, 2, 1] = corr[:, 2]
-    return sigma[:, :, None] * R * sigma[:, None, :]
-
-
 def checked_covariances(cov: FloatArray, ids: tuple[str, ...], path: str | Path) -> FloatArray:
     """Validate covariance blocks and re-raise as a file error naming station and line."""
     try:

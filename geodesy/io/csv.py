@@ -19,11 +19,11 @@ import numpy as np
 import pandas as pd
 
 from geodesy._typing import FloatArray
+from geodesy.covariance import cov_from_sigma_corr
 from geodesy.epochs import parse_epoch
 from geodesy.io._common import (
     check_sigma_corr,
     checked_covariances,
-    cov_from_sigma_corr,
     file_error,
 )
 from geodesy.stations import StationSet

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesy.covariance import cov_from_sigma_corr
 from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.frames import ecef2enu_matrix, geodetic2ecef
 from geodesy.io._common import (
     check_sigma_corr,
     checked_covariances,
-    cov_from_sigma_corr,
     file_error,
     parse_float,
     read_text_lines,

@@ -1,0 +1,20 @@
+"""POST /v1/similarity: two epochs inline."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.deps import SettingsDep
+from app.schemas import SimilarityRequest, SimilarityResponse
+from app.services import similarity as service
+
+router = APIRouter(tags=["similarity"])
+
+
+@router.post(
+    "/similarity",
+    response_model=SimilarityResponse,
+    summary="ML similarity (and optional stable-point detection) of two inline epochs",
+)
+def post_similarity(request: SimilarityRequest, settings: SettingsDep) -> SimilarityResponse:
+    return service.similarity(request, settings)

@@ -1,0 +1,1 @@
+"""Service functions: the only place that converts between arrays and schemas."""

@@ -1,0 +1,134 @@
+"""Arrays <-> schemas."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.errors import ProblemError
+from app.schemas import EllipseOut, EpochIn, GlobalTestOut, SimilarityResponse, StationOut
+from geodesy.covariance import cov_from_sigma_corr
+from geodesy.deformation import DeformationResult
+from geodesy.epochs import parse_epoch
+from geodesy.similarity import PARAMETER_NAMES
+from geodesy.stations import StationSet
+
+
+def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationSet:
+    """A StationSet from an inline epoch; 422 naming the station for duplicates or bad values."""
+    if len(epoch.stations) > max_stations:
+        raise ProblemError(
+            422,
+            "Too many stations",
+            f"{label}: {len(epoch.stations)} stations, the limit is {max_stations}",
+        )
+    ids = [s.id for s in epoch.stations]
+    seen: set[str] = set()
+    for sid in ids:
+        if sid in seen:
+            raise ProblemError(
+                422, "Invalid data", f"{label}: duplicate station id {sid!r}", station=sid
+            )
+        seen.add(sid)
+    xyz = np.array([s.xyz for s in epoch.stations], dtype=float)
+    cov = np.empty((len(ids), 3, 3))
+    for k, s in enumerate(epoch.stations):
+        if s.cov is not None:
+            cov[k] = s.cov
+        else:
+            sig, corr = np.array([s.sigma]), np.array([s.corr])
+            if not (np.all(sig > 0) and np.all(np.abs(corr) <= 1)):
+                raise ProblemError(
+                    422,
+                    "Invalid data",
+                    f"{label}: station {s.id!r} needs sigma > 0 and |corr| <= 1",
+                    station=s.id,
+                )
+            cov[k] = cov_from_sigma_corr(sig, corr)[0]
+    bad = ~np.isfinite(xyz).all(axis=1) | ~np.isfinite(cov).all(axis=(1, 2))
+    if bad.any():
+        sid = ids[int(np.argmax(bad))]
+        raise ProblemError(
+            422, "Invalid data", f"{label}: station {sid!r} holds NaN or inf", station=sid
+        )
+    try:
+        t = parse_epoch(epoch.epoch) if epoch.epoch is not None else np.nan
+    except ValueError as err:
+        raise ProblemError(422, "Invalid data", f"{label}.epoch: {err}", field="epoch") from None
+    return StationSet(tuple(ids), xyz, cov, np.full(len(ids), t), frame=epoch.frame, source=label)
+
+
+def _opt(values: np.ndarray) -> tuple[float | None, ...]:
+    return tuple(float(v) if np.isfinite(v) else None for v in values)
+
+
+def response(
+    result: DeformationResult, uncertainty: str, source_xyz: np.ndarray, notes: list[str]
+) -> SimilarityResponse:
+    """The response body of a similarity/analysis."""
+    sim = result.similarity
+    posterior = uncertainty == "aposteriori"
+    cov = sim.covariance_aposteriori if posterior else sim.covariance
+    mb = (
+        sim.variance_factor * sim.centroid_form_covariance
+        if posterior
+        else sim.centroid_form_covariance
+    )
+    gt = result.global_test
+    stations = [
+        StationOut(
+            id=s.id,
+            xyz_m=tuple(source_xyz[k]),
+            stable=s.stable,
+            moved=s.moved,
+            significant=s.significant,
+            residual_ecef_m=tuple(s.displacement_ecef_m),
+            displacement_enu_m=tuple(s.displacement_enu_m),
+            sigma_enu_m=tuple(s.sigma_enu_m),
+            covariance_enu_m2=tuple(tuple(row) for row in s.covariance_enu_m2),
+            ellipse=EllipseOut(**vars(s.ellipse)),
+            statistic=s.statistic,
+            dof=s.dof,
+            p_value=s.p_value,
+            w_enu=_opt(s.w_enu),
+            redundancy_enu=_opt(s.redundancy_enu),
+            mdb_enu_m=_opt(s.mdb_enu_m),
+        )
+        for k, s in enumerate(result.stations)
+    ]
+    angle_sigma = sim.rotation_angle_sigma_deg
+    return SimilarityResponse(
+        method=sim.method,
+        model=sim.model,
+        uncertainty=uncertainty,
+        parameter_names=list(PARAMETER_NAMES),
+        parameters=sim.parameters.tolist(),
+        translation=tuple(sim.translation),
+        scale=sim.scale,
+        scale_change_ppb=sim.scale_change_ppb,
+        rotation_matrix=tuple(tuple(r) for r in sim.rotation_matrix),
+        rotation_vector_mas=tuple(sim.rotation_vector_mas),
+        rotation_axis=tuple(sim.rotation_axis),
+        rotation_angle_deg=sim.rotation_angle_deg,
+        rotation_angle_sigma_deg=angle_sigma if np.isfinite(angle_sigma) else None,
+        covariance=cov.tolist(),
+        sigmas=np.sqrt(np.diag(cov)).tolist(),
+        centroid=tuple(sim.centroid),
+        centroid_displacement=tuple(sim.centroid_displacement),
+        centroid_form_parameters=sim.centroid_form_parameters.tolist(),
+        centroid_form_covariance=mb.tolist(),
+        cost=sim.cost,
+        dof=sim.dof,
+        variance_factor=sim.variance_factor,
+        iterations=sim.iterations,
+        converged=sim.converged,
+        cost_trace=list(sim.cost_trace),
+        proj_pipeline=sim.to_proj_pipeline(),
+        global_test=GlobalTestOut(**vars(gt)),
+        detection=result.detection,
+        decided=result.decided,
+        stable_ids=list(result.stable_ids),
+        moved_ids=list(result.moved_ids),
+        history=list(result.history),
+        stations=stations,
+        notes=notes,
+    )
