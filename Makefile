@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: run demo test lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,13 +13,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+run: $(STAMP)
+	GEODESY_LOAD_SAMPLES=1 $(BIN)/uvicorn app.main:app --host 127.0.0.1 --port 8000
+
 demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
 	$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv
 
 test: $(STAMP)
-	$(BIN)/ruff check geodesy tests benchmarks experiments
-	$(BIN)/ruff format --check geodesy tests benchmarks experiments
+	$(BIN)/ruff check geodesy app tests benchmarks experiments
+	$(BIN)/ruff format --check geodesy app tests benchmarks experiments
 	$(BIN)/pytest
 
 bench: $(STAMP)

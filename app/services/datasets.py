@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import re
 import shutil
 import uuid
@@ -179,9 +180,14 @@ def _out(row: Dataset) -> DatasetOut:
         station_ids=sm["ids"],
         epoch=sm["epoch"],
         frame=sm["frame"],
-        created=row.created.isoformat(),
+        created=_utc(row.created).isoformat(),
         notes=sm.get("notes", []),
     )
+
+
+def _utc(when: dt.datetime) -> dt.datetime:
+    """SQLite drops the time zone of stored datetimes; they are UTC."""
+    return when if when.tzinfo else when.replace(tzinfo=dt.UTC)
 
 
 def stations_geojson(sset: StationSet) -> dict[str, Any]:

@@ -1,0 +1,96 @@
+"""Datasets: upload (atomic, size-limited), list, summary, stations as JSON and GeoJSON."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from app.db import Dataset
+from geodesy.io import read_stations
+from tests.app.conftest import DATA, assert_problem, make_client
+
+
+def _upload(client, *paths: Path, **form):
+    files = [("files", (p.name, p.read_bytes())) for p in paths]
+    return client.post("/v1/datasets", files=files, data=form)
+
+
+def test_samples_are_loaded(client) -> None:
+    names = {d["name"]: d for d in client.get("/v1/datasets").json()}
+    assert names["sinex/auspos_str1_excerpt.snx"]["n_stations"] == 4
+    assert names["istanbul_1997-10.csv"]["format"] == "csv"
+
+
+def test_upload_get_and_stations(client) -> None:
+    r = _upload(client, DATA / "sinex" / "auspos_str1_excerpt.snx", name="auspos")
+    assert r.status_code == 201, r.text
+    ds = r.json()
+    assert ds["format"] == "sinex" and ds["station_ids"] == ["ALIC", "BRDW", "CEDU", "CNWD"]
+    assert client.get(f"/v1/datasets/{ds['id']}").json() == ds
+    st = client.get(f"/v1/datasets/{ds['id']}/stations").json()
+    lib = read_stations(DATA / "sinex" / "auspos_str1_excerpt.snx")
+    assert st["stations"][0]["xyz_m"] == lib.xyz[0].tolist()
+    gj = client.get(f"/v1/datasets/{ds['id']}/stations", params={"format": "geojson"}).json()
+    assert gj["type"] == "FeatureCollection" and len(gj["features"]) == 4
+    lon, lat, _ = gj["features"][0]["geometry"]["coordinates"]
+    assert (
+        abs(lon - (133 + 53 / 60 + 7.9 / 3600)) < 1e-3
+        and abs(lat + (23 + 40 / 60 + 12.4 / 3600)) < 1e-3
+    )  # SITE/ID
+    assert gj["features"][0]["properties"]["x_m"] == lib.xyz[0, 0]
+
+
+def test_time_series_dataset(client) -> None:
+    r = _upload(client, DATA / "ngl" / "AREQ.IGS08.txyz2")
+    assert r.status_code == 201, r.text
+    ds = r.json()
+    assert ds["format"] == "txyz2" and ds["station_ids"] == ["AREQ"] and ds["epoch"] is None
+    assert_problem(
+        client.get(f"/v1/datasets/{ds['id']}/stations"), 422, "is a time series: give an epoch"
+    )
+    one = client.get(f"/v1/datasets/{ds['id']}/stations", params={"epoch": "1996-01-03"}).json()
+    assert one["stations"][0]["xyz_m"][0] == 0.194282671007884e07
+
+
+def test_bad_file_is_rejected_and_nothing_is_kept(client, tmp_path: Path) -> None:
+    bad = tmp_path / "broken.csv"
+    bad.write_text(
+        "station,x_m,y_m,z_m,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2\nA,1,2,x,1,0,0,1,0,1\n"
+    )
+    before = len(client.get("/v1/datasets").json())
+    body = assert_problem(_upload(client, bad), 422, "broken.csv, line 2, field 'z_m'")
+    assert body["error"] == "StationFileError"
+    assert len(client.get("/v1/datasets").json()) == before
+    root = client.app.state.store.root
+    assert len(list(root.iterdir())) == before and not list(root.parent.glob("tmp-*"))
+
+
+def test_not_found_and_bad_requests(client) -> None:
+    assert_problem(client.get("/v1/datasets/0123456789abcdef0123456789abcdef"), 404)
+    assert_problem(client.get("/v1/datasets/../../etc/passwd"), 404)
+    assert_problem(client.post("/v1/datasets", data={"name": "x"}), 422)
+    assert_problem(
+        _upload(client, DATA / "istanbul_1997-10.csv", format="shapefile"), 422, "unknown format"
+    )
+
+
+def test_upload_over_the_limit_is_413_while_streaming(tmp_path: Path) -> None:
+    with make_client(tmp_path, max_upload_mb=0.01) as c:
+        big = b"x" * 50_000
+        assert_problem(c.post("/v1/datasets", files=[("files", ("big.csv", big))]), 413)
+
+        def chunks():  # no Content-Length: the limit is enforced on the bytes that arrive
+            boundary = (
+                b'--b\r\nContent-Disposition: form-data; name="files"; filename="a.csv"\r\n\r\n'
+            )
+            yield boundary
+            for _ in range(100):
+                yield b"y" * 10_000
+
+        r = c.post(
+            "/v1/datasets",
+            content=chunks(),
+            headers={"content-type": "multipart/form-data; boundary=b"},
+        )
+        assert_problem(r, 413)
+        with c.app.state.db.session() as s:
+            assert s.query(Dataset).count() == 5  # only the samples
