@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Response
-from fastapi.responses import PlainTextResponse
+from fastapi.responses import JSONResponse, PlainTextResponse
 
 from app.deps import JobsDep
 from app.schemas import AnalysisOut, AnalysisRequest, BatchOut, BatchRequest, JobOut
@@ -20,13 +20,11 @@ router = APIRouter(tags=["analyses"])
     response_model=AnalysisOut,
     summary="Analyse two stored datasets (or one time series at two epochs)",
 )
-def post_analysis(
-    request: AnalysisRequest, jobs: JobsDep, response: Response
-) -> AnalysisOut | JobOut:
+def post_analysis(request: AnalysisRequest, jobs: JobsDep) -> AnalysisOut | JSONResponse:
     status, body = jobs.analysis(request)
-    response.status_code = status
     if status == 202:
-        response.headers["Location"] = f"/v1/jobs/{body.id}"
+        location = {"Location": f"/v1/jobs/{body.id}"}
+        return JSONResponse(body.model_dump(mode="json"), status_code=202, headers=location)
     return body
 
 
