@@ -40,7 +40,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store.cleanup()
         if settings.load_samples:
             _load_samples(store)
-        app.state.jobs = JobRunner(db, settings, store)
         yield
         app.state.jobs.shutdown()
 
@@ -57,6 +56,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings, app.state.db, app.state.store = settings, db, store
+    app.state.jobs = JobRunner(db, settings, store)
     app.state.api_keys = settings.keys()
     errors.install(app)
     app.add_middleware(
