@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Vector3 = tuple[float, float, float]
 Matrix3 = tuple[Vector3, Vector3, Vector3]
+List3 = Annotated[list[float], Field(min_length=3, max_length=3)]  # output vectors (built in bulk)
+NullableList3 = Annotated[list[float | None], Field(min_length=3, max_length=3)]
+List3x3 = Annotated[list[List3], Field(min_length=3, max_length=3)]
 
 
 class _Model(BaseModel):
@@ -78,25 +81,23 @@ class EllipseOut(_Model):
 
 class StationOut(_Model):
     id: str
-    xyz_m: Vector3 = Field(description="ECEF position at epoch 1 (m).")
+    xyz_m: List3 = Field(description="ECEF position at epoch 1 (m).")
     stable: bool = Field(description="In the stable set the similarity is fitted to.")
     moved: bool = Field(description="Detected as moved.")
     significant: bool = Field(description="Station test p-value below alpha.")
-    residual_ecef_m: Vector3 = Field(description="target - (S source + t), ECEF (m).")
-    displacement_enu_m: Vector3 = Field(description="The same in local East, North, Up (m).")
-    sigma_enu_m: Vector3 = Field(description="Its standard deviations E, N, U (m).")
-    covariance_enu_m2: Matrix3 = Field(description="Its covariance in E, N, U (m^2).")
+    residual_ecef_m: List3 = Field(description="target - (S source + t), ECEF (m).")
+    displacement_enu_m: List3 = Field(description="The same in local East, North, Up (m).")
+    sigma_enu_m: List3 = Field(description="Its standard deviations E, N, U (m).")
+    covariance_enu_m2: List3x3 = Field(description="Its covariance in E, N, U (m^2).")
     ellipse: EllipseOut
     statistic: float = Field(description="Station test statistic (chi2 or F).")
     dof: float = Field(description="Its degrees of freedom (numerator).")
     p_value: float
-    w_enu: tuple[float | None, float | None, float | None] = Field(
-        description="Baarda w-tests E, N, U."
-    )
-    redundancy_enu: tuple[float | None, float | None, float | None] = Field(
+    w_enu: NullableList3 = Field(description="Baarda w-tests E, N, U.")
+    redundancy_enu: NullableList3 = Field(
         description="Redundancy numbers E, N, U (null outside the fit)."
     )
-    mdb_enu_m: tuple[float | None, float | None, float | None] = Field(
+    mdb_enu_m: NullableList3 = Field(
         description="Minimal detectable displacement E, N, U (m), power 0.8."
     )
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
 from app.deps import SettingsDep
 from app.schemas import SimilarityRequest, SimilarityResponse
@@ -16,5 +16,7 @@ router = APIRouter(tags=["similarity"])
     response_model=SimilarityResponse,
     summary="ML similarity (and optional stable-point detection) of two inline epochs",
 )
-def post_similarity(request: SimilarityRequest, settings: SettingsDep) -> SimilarityResponse:
-    return service.similarity(request, settings)
+def post_similarity(request: SimilarityRequest, settings: SettingsDep) -> Response:
+    # serialised once by pydantic; the declared response_model documents the shape
+    body = service.similarity(request, settings).model_dump_json()
+    return Response(body, media_type="application/json")

@@ -57,8 +57,9 @@ def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationS
     return StationSet(tuple(ids), xyz, cov, np.full(len(ids), t), frame=epoch.frame, source=label)
 
 
-def _opt(values: np.ndarray) -> tuple[float | None, ...]:
-    return tuple(float(v) if np.isfinite(v) else None for v in values)
+def _nullable(values: np.ndarray) -> list:
+    """Nested lists with NaN/inf as None (JSON has no NaN)."""
+    return np.where(np.isfinite(values), values, None).tolist()
 
 
 def response(
@@ -74,26 +75,31 @@ def response(
         else sim.centroid_form_covariance
     )
     gt = result.global_test
+    recs = result.stations
+    # one conversion per array for all stations (a per-element loop costs more than the fit)
+    columns = {
+        "xyz_m": source_xyz.tolist(),
+        "residual_ecef_m": np.array([s.displacement_ecef_m for s in recs]).tolist(),
+        "displacement_enu_m": np.array([s.displacement_enu_m for s in recs]).tolist(),
+        "sigma_enu_m": np.array([s.sigma_enu_m for s in recs]).tolist(),
+        "covariance_enu_m2": np.array([s.covariance_enu_m2 for s in recs]).tolist(),
+        "w_enu": _nullable(np.array([s.w_enu for s in recs])),
+        "redundancy_enu": _nullable(np.array([s.redundancy_enu for s in recs])),
+        "mdb_enu_m": _nullable(np.array([s.mdb_enu_m for s in recs])),
+    }
     stations = [
-        StationOut(
+        StationOut.model_construct(
             id=s.id,
-            xyz_m=tuple(source_xyz[k]),
             stable=s.stable,
             moved=s.moved,
             significant=s.significant,
-            residual_ecef_m=tuple(s.displacement_ecef_m),
-            displacement_enu_m=tuple(s.displacement_enu_m),
-            sigma_enu_m=tuple(s.sigma_enu_m),
-            covariance_enu_m2=tuple(tuple(row) for row in s.covariance_enu_m2),
-            ellipse=EllipseOut(**vars(s.ellipse)),
+            ellipse=EllipseOut.model_construct(**vars(s.ellipse)),
             statistic=s.statistic,
             dof=s.dof,
             p_value=s.p_value,
-            w_enu=_opt(s.w_enu),
-            redundancy_enu=_opt(s.redundancy_enu),
-            mdb_enu_m=_opt(s.mdb_enu_m),
+            **{name: values[k] for name, values in columns.items()},
         )
-        for k, s in enumerate(result.stations)
+        for k, s in enumerate(recs)
     ]
     angle_sigma = sim.rotation_angle_sigma_deg
     return SimilarityResponse(
