@@ -92,7 +92,9 @@ def _read(path: str | Path) -> tuple[str, str | None, list[list[str]], list[int]
             rows.append(parts)
             lines.append(number)
         elif text.startswith("4-character ID"):
-            site = text.split(":", 1)[1].strip()
+            site = text.partition(":")[2].strip()
+            if not site:
+                raise file_error(path, "the '4-character ID' line names no station.", line=number)
         elif "Reference Frame" in text and ":" in text:
             file_frame = text.rsplit(":", 1)[1].strip() or None
         elif text.startswith("XYZ Reference position") and file_frame is None:
