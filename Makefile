@@ -1,4 +1,4 @@
-# Two entry points for a newcomer (see README): `make demo` and `make test`.
+# Two entry points for a newcomer (see README): `make run` and `make test`.
 # Both create .venv on first use and install the project into it.
 PYTHON ?= python3
 VENV := .venv
@@ -18,11 +18,12 @@ run: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
-	$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv
+	-$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv
+	$(BIN)/geodesy demo
 
 test: $(STAMP)
-	$(BIN)/ruff check geodesy app tests benchmarks experiments
-	$(BIN)/ruff format --check geodesy app tests benchmarks experiments
+	$(BIN)/ruff check geodesy app tests benchmarks experiments tools
+	$(BIN)/ruff format --check geodesy app tests benchmarks experiments tools
 	$(BIN)/pytest
 
 bench: $(STAMP)

@@ -1,162 +1,444 @@
 """The ``geodesy`` command line.
 
-Commands: ``estimate`` (the similarity) and ``analyze`` (deformation analysis).
-Exit codes: 0 success, 2 usage error, 3 invalid input file, 4 failed convergence.
-Messages go to stderr, results to stdout.
+Commands: ``estimate`` (the similarity), ``analyze`` (deformation analysis),
+``report`` (HTML/Markdown/text report), ``batch`` (many epochs against a reference),
+``serve`` (the REST service) and ``demo`` (the report of the sample data).
+
+Exit codes: 0 success, 2 usage error, 3 invalid input file, 4 failed convergence or
+an undecidable analysis. Messages go to stderr, results to stdout.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
 
 from geodesy.deformation import DETECTIONS, analyze_deformation
 from geodesy.exceptions import ConvergenceError, GeodesyError, StationFileError
 from geodesy.io import FORMATS, read_stations
 from geodesy.report import format_deformation_report, format_similarity_report
-from geodesy.similarity import METHODS, MODELS, estimate_similarity
-from geodesy.stations import pair_epochs
+from geodesy.report.serialize import similarity_fields
+from geodesy.similarity import METHODS, MODELS, PARAMETER_NAMES, estimate_similarity
+from geodesy.stations import EpochPair, StationSet, pair_epochs
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4
+SAMPLES = Path(__file__).resolve().parent.parent / "data"
+CONVENTIONS = (
+    "Model: target = scale * R @ source + t, position-vector convention; ECEF metres, "
+    "covariances m^2, rotations mas, scale change ppb. FROM is epoch 1, TO epoch 2; TO is "
+    "moved into the frame of FROM when the files name different frames."
+)
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="geodesy", description="Geodetic deformation analysis of two epochs."
+class _UndecidableError(Exception):
+    pass
+
+
+def _reading() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument(
+        "--format", choices=FORMATS, help="file format (default: detected from the content)"
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    est = sub.add_parser(
-        "estimate",
-        parents=[_files_parser()],
-        help="7-parameter similarity between two station files",
-        description=(
-            "Estimate target = scale * R @ source + t (position-vector convention) from two "
-            "station files (SINEX, CSV, NGL tenv3/txyz2, PBO pos; ECEF metres, covariances in "
-            "m^2), matched by station id. FROM is epoch 1, TO is epoch 2; TO is moved into the "
-            "frame of FROM when the files name different frames."
-        ),
+    p.add_argument("--frame", help="reference frame of files that name none (e.g. ITRF2014)")
+    p.add_argument("--include", help="comma-separated station ids to use (default: all common)")
+    p.add_argument("--exclude", help="comma-separated station ids to leave out")
+    return p
+
+
+def _two_files() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False, parents=[_reading()])
+    p.add_argument(
+        "source", metavar="FROM", help="station file of epoch 1 (SINEX, CSV, tenv3, txyz2, pos)"
     )
-    est.add_argument("--method", choices=METHODS, default="modified_gauss_helmert")
-    est.add_argument(
-        "--initial",
-        choices=("isotropic", "identity"),
-        default="isotropic",
-        help="initial value of the iterations (default: isotropic closed form)",
+    p.add_argument("target", metavar="TO", help="station file of epoch 2")
+    p.add_argument(
+        "--epoch-from",
+        help="epoch of FROM (decimal year or ISO date): record of a time "
+        "series, segment of a SINEX site, SINEX velocity propagation",
     )
-    est.add_argument(
-        "--no-conditioning",
-        action="store_true",
-        help="work on raw coordinates, as in the seed's Table 3 (J noisy from the 8th digit)",
-    )
-    est.add_argument(
-        "--tol", type=float, default=1e-12, help="relative change of J that ends the iteration"
-    )
-    est.add_argument("--max-iter", type=int, default=100, help="iteration cap")
-    est.add_argument(
+    p.add_argument("--epoch-to", help="epoch of TO, as --epoch-from")
+    return p
+
+
+def _estimation() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--method", choices=METHODS, default="modified_gauss_helmert", help="estimator")
+    p.add_argument(
         "--model",
         choices=MODELS,
         default="similarity",
         help="parameters: similarity (7), rigid (6, scale 1), translation (3)",
     )
-    ana = sub.add_parser(
-        "analyze",
-        parents=[_files_parser()],
-        help="which stations moved: global test, stable set, per-station tests",
-        description=(
-            "Deformation analysis of two station files: global chi-square test, stable-point "
-            "detection, per-station displacements in North/East/Up (mm) relative to the "
-            "similarity of the stable set, with sigmas, test statistics and 95 % ellipses."
-        ),
+    p.add_argument(
+        "--initial",
+        choices=("isotropic", "identity"),
+        default="isotropic",
+        help="initial value of the iterations",
     )
-    ana.add_argument("--alpha", type=float, default=0.05, help="significance level of every test")
-    ana.add_argument("--detection", choices=DETECTIONS, default="exclusion")
-    ana.add_argument("--method", choices=METHODS, default="modified_gauss_helmert")
-    ana.add_argument("--model", choices=MODELS, default="similarity")
-    ana.add_argument(
+    p.add_argument(
+        "--no-conditioning",
+        action="store_true",
+        help="work on raw coordinates, as in the seed's Table 3 (J noisy from the 8th digit)",
+    )
+    p.add_argument(
+        "--tol", type=float, default=1e-12, help="relative change of J that ends the iteration"
+    )
+    p.add_argument("--max-iter", type=int, default=100, help="iteration cap")
+    p.add_argument(
+        "--aposteriori",
+        action="store_true",
+        help="report sigmas scaled by the variance factor 2J/dof",
+    )
+    return p
+
+
+def _analysis() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--alpha", type=float, default=0.05, help="significance level of every test")
+    p.add_argument(
+        "--detection", choices=DETECTIONS, default="exclusion", help="stable-point detection"
+    )
+    p.add_argument(
         "--relative-covariances",
         action="store_true",
         help="covariances known up to a factor: F tests instead of chi-square",
     )
+    return p
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="geodesy", description="Geodetic deformation analysis. " + CONVENTIONS
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    est = sub.add_parser(
+        "estimate",
+        parents=[_two_files(), _estimation()],
+        help="the similarity between two station files",
+        description=CONVENTIONS,
+    )
+    est.add_argument("--json", action="store_true", help="JSON with the field names of the service")
+    sub.add_parser(
+        "analyze",
+        parents=[_two_files(), _estimation(), _analysis()],
+        help="which stations moved (HELMR1-style text)",
+        description=CONVENTIONS,
+    )
+    rep = sub.add_parser(
+        "report",
+        parents=[_two_files(), _estimation(), _analysis()],
+        help="a report: HTML with figures, Markdown or text",
+        description=CONVENTIONS,
+    )
+    rep.add_argument("-o", "--output", help="report.html or report.md (default: text on stdout)")
+    rep.add_argument(
+        "--format-report",
+        dest="report_format",
+        choices=("html", "markdown", "text"),
+        help="default: from the output suffix",
+    )
+    bat = sub.add_parser(
+        "batch",
+        parents=[_reading(), _estimation()],
+        help="many epochs against a reference: a time series of transformations",
+        description="Estimate the similarity of every FILE against REFERENCE. " + CONVENTIONS,
+    )
+    bat.add_argument("reference", metavar="REFERENCE", help="station file of the reference epoch")
+    bat.add_argument("files", metavar="FILES", nargs="+", help="station files of the other epochs")
+    bat.add_argument(
+        "-o", "--output", required=True, help="results CSV (parameters and sigmas per epoch)"
+    )
+    bat.add_argument("--plot", help="PNG of the parameters against epoch with sigma bands")
+    srv = sub.add_parser("serve", help="start the REST service (uvicorn)")
+    srv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    srv.add_argument("--port", type=int, default=8000)
+    demo = sub.add_parser("demo", help="write the HTML report of the Istanbul sample data")
+    demo.add_argument(
+        "-o", "--output", default="geodesy-demo-report.html", help="where to write it"
+    )
     return parser
 
 
-def _files_parser() -> argparse.ArgumentParser:
-    """FROM/TO and the reading options shared by the commands."""
-    files = argparse.ArgumentParser(add_help=False)
-    files.add_argument("source", metavar="FROM", help="station file of epoch 1")
-    files.add_argument("target", metavar="TO", help="station file of epoch 2")
-    files.add_argument("--format", choices=FORMATS, help="file format (default: detected)")
-    files.add_argument(
-        "--epoch-from",
-        help="epoch of FROM (decimal year or ISO date): picks the record of a time series, "
-        "the segment of a SINEX site, and propagates SINEX velocities",
+def _ids(text: str | None) -> set[str] | None:
+    return None if text is None else {s.strip() for s in text.split(",") if s.strip()}
+
+
+def _pair(args: argparse.Namespace) -> EpochPair:
+    src = read_stations(args.source, format=args.format, epoch=args.epoch_from, frame=args.frame)
+    tgt = read_stations(args.target, format=args.format, epoch=args.epoch_to, frame=args.frame)
+    pair = pair_epochs(src, tgt, frame=args.frame)
+    return _select(pair, _ids(args.include), _ids(args.exclude))
+
+
+def _select(pair: EpochPair, include: set[str] | None, exclude: set[str] | None) -> EpochPair:
+    ids = tuple(
+        i
+        for i in pair.source.ids
+        if (include is None or i in include) and i not in (exclude or set())
     )
-    files.add_argument("--epoch-to", help="epoch of TO, as --epoch-from")
-    files.add_argument("--frame", help="frame of files that name none (e.g. ITRF2014)")
-    return files
+    if ids == pair.source.ids:
+        return pair
+    unknown = sorted((include or set()) - set(pair.source.ids))
+    if unknown:
+        raise StationFileError(f"--include names stations not common to both files: {unknown}")
+    return pair_epochs(pair.source.subset(ids), pair.target.subset(ids))
+
+
+def _estimate(pair: EpochPair, args: argparse.Namespace):
+    s, t = pair.source, pair.target
+    return estimate_similarity(
+        s.xyz,
+        t.xyz,
+        s.cov,
+        t.cov,
+        method=args.method,
+        model=args.model,
+        initial=args.initial,
+        conditioning=not args.no_conditioning,
+        tol=args.tol,
+        max_iter=args.max_iter,
+        ids=s.ids,
+    )
+
+
+def _analyze(pair: EpochPair, args: argparse.Namespace):
+    s, t = pair.source, pair.target
+    return analyze_deformation(
+        s.xyz,
+        t.xyz,
+        s.cov,
+        t.cov,
+        ids=s.ids,
+        alpha=args.alpha,
+        detection=args.detection,
+        method=args.method,
+        model=args.model,
+        initial=args.initial,
+        conditioning=not args.no_conditioning,
+        variance_known=not args.relative_covariances,
+    )
+
+
+def _notes(pair: EpochPair) -> None:
+    for note in (*pair.source.notes, *pair.target.notes, *pair.notes):
+        print(f"geodesy: {note}", file=sys.stderr)
+    for label, missing in (("FROM", pair.only_in_source), ("TO", pair.only_in_target)):
+        if missing:
+            print(
+                f"geodesy: stations only in {label}, left out: {', '.join(missing)}",
+                file=sys.stderr,
+            )
+
+
+def _cmd_estimate(args: argparse.Namespace) -> int:
+    pair = _pair(args)
+    result = _estimate(pair, args)
+    _notes(pair)
+    if args.json:
+        fields = similarity_fields(
+            result, uncertainty="aposteriori" if args.aposteriori else "apriori"
+        )
+        fields["stations"] = [
+            {"id": i, "residual_ecef_m": r.tolist()}
+            for i, r in zip(pair.source.ids, result.residuals, strict=True)
+        ]
+        json.dump(fields, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(
+            format_similarity_report(
+                result, pair.source.ids, title=f"Similarity {args.source} -> {args.target}"
+            )
+        )
+    return EXIT_OK
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    pair = _pair(args)
+    result = _analyze(pair, args)
+    _notes(pair)
+    sys.stdout.write(
+        format_deformation_report(result, title=f"Deformation {args.source} -> {args.target}")
+    )
+    if not result.decided:
+        raise _UndecidableError("the analysis is undecidable (see HISTORY); exit code 4")
+    return EXIT_OK
+
+
+def _write_report(
+    pair: EpochPair,
+    args: argparse.Namespace,
+    output: str | None,
+    fmt: str | None,
+    names: tuple[str, str],
+) -> int:
+    from geodesy.report.document import build_report, render_html, render_markdown, render_text
+
+    content = build_report(
+        pair,
+        source_name=names[0],
+        target_name=names[1],
+        alpha=args.alpha,
+        detection=args.detection,
+        method=args.method,
+        model=args.model,
+    )
+    fmt = fmt or (
+        "html"
+        if output and output.endswith((".html", ".htm"))
+        else "markdown"
+        if output and output.endswith(".md")
+        else "text"
+    )
+    text = {"html": render_html, "markdown": render_markdown, "text": render_text}[fmt](content)
+    if output:
+        Path(output).write_text(text, encoding="utf-8")
+        print(f"geodesy: {fmt} report written to {Path(output).resolve()}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    pair = _pair(args)
+    _notes(pair)
+    return _write_report(pair, args, args.output, args.report_format, (args.source, args.target))
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    a, b = SAMPLES / "istanbul_1997-10.csv", SAMPLES / "istanbul_1998-03.csv"
+    defaults = _parser().parse_args(["report", str(a), str(b)])
+    pair = pair_epochs(read_stations(a), read_stations(b))
+    _write_report(pair, defaults, args.output, "html", ("Istanbul 1997-10", "Istanbul 1998-03"))
+    print(Path(args.output).resolve())
+    return EXIT_OK
+
+
+def _progress(total: int):
+    """A tqdm bar on a terminal, plain lines otherwise."""
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        return tqdm(total=total, unit="epoch", file=sys.stderr)
+
+    class _Lines:
+        def __init__(self) -> None:
+            self.done = 0
+
+        def update(self, n: int = 1) -> None:
+            self.done += n
+            print(f"geodesy: batch {self.done}/{total}", file=sys.stderr, flush=True)
+
+        def close(self) -> None:
+            pass
+
+    return _Lines()
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    reference = read_stations(args.reference, format=args.format, frame=args.frame)
+    names = list(PARAMETER_NAMES)
+    rows, epochs, params, sigmas = [], [], [], []
+    bar = _progress(len(args.files))
+    try:
+        for path in args.files:
+            try:
+                target: StationSet = read_stations(path, format=args.format, frame=args.frame)
+                pair = _select(
+                    pair_epochs(reference, target, frame=args.frame),
+                    _ids(args.include),
+                    _ids(args.exclude),
+                )
+                r = _estimate(pair, args)
+            except GeodesyError as err:
+                rows.append([path, "", 0, *[""] * 14, "", str(err)])
+                print(f"geodesy: {path}: {err}", file=sys.stderr)
+            else:
+                sig = r.sigmas_aposteriori if args.aposteriori else r.sigmas
+                epoch = pair.target.epoch
+                rows.append(
+                    [
+                        path,
+                        "" if epoch is None else epoch,
+                        len(pair.source),
+                        *r.parameters,
+                        *sig,
+                        r.variance_factor,
+                        "",
+                    ]
+                )
+                if epoch is not None:
+                    epochs.append(epoch)
+                    params.append(r.parameters)
+                    sigmas.append(sig)
+            bar.update(1)
+    finally:
+        bar.close()
+    with open(args.output, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(
+            [
+                "file",
+                "epoch_year",
+                "n_stations",
+                *names,
+                *[f"sigma_{n}" for n in names],
+                "variance_factor",
+                "error",
+            ]
+        )
+        w.writerows(rows)
+    print(f"geodesy: {len(rows)} epochs written to {Path(args.output).resolve()}", file=sys.stderr)
+    if args.plot and epochs:
+        from geodesy.report import figures
+
+        Path(args.plot).write_bytes(
+            figures.time_series(np.array(epochs), np.array(params), np.array(sigmas))
+        )
+        print(f"geodesy: plot written to {Path(args.plot).resolve()}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    uvicorn.run("app.main:app", host=args.host, port=args.port)
+    return EXIT_OK
+
+
+COMMANDS = {
+    "estimate": _cmd_estimate,
+    "analyze": _cmd_analyze,
+    "report": _cmd_report,
+    "batch": _cmd_batch,
+    "serve": _cmd_serve,
+    "demo": _cmd_demo,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        pair = pair_epochs(
-            read_stations(args.source, format=args.format, epoch=args.epoch_from, frame=args.frame),
-            read_stations(args.target, format=args.format, epoch=args.epoch_to, frame=args.frame),
-            frame=args.frame,
-        )
-        src, tgt = pair.source, pair.target
-        if args.command == "estimate":
-            result = estimate_similarity(
-                src.xyz,
-                tgt.xyz,
-                src.cov,
-                tgt.cov,
-                method=args.method,
-                model=args.model,
-                initial=args.initial,
-                conditioning=not args.no_conditioning,
-                tol=args.tol,
-                max_iter=args.max_iter,
-                ids=src.ids,
-            )
-            text = format_similarity_report(
-                result, src.ids, title=f"Similarity {args.source} -> {args.target}"
-            )
-        else:
-            analysis = analyze_deformation(
-                src.xyz,
-                tgt.xyz,
-                src.cov,
-                tgt.cov,
-                ids=src.ids,
-                alpha=args.alpha,
-                detection=args.detection,
-                method=args.method,
-                model=args.model,
-                variance_known=not args.relative_covariances,
-            )
-            text = format_deformation_report(
-                analysis, title=f"Deformation {args.source} -> {args.target}"
-            )
+        return COMMANDS[args.command](args)
     except StationFileError as err:
         print(f"geodesy: invalid input file: {err}", file=sys.stderr)
         return EXIT_INPUT
-    except ConvergenceError as err:
+    except (ConvergenceError, _UndecidableError) as err:
         print(f"geodesy: {err}", file=sys.stderr)
         return EXIT_CONVERGENCE
     except GeodesyError as err:
         print(f"geodesy: {err}", file=sys.stderr)
         return EXIT_INPUT
-    for note in (*pair.source.notes, *pair.target.notes, *pair.notes):
-        print(f"geodesy: {note}", file=sys.stderr)
-    for label, missing in (("FROM", pair.only_in_source), ("TO", pair.only_in_target)):
-        if missing:
-            left_out = ", ".join(missing)
-            print(f"geodesy: stations only in {label}, left out: {left_out}", file=sys.stderr)
-    sys.stdout.write(text)
-    return EXIT_OK
+    except OSError as err:
+        print(f"geodesy: {err}", file=sys.stderr)
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":

@@ -73,8 +73,11 @@ def test_time_series_without_epoch_exit_3(capsys) -> None:
     assert "needs an epoch" in capsys.readouterr().err
 
 
-def test_analyze_report(capsys) -> None:
-    assert main(["analyze", E1, E2]) == 0
-    out = capsys.readouterr().out
+def test_analyze_report_undecidable_exit_4(capsys) -> None:
+    """Istanbul cannot be decided at its covariances: the report is printed, exit code 4."""
+    assert main(["analyze", E1, E2]) == 4
+    captured = capsys.readouterr()
+    assert "undecidable" in captured.err
+    out = captured.out
     assert "GLOBAL TEST" in out and "RESIDUALS IN LOCAL SYSTEM (NORTH, EAST, UP)" in out
     assert "UNDECIDABLE" in out and "HISTORY" in out

@@ -9,7 +9,7 @@ from app.schemas import EllipseOut, EpochIn, GlobalTestOut, SimilarityResponse, 
 from geodesy.covariance import cov_from_sigma_corr
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
-from geodesy.similarity import PARAMETER_NAMES
+from geodesy.report.serialize import similarity_fields
 from geodesy.stations import StationSet
 
 
@@ -66,14 +66,6 @@ def response(
     result: DeformationResult, uncertainty: str, source_xyz: np.ndarray, notes: list[str]
 ) -> SimilarityResponse:
     """The response body of a similarity/analysis."""
-    sim = result.similarity
-    posterior = uncertainty == "aposteriori"
-    cov = sim.covariance_aposteriori if posterior else sim.covariance
-    mb = (
-        sim.variance_factor * sim.centroid_form_covariance
-        if posterior
-        else sim.centroid_form_covariance
-    )
     gt = result.global_test
     recs = result.stations
     # one conversion per array for all stations (a per-element loop costs more than the fit)
@@ -101,34 +93,8 @@ def response(
         )
         for k, s in enumerate(recs)
     ]
-    angle_sigma = sim.rotation_angle_sigma_deg
     return SimilarityResponse(
-        method=sim.method,
-        model=sim.model,
-        uncertainty=uncertainty,
-        parameter_names=list(PARAMETER_NAMES),
-        parameters=sim.parameters.tolist(),
-        translation=tuple(sim.translation),
-        scale=sim.scale,
-        scale_change_ppb=sim.scale_change_ppb,
-        rotation_matrix=tuple(tuple(r) for r in sim.rotation_matrix),
-        rotation_vector_mas=tuple(sim.rotation_vector_mas),
-        rotation_axis=tuple(sim.rotation_axis),
-        rotation_angle_deg=sim.rotation_angle_deg,
-        rotation_angle_sigma_deg=angle_sigma if np.isfinite(angle_sigma) else None,
-        covariance=cov.tolist(),
-        sigmas=np.sqrt(np.diag(cov)).tolist(),
-        centroid=tuple(sim.centroid),
-        centroid_displacement=tuple(sim.centroid_displacement),
-        centroid_form_parameters=sim.centroid_form_parameters.tolist(),
-        centroid_form_covariance=mb.tolist(),
-        cost=sim.cost,
-        dof=sim.dof,
-        variance_factor=sim.variance_factor,
-        iterations=sim.iterations,
-        converged=sim.converged,
-        cost_trace=list(sim.cost_trace),
-        proj_pipeline=sim.to_proj_pipeline(),
+        **similarity_fields(result.similarity, uncertainty=uncertainty),
         global_test=GlobalTestOut(**vars(gt)),
         detection=result.detection,
         decided=result.decided,

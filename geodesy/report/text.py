@@ -9,7 +9,7 @@ import numpy as np
 from geodesy.deformation import DeformationResult
 from geodesy.similarity import PARAMETER_NAMES, SimilarityResult
 
-_LABELS = {
+LABELS = {
     "tx_m": "tx [m]",
     "ty_m": "ty [m]",
     "tz_m": "tz [m]",
@@ -51,7 +51,7 @@ def format_similarity_report(
     for name, value, s0, s1 in zip(
         PARAMETER_NAMES, r.parameters, r.sigmas, r.sigmas_aposteriori, strict=True
     ):
-        lines.append(f"{_LABELS[name]:<20}{value:>22.6f}{s0:>18.6f}{s1:>20.6f}")
+        lines.append(f"{LABELS[name]:<20}{value:>22.6f}{s0:>18.6f}{s1:>20.6f}")
     lines += [
         "",
         f"scale                 {r.scale:.12f}",
@@ -137,7 +137,7 @@ def format_deformation_report(
         "PARAMETERS (stable set; a-priori sigmas)",
     ]
     for name, value, sigma in zip(PARAMETER_NAMES, sim.parameters, sim.sigmas, strict=True):
-        lines.append(f"  {_LABELS[name]:<20}{value:>18.6f} +- {sigma:.6f}")
+        lines.append(f"  {LABELS[name]:<20}{value:>18.6f} +- {sigma:.6f}")
     mb_sigma = np.sqrt(np.diag(sim.centroid_form_covariance))[:3]
     lines += ["  centroid form (Molodensky-Badekas), translation of the network centre [mm]:"]
     for axis, value, sigma in zip("XYZ", sim.centroid_displacement, mb_sigma, strict=True):

@@ -1,0 +1,300 @@
+"""The report of two epochs: computed once, rendered as self-contained HTML or as Markdown."""
+
+from __future__ import annotations
+
+import base64
+import html
+from dataclasses import dataclass
+
+import numpy as np
+
+from geodesy.deformation import DeformationResult, analyze_deformation
+from geodesy.exceptions import ConvergenceError
+from geodesy.report import figures
+from geodesy.report.text import LABELS, format_deformation_report
+from geodesy.similarity import PARAMETER_NAMES, estimate_similarity
+from geodesy.stations import EpochPair
+
+TRACE_METHODS = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")
+TRACE_ITERATIONS = 10
+
+
+@dataclass(frozen=True)
+class ReportContent:
+    """Everything a report shows."""
+
+    title: str
+    source_name: str
+    target_name: str
+    analysis: DeformationResult
+    source_xyz: np.ndarray
+    traces: dict[str, tuple[float, ...]]  # J per iteration from the identity, conditioned
+    raw_trace: tuple[float, ...]  # the same for Gauss-Newton on raw coordinates
+    notes: tuple[str, ...]
+
+
+def _trace(pair: EpochPair, method: str, conditioning: bool) -> tuple[float, ...] | None:
+    s, t = pair.source, pair.target
+    try:
+        r = estimate_similarity(
+            s.xyz,
+            t.xyz,
+            s.cov,
+            t.cov,
+            method=method,
+            initial="identity",
+            conditioning=conditioning,
+            tol=0.0,
+            max_iter=TRACE_ITERATIONS,
+        )
+    except ConvergenceError as err:
+        return None if err.result is None else err.result.cost_trace
+    return r.cost_trace
+
+
+def build_report(
+    pair: EpochPair,
+    *,
+    source_name: str,
+    target_name: str,
+    alpha: float = 0.05,
+    detection: str = "exclusion",
+    method: str = "modified_gauss_helmert",
+    model: str = "similarity",
+) -> ReportContent:
+    """Run the analysis and the convergence traces for a report."""
+    s, t = pair.source, pair.target
+    analysis = analyze_deformation(
+        s.xyz,
+        t.xyz,
+        s.cov,
+        t.cov,
+        ids=s.ids,
+        alpha=alpha,
+        detection=detection,
+        method=method,
+        model=model,
+    )
+    notes = [*s.notes, *t.notes, *pair.notes]
+    traces = {}
+    for m in TRACE_METHODS:
+        trace = _trace(pair, m, True)
+        if trace is None:
+            notes.append(f"{m} diverged from the identity; its trace is not shown.")
+        else:
+            traces[m] = trace
+    raw = _trace(pair, "gauss_newton", False) or ()
+    return ReportContent(
+        f"Deformation {source_name} -> {target_name}",
+        source_name,
+        target_name,
+        analysis,
+        s.xyz,
+        traces,
+        tuple(raw),
+        tuple(notes),
+    )
+
+
+def _img(png: bytes, alt: str) -> str:
+    data = base64.b64encode(png).decode()
+    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows
+    )
+    return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _station_rows(a: DeformationResult) -> list[list[str]]:
+    rows = []
+    for s in a.stations:
+        e, n, u = 1e3 * s.displacement_enu_m
+        se, sn, su = 1e3 * s.sigma_enu_m
+        flag = ("moved " if s.moved else "") + ("significant" if s.significant else "")
+        rows.append(
+            [
+                s.id,
+                flag.strip() or "-",
+                f"{n:.2f} ± {sn:.2f}",
+                f"{e:.2f} ± {se:.2f}",
+                f"{u:.2f} ± {su:.2f}",
+                f"{1e3 * s.ellipse.semi_major_95_m:.2f} / "
+                f"{1e3 * s.ellipse.semi_minor_95_m:.2f} @ {s.ellipse.azimuth_deg:.0f}°",
+                f"{s.statistic:.2f} ({s.dof:.0f})",
+                f"{s.p_value:.3g}",
+            ]
+        )
+    return rows
+
+
+STATION_HEAD = [
+    "station",
+    "flags",
+    "N [mm]",
+    "E [mm]",
+    "U [mm]",
+    "95 % ellipse a / b [mm] @ az",
+    "test T (dof)",
+    "p",
+]
+
+
+def _parameter_rows(a: DeformationResult) -> list[list[str]]:
+    sim = a.similarity
+    mb = np.sqrt(np.diag(sim.centroid_form_covariance))
+    rows = [
+        [LABELS[n], f"{v:.6f}", f"{s:.6f}", f"{sa:.6f}"]
+        for n, v, s, sa in zip(
+            PARAMETER_NAMES, sim.parameters, sim.sigmas, sim.sigmas_aposteriori, strict=True
+        )
+    ]
+    rows += [
+        [
+            f"centroid d{ax} [m] (Molodensky-Badekas)",
+            f"{v:.6f}",
+            f"{s:.6f}",
+            f"{s * np.sqrt(sim.variance_factor):.6f}",
+        ]
+        for ax, v, s in zip("XYZ", sim.centroid_displacement, mb[:3], strict=True)
+    ]
+    return rows
+
+
+PARAMETER_HEAD = ["parameter", "value", "sigma a priori", "sigma a posteriori"]
+
+
+def _summary_rows(a: DeformationResult) -> list[list[str]]:
+    g, sim = a.global_test, a.similarity
+    return [
+        [
+            "global test",
+            f"{g.distribution} = {g.statistic:.4f} (critical {g.critical_value:.4f}), "
+            f"p = {g.p_value:.4g}: {'passed' if g.passed else 'FAILED'}",
+        ],
+        ["variance factor 2J/dof", f"{g.variance_factor:.4f}"],
+        ["decision", "decided" if a.decided else "UNDECIDABLE"],
+        ["stable stations", ", ".join(a.stable_ids)],
+        ["moved stations", ", ".join(a.moved_ids) or "none"],
+        ["estimator / model", f"{sim.method} / {sim.model}, {sim.iterations} iterations"],
+        [
+            "rotation axis, angle",
+            f"({', '.join(f'{v:.8f}' for v in sim.rotation_axis)}), "
+            f"{sim.rotation_angle_deg:.9f}° ± {sim.rotation_angle_sigma_deg:.9f}°",
+        ],
+        ["PROJ pipeline", sim.to_proj_pipeline()],
+    ]
+
+
+_CHECK_SCRIPT = """<script>
+window.__errors = [];
+window.addEventListener("error", e => window.__errors.push(String(e.message || e)), true);
+window.addEventListener("load", () => {
+  const imgs = Array.from(document.images);
+  const bad = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).length;
+  document.body.dataset.check = (bad || window.__errors.length)
+    ? `error: ${bad} broken images; ${window.__errors.join("; ")}` : `ok: ${imgs.length} images`;
+});
+</script>"""
+
+_CSS = """body{font-family:sans-serif;margin:2em auto;max-width:980px;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #ccc;
+padding:0.25em 0.6em;text-align:right}th{background:#eee}td:first-child{text-align:left}
+img{max-width:100%;display:block;margin:1em 0}code{font-size:0.85em}"""
+
+
+def render_html(c: ReportContent) -> str:
+    """One self-contained HTML page (figures embedded as PNG data URIs).
+
+    A small script records on load whether every image decoded and whether a script
+    error occurred, in ``body[data-check]`` (used by tools/screenshot_report.py).
+    """
+    a = c.analysis
+    plan_png, exaggeration = figures.plan(a, c.source_xyz)
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{html.escape(c.title)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(c.title)}</h1>",
+        "<p>Model: target = scale · R · source + translation (position-vector convention, ECEF "
+        "metres); source = epoch 1 (from), target = epoch 2 (to). Displacements are relative to "
+        "the similarity of the stable set, in local North/East/Up.</p>",
+        "<h2>Tests and decision</h2>",
+        _table(["", ""], _summary_rows(a)),
+        "<h2>Plan</h2>",
+        _img(plan_png, f"station plan, arrows x{exaggeration:g}"),
+        "<h2>Vertical</h2>",
+        _img(figures.vertical(a), "vertical displacements"),
+        "<h2>Stations</h2>",
+        _table(STATION_HEAD, _station_rows(a)),
+        "<h2>Parameters</h2>",
+        _table(PARAMETER_HEAD, _parameter_rows(a)),
+        "<h2>Convergence</h2>",
+        _img(figures.convergence(c.traces), "convergence of every method"),
+        "<h2>Cancellation</h2>",
+        "<p>J per iteration from the identity, computed in conditioned coordinates (centred, "
+        "scaled, displacement form) and on raw ECEF coordinates as in seed 001, Table 3.</p>",
+        _img(
+            figures.cancellation(c.traces.get("gauss_newton", c.raw_trace), c.raw_trace),
+            "cancellation",
+        ),
+        "<h2>History</h2><ol>" + "".join(f"<li>{html.escape(h)}</li>" for h in a.history) + "</ol>",
+    ]
+    if c.notes:
+        parts.append(
+            "<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in c.notes) + "</ul>"
+        )
+    parts += [_CHECK_SCRIPT, "</body></html>"]
+    return "\n".join(parts)
+
+
+def _md_table(head: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def render_markdown(c: ReportContent) -> str:
+    """The report's tables in Markdown (the figures are in the HTML report)."""
+    a = c.analysis
+    trace_rows = [[m, ", ".join(f"{j:.15g}" for j in t)] for m, t in c.traces.items()]
+    trace_rows.append(
+        ["gauss_newton, raw coordinates", ", ".join(f"{j:.15g}" for j in c.raw_trace)]
+    )
+    parts = [
+        f"# {c.title}",
+        "",
+        "Model: target = scale * R @ source + translation (position-vector convention, ECEF m).",
+        "",
+        "## Tests and decision",
+        "",
+        _md_table(["", ""], _summary_rows(a)),
+        "",
+        "## Stations",
+        "",
+        _md_table(STATION_HEAD, _station_rows(a)),
+        "",
+        "## Parameters",
+        "",
+        _md_table(PARAMETER_HEAD, _parameter_rows(a)),
+        "",
+        "## J per iteration from the identity",
+        "",
+        _md_table(["method", "J"], trace_rows),
+        "",
+        "## History",
+        "",
+        *[f"1. {h}" for h in a.history],
+        "",
+    ]
+    if c.notes:
+        parts += ["## Notes", "", *[f"- {n}" for n in c.notes], ""]
+    return "\n".join(parts)
+
+
+def render_text(c: ReportContent) -> str:
+    """The terminal form: the HELMR1-style page of :func:`format_deformation_report`."""
+    return format_deformation_report(c.analysis, title=c.title)

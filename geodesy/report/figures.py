@@ -1,0 +1,140 @@
+"""Report figures (matplotlib, non-interactive): PNG bytes, ready to embed."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display: figures are written to memory
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Ellipse as EllipsePatch
+
+from geodesy.deformation import DeformationResult
+from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.similarity import PARAMETER_NAMES
+
+DPI = 110
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, float]:
+    """Station plan (East/North, m, about the centroid) with horizontal displacement arrows and
+    95 % ellipses, both exaggerated; returns the PNG and the exaggeration factor."""
+    centre = source_xyz.mean(axis=0)
+    lon, lat, _ = ecef2geodetic(centre[None])
+    R = ecef2enu_matrix(lon, lat)[0]
+    en = (source_xyz - centre) @ R.T
+    disp = np.array([s.displacement_enu_m[:2] for s in result.stations])
+    extent = max(float(np.ptp(en[:, 0])), float(np.ptp(en[:, 1])), 1.0)
+    largest = max(float(np.abs(disp).max()), 1e-6)
+    # the largest arrow drawn at about 15 % of the network size, with a 1-2-5 factor
+    target = 0.15 * extent / largest
+    decade = 10 ** np.floor(np.log10(target))
+    exaggeration = max(f * decade for f in (1, 2, 5) if f * decade <= target)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for k, s in enumerate(result.stations):
+        colour = "tab:red" if s.moved else "tab:blue"
+        x, y = en[k, 0], en[k, 1]
+        dx, dy = exaggeration * disp[k]
+        ax.plot(x, y, "o", color=colour, ms=5)
+        ax.annotate(
+            "",
+            xy=(x + dx, y + dy),
+            xytext=(x, y),
+            arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.5},
+        )
+        e = s.ellipse
+        ax.add_patch(
+            EllipsePatch(
+                (x + dx, y + dy),
+                2 * exaggeration * e.semi_major_95_m,
+                2 * exaggeration * e.semi_minor_95_m,
+                angle=90.0 - e.azimuth_deg,
+                fill=False,
+                color=colour,
+                lw=1.0,
+            )
+        )
+        ax.text(x, y, f"  {s.id}", fontsize=9, va="center")
+    ax.set_aspect("equal")
+    ax.set_xlabel("East of the centroid [m]")
+    ax.set_ylabel("North of the centroid [m]")
+    ax.set_title(f"Horizontal displacements and 95 % ellipses (x{exaggeration:g}); red: moved")
+    ax.grid(alpha=0.3)
+    ax.autoscale_view()
+    return _png(fig), float(exaggeration)
+
+
+def vertical(result: DeformationResult) -> bytes:
+    """Bar chart of the Up displacements (mm) with 1-sigma and 95 % error bars."""
+    ids = [s.id for s in result.stations]
+    up = np.array([1e3 * s.displacement_enu_m[2] for s in result.stations])
+    sig = np.array([1e3 * s.sigma_enu_m[2] for s in result.stations])
+    colours = ["tab:red" if s.moved else "tab:blue" for s in result.stations]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.bar(ids, up, color=colours, alpha=0.7)
+    ax.errorbar(ids, up, yerr=1.96 * sig, fmt="none", ecolor="k", capsize=4, label="95 %")
+    ax.errorbar(ids, up, yerr=sig, fmt="none", ecolor="0.4", capsize=8, lw=2, label="1 sigma")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_ylabel("Up displacement [mm]")
+    ax.set_title("Vertical displacements relative to the stable-set similarity")
+    ax.legend()
+    return _png(fig)
+
+
+def convergence(traces: Mapping[str, Sequence[float]]) -> bytes:
+    """J - J_final per iteration for every method (log scale)."""
+    final = min(min(t) for t in traces.values())
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for name, trace in traces.items():
+        gap = np.maximum(np.asarray(trace) - final, 1e-18 * final)
+        ax.semilogy(range(len(trace)), gap, "o-", label=name)
+    ax.set_xlabel("iteration (from the identity)")
+    ax.set_ylabel("J - J_min")
+    ax.set_title("Convergence of the iterative methods")
+    ax.legend()
+    ax.grid(alpha=0.3, which="both")
+    return _png(fig)
+
+
+def cancellation(with_conditioning: Sequence[float], without: Sequence[float]) -> bytes:
+    """|J_k / J_ref - 1| per iteration with and without conditioning (seed 001, Table 3);
+    ``J_ref`` is the last conditioned value."""
+    ref = with_conditioning[-1]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for label, trace in (("conditioned", with_conditioning), ("raw coordinates", without)):
+        t = np.asarray(trace)
+        rel = np.maximum(np.abs(t / ref - 1.0), 1e-17)
+        ax.semilogy(range(len(t)), rel, "o-", label=label)
+    ax.axhline(np.finfo(float).eps, color="k", lw=0.5, ls=":", label="double precision")
+    ax.set_xlabel("iteration (Gauss-Newton from the identity)")
+    ax.set_ylabel("|J_k / J_final - 1|")
+    ax.set_title("Cancellation: J per iteration with and without conditioning")
+    ax.legend()
+    ax.grid(alpha=0.3, which="both")
+    return _png(fig)
+
+
+def time_series(epochs: np.ndarray, parameters: np.ndarray, sigmas: np.ndarray) -> bytes:
+    """The 7 parameters against epoch with 1-sigma bands."""
+    order = np.argsort(epochs)
+    t, p, s = epochs[order], parameters[order], sigmas[order]
+    fig, axes = plt.subplots(7, 1, figsize=(7, 12), sharex=True)
+    for k, (ax, name) in enumerate(zip(axes, PARAMETER_NAMES, strict=True)):
+        ax.fill_between(t, p[:, k] - s[:, k], p[:, k] + s[:, k], alpha=0.3)
+        ax.plot(t, p[:, k], ".-", lw=1)
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("epoch [decimal year]")
+    axes[0].set_title("Transformation parameters per epoch (1-sigma bands)")
+    return _png(fig)
