@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from geodesy.deformation import DETECTIONS, analyze_deformation
+from geodesy.deformation import DETECTIONS
 from geodesy.exceptions import ConvergenceError, GeodesyError, StationFileError
 from geodesy.io import FORMATS, read_stations
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import similarity_fields
-from geodesy.similarity import METHODS, MODELS, PARAMETER_NAMES, estimate_similarity
+from geodesy.similarity import METHODS, MODELS, PARAMETER_NAMES
 from geodesy.stations import EpochPair, StationSet, pair_epochs
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4
@@ -191,30 +191,18 @@ def _select(pair: EpochPair, include: set[str] | None, exclude: set[str] | None)
 
 
 def _estimate(pair: EpochPair, args: argparse.Namespace):
-    s, t = pair.source, pair.target
-    return estimate_similarity(
-        s.xyz,
-        t.xyz,
-        s.cov,
-        t.cov,
+    return pair.estimate(
         method=args.method,
         model=args.model,
         initial=args.initial,
         conditioning=not args.no_conditioning,
         tol=args.tol,
         max_iter=args.max_iter,
-        ids=s.ids,
     )
 
 
 def _analyze(pair: EpochPair, args: argparse.Namespace):
-    s, t = pair.source, pair.target
-    return analyze_deformation(
-        s.xyz,
-        t.xyz,
-        s.cov,
-        t.cov,
-        ids=s.ids,
+    return pair.analyze(
         alpha=args.alpha,
         detection=args.detection,
         method=args.method,

@@ -9,8 +9,10 @@ from typing import Any
 import numpy as np
 
 from geodesy._typing import FloatArray
+from geodesy.deformation import DeformationResult, analyze_deformation
 from geodesy.exceptions import DegenerateGeometryError, FrameError
 from geodesy.frames import normalize_frame, transform_frame
+from geodesy.similarity import SimilarityResult, estimate_similarity
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,16 @@ class EpochPair:
     only_in_source: tuple[str, ...]
     only_in_target: tuple[str, ...]
     notes: tuple[str, ...] = ()
+
+    def estimate(self, **options: Any) -> SimilarityResult:
+        """:func:`geodesy.estimate_similarity` of the pair (options passed through)."""
+        s, t = self.source, self.target
+        return estimate_similarity(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, **options)
+
+    def analyze(self, **options: Any) -> DeformationResult:
+        """:func:`geodesy.analyze_deformation` of the pair (options passed through)."""
+        s, t = self.source, self.target
+        return analyze_deformation(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, **options)
 
 
 def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = None) -> EpochPair:

@@ -26,7 +26,6 @@ from app.schemas import (
 )
 from app.services.datasets import DatasetStore
 from app.services.similarity import compute
-from geodesy import estimate_similarity
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.similarity import PARAMETER_NAMES
@@ -186,16 +185,11 @@ class JobRunner:
             target = self.store.stations(ref.dataset, ref.epoch)
             pair = pair_epochs(reference, target)
             s, t = pair.source, pair.target
-            r = estimate_similarity(
-                s.xyz,
-                t.xyz,
-                s.cov,
-                t.cov,
+            r = pair.estimate(
                 method=req.method,
                 model=req.model,
                 initial=req.initial,
                 conditioning=req.conditioning,
-                ids=s.ids,
             )
         except (GeodesyError, ProblemError) as err:
             return BatchRow(

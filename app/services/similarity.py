@@ -5,7 +5,6 @@ from __future__ import annotations
 from app.config import Settings
 from app.schemas import Options, SimilarityRequest, SimilarityResponse
 from app.services.convert import epoch_to_stations, response
-from geodesy import analyze_deformation
 from geodesy.stations import StationSet, pair_epochs
 
 
@@ -13,12 +12,7 @@ def compute(source: StationSet, target: StationSet, options: Options) -> Similar
     """Pair two epochs and run the analysis with ``options``."""
     pair = pair_epochs(source, target)
     src, tgt = pair.source, pair.target
-    result = analyze_deformation(
-        src.xyz,
-        tgt.xyz,
-        src.cov,
-        tgt.cov,
-        ids=src.ids,
+    result = pair.analyze(
         alpha=options.alpha,
         detection=options.detection,
         method=options.method,

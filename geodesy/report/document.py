@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geodesy.deformation import DeformationResult, analyze_deformation
+from geodesy.deformation import DeformationResult
 from geodesy.exceptions import ConvergenceError
 from geodesy.report import figures
 from geodesy.report.text import LABELS, format_deformation_report
-from geodesy.similarity import PARAMETER_NAMES, estimate_similarity
+from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import EpochPair
 
 TRACE_METHODS = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")
@@ -34,13 +34,8 @@ class ReportContent:
 
 
 def _trace(pair: EpochPair, method: str, conditioning: bool) -> tuple[float, ...] | None:
-    s, t = pair.source, pair.target
     try:
-        r = estimate_similarity(
-            s.xyz,
-            t.xyz,
-            s.cov,
-            t.cov,
+        r = pair.estimate(
             method=method,
             initial="identity",
             conditioning=conditioning,
@@ -64,17 +59,7 @@ def build_report(
 ) -> ReportContent:
     """Run the analysis and the convergence traces for a report."""
     s, t = pair.source, pair.target
-    analysis = analyze_deformation(
-        s.xyz,
-        t.xyz,
-        s.cov,
-        t.cov,
-        ids=s.ids,
-        alpha=alpha,
-        detection=detection,
-        method=method,
-        model=model,
-    )
+    analysis = pair.analyze(alpha=alpha, detection=detection, method=method, model=model)
     notes = [*s.notes, *t.notes, *pair.notes]
     traces = {}
     for m in TRACE_METHODS:
