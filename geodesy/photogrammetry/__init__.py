@@ -1,0 +1,19 @@
+"""Two-view photogrammetry of seed 000: cameras, optimal (planar) triangulation, homographies."""
+
+from geodesy.photogrammetry.cameras import F0, Camera
+from geodesy.photogrammetry.homography import decompose_homography, homography_from_plane
+from geodesy.photogrammetry.triangulation import (
+    Triangulation,
+    triangulate,
+    triangulate_planar,
+)
+
+__all__ = [
+    "F0",
+    "Camera",
+    "Triangulation",
+    "decompose_homography",
+    "homography_from_plane",
+    "triangulate",
+    "triangulate_planar",
+]
