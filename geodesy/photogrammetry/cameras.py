@@ -77,7 +77,7 @@ class Camera:
 def look_at(
     centre: ArrayLike, target: ArrayLike, focal_px: float, up: ArrayLike = (0.0, -1.0, 0.0)
 ) -> Camera:
-    """A camera at ``centre`` whose optical axis points at ``target`` (image y along ``up`` x axis)."""
+    """A camera at ``centre`` whose optical axis points at ``target``; image x along ``up x axis``."""
     c, g = np.asarray(centre, dtype=float), np.asarray(target, dtype=float)
     z = (g - c) / np.linalg.norm(g - c)
     x = np.cross(np.asarray(up, dtype=float), z)
@@ -87,10 +87,11 @@ def look_at(
 
 
 def fundamental_matrix(cam1: Camera, cam2: Camera) -> FloatArray:
-    """``F`` with ``(x1, F x2) = 0`` for f0-normalised homogeneous image points of one scene point."""
-    P1, P2 = cam1.projection_matrix, cam2.projection_matrix
-    # F = [e1]x P1 P2^+ transposed form: x1^T F x2 = 0  <=>  F = (P2^+)^T P1^T [e1']x ...
-    # Computed from the cameras directly: x1 ~ K1 R1^T (X - t1), x2 ~ K2 R2^T (X - t2).
+    """``F`` with ``(x1, F x2) = 0`` for f0-normalised image points of one scene point.
+
+    With ``x_i ~ K_i R_i^T (X - t_i)``, the rays ``K1^-1 x1`` and ``R K2^-1 x2`` (camera-1
+    coordinates) and the baseline ``b`` are coplanar: ``F = K1^-T [b]x R K2^-1``.
+    """
     K1 = np.diag([1.0, 1.0, F0 / cam1.focal_px])
     K2 = np.diag([1.0, 1.0, F0 / cam2.focal_px])
     R = cam1.rotation.T @ cam2.rotation  # camera-2 axes in camera-1 coordinates

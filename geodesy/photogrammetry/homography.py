@@ -1,4 +1,4 @@
-"""Homography of a plane between two calibrated views, and its decomposition (seed 000 secs. 2, 5)."""
+"""Homography of a plane between two calibrated views and its decomposition (seed 000, secs. 2, 5)."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ def homography_from_plane(
 ) -> FloatArray:
     """``H`` (3, 3) with ``x2 ~ H x1`` (f0-normalised) for points on the plane ``(n, X) = d``.
 
-    Derived as ``H = diag(1, 1, F0/f2) R2^T (I + (t1 - t2) n^T / (d - (n, t1))) R1 diag(1, 1, f1/F0)``,
-    equal to the product form of eq. (2).
+    Derived as ``H = diag(1, 1, F0/f2) R2^T (I + (t1 - t2) n^T / (d - (n, t1))) R1
+    diag(1, 1, f1/F0)``, equal to the product form of eq. (2).
     """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
@@ -56,7 +56,7 @@ def decompose_homography(H: ArrayLike, f1: float, f2: float) -> list[PlaneMotion
     """
     Ht = np.diag([1.0, 1.0, f2 / F0]) @ np.asarray(H, dtype=float) @ np.diag([1.0, 1.0, F0 / f1])
     Ht = Ht / np.cbrt(np.linalg.det(Ht))  # eq. (19)
-    U, s, Vt = np.linalg.svd(Ht)
+    _, s, Vt = np.linalg.svd(Ht)
     s1, s2, s3 = s
     v1, v3 = Vt[0], Vt[2]
     a, b = np.sqrt(max(s1**2 - s2**2, 0.0)), np.sqrt(max(s2**2 - s3**2, 0.0))

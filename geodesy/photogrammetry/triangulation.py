@@ -89,7 +89,7 @@ def epipolar_xi(p: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def homography_xi(p: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``xi^(k)`` (n, 3, 9) of ``x' x (H x) = 0`` (``vec H`` row-major) and ``T^(k)`` (n, 3, 9, 4)."""
+    """``xi^(k)`` (n, 3, 9) of ``x' x (H x) = 0`` (vec H row-major), ``T^(k)`` (n, 3, 9, 4)."""
     x, y, xp, yp = p.T
     n = p.shape[0]
     f = np.full(n, F0)
