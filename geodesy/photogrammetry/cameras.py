@@ -77,7 +77,7 @@ class Camera:
 def look_at(
     centre: ArrayLike, target: ArrayLike, focal_px: float, up: ArrayLike = (0.0, -1.0, 0.0)
 ) -> Camera:
-    """A camera at ``centre`` whose optical axis points at ``target``; image x along ``up x axis``."""
+    """A camera at ``centre`` looking at ``target``; image x along ``up x axis``."""
     c, g = np.asarray(centre, dtype=float), np.asarray(target, dtype=float)
     z = (g - c) / np.linalg.norm(g - c)
     x = np.cross(np.asarray(up, dtype=float), z)

@@ -1,4 +1,4 @@
-"""Homography of a plane between two calibrated views and its decomposition (seed 000, secs. 2, 5)."""
+"""Plane homography of two calibrated views and its decomposition (seed 000, secs. 2 and 5)."""
 
 from __future__ import annotations
 
