@@ -28,7 +28,8 @@ from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputS
 from geodesy.photogrammetry.cameras import F0, Camera, fundamental_matrix
 
 MAX_ITER = 100
-TOL_PX2 = 1e-14  # change of the squared correction (px^2) that ends the iteration
+TOL_PX2 = 1e-12  # relative change of the squared correction that ends the iteration
+# (its rounding noise is ~1e-14 relative: products of f0^2-sized terms)
 
 
 @dataclass(frozen=True)

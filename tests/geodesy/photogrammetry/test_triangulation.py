@@ -1,0 +1,171 @@
+"""Two-view triangulation (seed 000): exactness, constraints, plane, decomposition, covariance, statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from geodesy import DegenerateGeometryError, InputShapeError
+from geodesy.photogrammetry import (
+    Camera,
+    decompose_homography,
+    homography_from_plane,
+    triangulate,
+    triangulate_planar,
+)
+from geodesy.photogrammetry.cameras import F0, fundamental_matrix, look_at
+from geodesy.photogrammetry.homography import choose_by_depth
+from geodesy.photogrammetry.triangulation import epipolar_xi, homography_xi
+
+SEED = 3
+NORMAL = np.array([-0.5, 0.0, 1.0]) / np.sqrt(1.25)  # the plane z = 0.5 x + 1
+DISTANCE = 1.0 / np.sqrt(1.25)
+
+
+def scene():
+    cam1 = look_at([-1.0, 0.0, -10.0], [0.0, 0.0, 0.0], 600.0)
+    cam2 = look_at([1.5, 0.3, -10.0], [0.0, 0.0, 0.0], 700.0)
+    g = np.stack(np.meshgrid(np.linspace(-2, 2, 11), np.linspace(-2, 2, 11)), -1).reshape(-1, 2)
+    X = np.column_stack([g, 0.5 * g[:, 0] + 1.0])  # 11 x 11 grid on the plane
+    return cam1, cam2, X
+
+
+def _numeric_T(fn, p, h=1e-4):
+    return np.stack([(fn(p + h * e)[0] - fn(p - h * e)[0]) / (2 * h) for e in np.eye(4)], axis=-1)
+
+
+def test_constraint_jacobians_match_finite_differences() -> None:
+    p = np.random.default_rng(SEED).normal(scale=200, size=(6, 4))
+    np.testing.assert_allclose(epipolar_xi(p)[1], _numeric_T(epipolar_xi, p), atol=1e-6)
+    np.testing.assert_allclose(homography_xi(p)[1], _numeric_T(homography_xi, p), atol=1e-6)
+
+
+def test_noise_free_points_are_triangulated_exactly() -> None:
+    cam1, cam2, X = scene()
+    p1, p2 = cam1.project(X), cam2.project(X)
+    for tri in (
+        triangulate(p1, p2, cam1, cam2),
+        triangulate_planar(p1, p2, cam1, cam2, homography_from_plane(NORMAL, DISTANCE, cam1, cam2)),
+    ):
+        np.testing.assert_allclose(tri.points, X, rtol=0, atol=1e-12)
+        assert tri.rms_reprojection_px < 1e-9
+
+
+def test_corrected_points_satisfy_the_constraints() -> None:
+    cam1, cam2, X = scene()
+    rng = np.random.default_rng(SEED)
+    p1 = cam1.project(X) + rng.normal(scale=2.0, size=(len(X), 2))
+    p2 = cam2.project(X) + rng.normal(scale=2.0, size=(len(X), 2))
+    gen = triangulate(p1, p2, cam1, cam2)
+    F = fundamental_matrix(cam1, cam2)
+    h1 = np.column_stack([gen.corrected_px[:, :2] / F0, np.ones(len(X))])
+    h2 = np.column_stack([gen.corrected_px[:, 2:] / F0, np.ones(len(X))])
+    residual = np.einsum("ni,ij,nj->n", h1, F / np.linalg.norm(F), h2)
+    assert np.abs(residual).max() < 1e-14
+    H = homography_from_plane(NORMAL, DISTANCE, cam1, cam2)
+    pla = triangulate_planar(p1, p2, cam1, cam2, H)
+    xi, _ = homography_xi(pla.corrected_px)
+    assert np.abs(xi @ (H.ravel() / np.linalg.norm(H))).max() < 1e-9 * F0**2  # px^2 scale
+    assert np.abs(pla.points @ NORMAL - DISTANCE).max() < 1e-12  # on the plane
+    assert np.abs(gen.points @ NORMAL - DISTANCE).max() > 1e-3  # general triangulation is not
+
+
+def test_first_approximation_and_exact_are_close_and_planar_beats_general() -> None:
+    cam1, cam2, X = scene()
+    rng = np.random.default_rng(SEED + 1)
+    H = homography_from_plane(NORMAL, DISTANCE, cam1, cam2)
+    p1 = cam1.project(X) + rng.normal(scale=2.0, size=(len(X), 2))
+    p2 = cam2.project(X) + rng.normal(scale=2.0, size=(len(X), 2))
+    exact = triangulate_planar(p1, p2, cam1, cam2, H)
+    first = triangulate_planar(p1, p2, cam1, cam2, H, first_approximation=True)
+    general = triangulate(p1, p2, cam1, cam2)
+
+    def rms(t):
+        return np.sqrt(np.mean(np.sum((t.points - X) ** 2, axis=1)))
+
+    assert (
+        abs(first.rms_reprojection_px - exact.rms_reprojection_px)
+        < 1e-3 * exact.rms_reprojection_px
+    )
+    assert rms(exact) < 0.5 * rms(general)
+
+
+def test_reprojection_statistics_over_trials() -> None:
+    """N e^2 / sigma^2 is about N (general) and 2N (planar, known H) (seed 000 sec. 7)."""
+    cam1, cam2, X = scene()
+    H = homography_from_plane(NORMAL, DISTANCE, cam1, cam2)
+    rng = np.random.default_rng(SEED + 2)
+    sigma, n, gen, pla = 2.0, len(X), [], []
+    for _ in range(40):
+        p1 = cam1.project(X) + rng.normal(scale=sigma, size=(n, 2))
+        p2 = cam2.project(X) + rng.normal(scale=sigma, size=(n, 2))
+        gen.append(n * triangulate(p1, p2, cam1, cam2).rms_reprojection_px ** 2 / sigma**2)
+        pla.append(
+            n * triangulate_planar(p1, p2, cam1, cam2, H).rms_reprojection_px ** 2 / sigma**2
+        )
+    # chi2 with N and 2N dof: mean over 40 trials within 4 standard errors
+    assert abs(np.mean(gen) - n) < 4 * np.sqrt(2 * n / 40)
+    assert abs(np.mean(pla) - 2 * n) < 4 * np.sqrt(4 * n / 40)
+
+
+def test_predicted_covariance_matches_monte_carlo() -> None:
+    cam1, cam2, X = scene()
+    X = X[::20]  # a few points
+    rng = np.random.default_rng(SEED + 3)
+    sigma = 1.0
+    p1, p2 = cam1.project(X), cam2.project(X)
+    predicted = triangulate(p1, p2, cam1, cam2, sigma_px=sigma).covariance
+    draws = np.array(
+        [
+            triangulate(
+                p1 + rng.normal(scale=sigma, size=p1.shape),
+                p2 + rng.normal(scale=sigma, size=p2.shape),
+                cam1,
+                cam2,
+            ).points
+            for _ in range(400)
+        ]
+    )
+    empirical = np.einsum("tni,tnj->nij", draws - X, draws - X) / len(draws)
+    ratio = np.sqrt(
+        np.diagonal(empirical, axis1=1, axis2=2) / np.diagonal(predicted, axis1=1, axis2=2)
+    )
+    np.testing.assert_allclose(ratio, 1.0, atol=0.15)  # 400 draws: sigma known to ~3.5 %
+    ev = np.linalg.eigvalsh(predicted)
+    assert np.all(np.sqrt(ev[:, -1] / ev[:, 0]) > 3)  # depth uncertainty several times the lateral
+
+
+def test_decomposition_recovers_plane_and_motion() -> None:
+    R2 = Rotation.from_rotvec([0.05, -0.2, 0.02]).as_matrix()
+    t2 = np.array([1.0, 0.2, 0.1])
+    cam1, cam2 = Camera(np.eye(3), np.zeros(3), 600.0), Camera(R2, t2, 700.0)
+    n = np.array([0.1, -0.2, 1.0]) / np.linalg.norm([0.1, -0.2, 1.0])
+    d = 5.0
+    H = homography_from_plane(n, d, cam1, cam2)
+    sols = decompose_homography(7.3 * H, 600.0, 700.0)  # any scale of H
+    baseline = np.linalg.norm(t2)
+    match = [
+        s
+        for s in sols
+        if np.allclose(s.normal, n, atol=1e-9)
+        and np.allclose(s.translation, t2 / baseline, atol=1e-9)
+    ]
+    assert len(match) == 1
+    assert match[0].distance == pytest.approx(d / baseline, rel=1e-9)
+    np.testing.assert_allclose(match[0].rotation, R2, atol=1e-9)
+    X = np.column_stack([np.random.default_rng(1).uniform(-2, 2, (20, 2)), np.zeros(20)])
+    X[:, 2] = (d - X[:, :2] @ n[:2]) / n[2]
+    chosen = choose_by_depth(sols, cam1.project(X), 600.0)
+    assert chosen in match or np.allclose(chosen.normal, n, atol=1e-9)
+
+
+def test_errors() -> None:
+    cam1, cam2, X = scene()
+    with pytest.raises(InputShapeError, match="two \\(n, 2\\) arrays"):
+        triangulate(np.zeros((3, 3)), np.zeros((3, 3)), cam1, cam2)
+    behind = X + np.array([0.0, 0.0, -20.0])  # behind both cameras (z < -10)
+    with pytest.raises(DegenerateGeometryError, match="behind a camera"):
+        triangulate(cam1.project(behind), cam2.project(behind), cam1, cam2)
+    with pytest.raises(ValueError, match="rotation matrix"):
+        Camera(np.ones((3, 3)), np.zeros(3), 600.0)
