@@ -8,7 +8,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.exceptions import ConvergenceError, DegenerateGeometryError
 from geodesy.photogrammetry.cameras import F0, Camera
+from geodesy.photogrammetry.triangulation import (
+    _check,
+    _correct,
+    _pinv_rank,
+    _planar_step,
+    homography_xi,
+)
 
 
 def homography_from_plane(
@@ -92,3 +100,115 @@ def choose_by_depth(solutions: list[PlaneMotion], p1: ArrayLike, f1: float) -> P
         if ok > score:
             best, score = sol, ok
     return best
+
+
+@dataclass(frozen=True)
+class HomographyFit:
+    """An estimated homography.
+
+    Attributes
+    ----------
+    matrix : (3, 3) ndarray
+        ``H`` (unit Frobenius norm, sign with ``H[2, 2] >= 0``).
+    corrected_px : (n, 4) ndarray
+        Correspondences corrected onto ``H`` (pixels): the optimal planar
+        triangulation of the data with this ``H``.
+    reprojection_sq_px2 : float
+        ``sum |p - p_hat|^2`` (px^2).
+    iterations : int
+    method : str
+    """
+
+    matrix: FloatArray
+    corrected_px: FloatArray
+    reprojection_sq_px2: float
+    iterations: int
+    method: str
+
+    @property
+    def rms_reprojection_px(self) -> float:
+        """``e`` of eq. (30) (px)."""
+        return float(np.sqrt(self.reprojection_sq_px2 / len(self.corrected_px)))
+
+
+def _unit(h: FloatArray) -> FloatArray:
+    h = h / np.linalg.norm(h)
+    return -h if h[8] < 0 else h
+
+
+def _fns(xi: FloatArray, T: FloatArray, h: FloatArray, max_iter: int) -> tuple[FloatArray, int]:
+    """Multi-constraint FNS (Sampson error).
+
+    Minimises ``sum_a sum_kl W_a^kl (xi_a^k, h)(xi_a^l, h)`` with
+    ``W_a = ((h, V^kl h))_2^-``: ``h`` is the eigenvector of ``M - L`` whose eigenvalue
+    is nearest 0, ``M = sum W^kl xi^k xi^lT``, ``L = sum v^k v^l V^kl``, ``v = W (xi, h)``.
+    """
+    for k in range(1, max_iter + 1):
+        Tq = np.einsum("nkij,i->nkj", T, h)  # T^(k)T h
+        W = _pinv_rank(np.einsum("nki,nli->nkl", Tq, Tq), 2)
+        e = xi @ h  # (n, 3)
+        v = np.einsum("nkl,nl->nk", W, e)
+        M = np.einsum("nkl,nki,nlj->ij", W, xi, xi)
+        # L = sum_a sum_kl v_k v_l V^(kl),  V^(kl) = T^(k) T^(l)T
+        Tv = np.einsum("nk,nkij->nij", v, T)  # sum_k v_k T^(k)  (n, 9, 4)
+        L = np.einsum("nij,nlj->il", Tv, Tv)
+        ev, vec = np.linalg.eigh(M - L)
+        new = _unit(vec[:, int(np.argmin(np.abs(ev)))])
+        if min(np.linalg.norm(new - h), np.linalg.norm(new + h)) < 1e-12:
+            return new, k
+        h = new
+    raise ConvergenceError(
+        f"FNS did not converge in {max_iter} iterations.",
+        iterations=max_iter,
+        last_step_norm=float(np.linalg.norm(new - h)),
+    )
+
+
+def estimate_homography(
+    p1: ArrayLike, p2: ArrayLike, *, method: str = "exact", max_iter: int = 100
+) -> HomographyFit:
+    """Homography from >= 4 correspondences (pixels) (seed 000 sec. 6).
+
+    ``method``: ``"least_squares"`` (algebraic, smallest eigenvector of ``sum xi xi^T``;
+    the initial value), ``"fns"`` (multi-constraint FNS on the Sampson error), or
+    ``"exact"`` (default: reprojection error minimised by alternating the optimal
+    planar triangulation with FNS on the corrected ``xi*``, eqs. 23-29).
+    """
+    if method not in ("least_squares", "fns", "exact"):
+        raise ValueError(f"estimate_homography: unknown method {method!r}.")
+    p = _check(p1, p2)
+    if len(p) < 4:
+        raise DegenerateGeometryError(f"estimate_homography: need 4 correspondences, got {len(p)}.")
+    xi, T = homography_xi(p)
+    _, vec = np.linalg.eigh(np.einsum("nki,nkj->ij", xi, xi))
+    h = _unit(vec[:, 0])
+    iterations = 0
+    if method == "fns":
+        h, iterations = _fns(xi, T, h, max_iter)
+    elif method == "exact":
+        h, _ = _fns(xi, T, h, max_iter)
+        p_hat, p_tilde, e0 = p.copy(), np.zeros_like(p), np.inf
+        for iterations in range(1, max_iter + 1):  # noqa: B007 (returned)
+            xi_hat, T_hat = homography_xi(p_hat)
+            xi_star = xi_hat + np.einsum("nkij,nj->nki", T_hat, p_tilde)  # eq. (26)
+            h, _ = _fns(xi_star, T_hat, h, max_iter)
+            p_tilde = _planar_step(h)(p_hat, p_tilde)  # eq. (28)
+            p_hat = p - p_tilde
+            e = float(np.sum(p_tilde * p_tilde))  # eq. (29)
+            if abs(e - e0) <= 1e-12 * max(e, 1.0):
+                break
+            e0 = e
+        else:
+            raise ConvergenceError(
+                "estimate_homography did not converge.",
+                iterations=max_iter,
+                last_step_norm=abs(e - e0),
+            )
+    corrected = _correct_onto(p, h, max_iter)
+    return HomographyFit(
+        h.reshape(3, 3), corrected, float(np.sum((p - corrected) ** 2)), iterations, method
+    )
+
+
+def _correct_onto(p: FloatArray, h: FloatArray, max_iter: int) -> FloatArray:
+    return _correct(p, _planar_step(h), max_iter)[0]

@@ -169,3 +169,45 @@ def test_errors() -> None:
         triangulate(cam1.project(behind), cam2.project(behind), cam1, cam2)
     with pytest.raises(ValueError, match="rotation matrix"):
         Camera(np.ones((3, 3)), np.zeros(3), 600.0)
+
+
+def test_homography_estimation() -> None:
+    """Exact on noise-free data; N e^2/sigma^2 near 2N - 8; FNS and exact nearly equal; known plane better."""
+    from geodesy.photogrammetry.homography import estimate_homography
+
+    cam1, cam2, X = scene()
+    H = homography_from_plane(NORMAL, DISTANCE, cam1, cam2)
+    Hn = H / np.linalg.norm(H) * np.sign(H[2, 2])
+    p1, p2 = cam1.project(X), cam2.project(X)
+    for method in ("least_squares", "fns", "exact"):
+        np.testing.assert_allclose(
+            estimate_homography(p1, p2, method=method).matrix, Hn, atol=1e-12
+        )
+    rng = np.random.default_rng(SEED + 4)
+    n, sigma = len(X), 2.0
+    chi, gap, known, unknown = [], [], [], []
+    for _ in range(20):
+        q1 = p1 + rng.normal(scale=sigma, size=p1.shape)
+        q2 = p2 + rng.normal(scale=sigma, size=p2.shape)
+        exact = estimate_homography(q1, q2)
+        fns = estimate_homography(q1, q2, method="fns")
+        chi.append(exact.reprojection_sq_px2 / sigma**2)
+        gap.append(
+            abs(fns.reprojection_sq_px2 - exact.reprojection_sq_px2) / exact.reprojection_sq_px2
+        )
+        known.append(
+            np.sqrt(np.mean(np.sum((triangulate_planar(q1, q2, cam1, cam2, H).points - X) ** 2, 1)))
+        )
+        unknown.append(
+            np.sqrt(
+                np.mean(
+                    np.sum(
+                        (triangulate_planar(q1, q2, cam1, cam2, exact.matrix).points - X) ** 2, 1
+                    )
+                )
+            )
+        )
+    dof = 2 * n - 8
+    assert abs(np.mean(chi) - dof) < 4 * np.sqrt(2 * dof / 20)
+    assert np.mean(gap) < 1e-3
+    assert np.mean(known) < np.mean(unknown)
