@@ -12,7 +12,7 @@ from app import errors
 from app.config import Settings
 from app.db import Database
 from app.limits import BodySizeLimit
-from app.routers import analyses, datasets, health, similarity
+from app.routers import analyses, datasets, health, similarity, triangulation
 from app.security import require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
@@ -66,7 +66,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.include_router(health.router)
     guarded = [Depends(require_api_key)]
-    for module in (similarity, datasets, analyses):
+    for module in (similarity, datasets, analyses, triangulation):
         app.include_router(module.router, prefix="/v1", dependencies=guarded)
     return app
 

@@ -225,3 +225,68 @@ class BatchOut(_Model):
     id: str
     parameter_names: list[str]
     rows: list[BatchRow]
+
+
+class CameraIn(_Model):
+    rotation: Matrix3 = Field(
+        description="R: camera axes (columns) in world coordinates (rotation matrix)."
+    )
+    centre: Vector3 = Field(
+        description="t: lens centre in world coordinates (world units, e.g. m)."
+    )
+    focal_px: float = Field(gt=0, description="Focal length (pixels).")
+
+
+class CorrespondenceIn(_Model):
+    id: str = Field(min_length=1, max_length=64)
+    p1: tuple[float, float] = Field(
+        description="Image point in camera 1 (pixels from the principal point)."
+    )
+    p2: tuple[float, float] = Field(description="Image point in camera 2 (pixels).")
+
+
+class PlaneIn(_Model):
+    normal: Vector3 = Field(description="Unit normal n of the plane (n, X) = d (world).")
+    distance: float = Field(description="d (world units).")
+
+
+class TriangulationRequest(_Model):
+    camera1: CameraIn
+    camera2: CameraIn
+    points: list[CorrespondenceIn] = Field(min_length=1, max_length=100000)
+    plane: PlaneIn | None = Field(None, description="Known plane: planar triangulation.")
+    estimate_plane: bool = Field(
+        False, description="Estimate the homography and triangulate on it."
+    )
+    sigma_px: float = Field(
+        1.0, gt=0, description="Image noise per coordinate (pixels) for the covariances."
+    )
+
+    @model_validator(mode="after")
+    def _plane_or_estimate(self) -> TriangulationRequest:
+        if self.plane is not None and self.estimate_plane:
+            raise ValueError("give a plane or estimate_plane, not both")
+        return self
+
+
+class TriangulatedPoint(_Model):
+    id: str
+    xyz: Vector3 = Field(description="3-D position (world units).")
+    cov: Matrix3 = Field(
+        description="Predicted covariance (world units^2), first order in sigma_px."
+    )
+    corrected_px: tuple[float, float, float, float] = Field(
+        description="Corrected x, y, x', y' (pixels)."
+    )
+
+
+class TriangulationResponse(_Model):
+    mode: str
+    rms_reprojection_px: float = Field(
+        description="RMS correction per point (pixels), seed 000 eq. 30."
+    )
+    iterations: int
+    homography: Matrix3 | None = Field(description="H used (planar modes), f0-normalised.")
+    points: list[TriangulatedPoint] = Field(
+        description="Usable as the stations of an epoch in /v1/similarity."
+    )

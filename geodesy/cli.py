@@ -2,6 +2,7 @@
 
 Commands: ``estimate`` (the similarity), ``analyze`` (deformation analysis),
 ``report`` (HTML/Markdown/text report), ``batch`` (many epochs against a reference),
+``triangulate`` (3-D points from two calibrated images),
 ``serve`` (the REST service) and ``demo`` (the report of the sample data).
 
 Exit codes: 0 success, 2 usage error, 3 invalid input file, 4 failed convergence or
@@ -155,6 +156,30 @@ def _parser() -> argparse.ArgumentParser:
         "-o", "--output", required=True, help="results CSV (parameters and sigmas per epoch)"
     )
     bat.add_argument("--plot", help="PNG of the parameters against epoch with sigma bands")
+    tri = sub.add_parser(
+        "triangulate",
+        help="3-D points with covariances from two calibrated images",
+        description=(
+            "Optimal two-view triangulation (seed 000). CORRESPONDENCES: CSV with columns "
+            "id,x1_px,y1_px,x2_px,y2_px (pixels from the principal point). CAMERAS: JSON "
+            '{"camera1": {"rotation": 3x3, "centre": [x, y, z], "focal_px": f}, "camera2": ...} '
+            "(rotation: camera axes as columns in world coordinates; centre in world units). "
+            "Writes a station CSV (world units, covariances squared) that estimate/analyze read."
+        ),
+    )
+    tri.add_argument("correspondences", metavar="CORRESPONDENCES")
+    tri.add_argument("cameras", metavar="CAMERAS")
+    tri.add_argument("-o", "--output", required=True, help="station CSV of the 3-D points")
+    plane = tri.add_mutually_exclusive_group()
+    plane.add_argument(
+        "--plane", help="known plane --plane=nx,ny,nz,d (world units): planar triangulation"
+    )
+    plane.add_argument(
+        "--estimate-plane", action="store_true", help="estimate the homography, triangulate on it"
+    )
+    tri.add_argument(
+        "--sigma-px", type=float, default=1.0, help="image noise per coordinate (pixels)"
+    )
     srv = sub.add_parser("serve", help="start the REST service (uvicorn)")
     srv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     srv.add_argument("--port", type=int, default=8000)
@@ -393,6 +418,48 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_triangulate(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from geodesy.io import write_station_csv
+    from geodesy.photogrammetry import Camera, triangulate_points
+
+    try:
+        table = pd.read_csv(args.correspondences)
+        cams = json.loads(Path(args.cameras).read_text())
+        cameras = [
+            Camera(
+                np.array(cams[k]["rotation"]),
+                np.array(cams[k]["centre"]),
+                float(cams[k]["focal_px"]),
+            )
+            for k in ("camera1", "camera2")
+        ]
+        p1 = table[["x1_px", "y1_px"]].to_numpy(dtype=float)
+        p2 = table[["x2_px", "y2_px"]].to_numpy(dtype=float)
+    except (KeyError, ValueError, TypeError, json.JSONDecodeError, pd.errors.ParserError) as err:
+        raise StationFileError(f"{args.correspondences} / {args.cameras}: {err}") from None
+    plane = None
+    if args.plane:
+        nx, ny, nz, d = (float(v) for v in args.plane.split(","))
+        plane = (np.array([nx, ny, nz]), d)
+    out = triangulate_points(
+        p1, p2, *cameras, plane=plane, estimate_plane=args.estimate_plane, sigma_px=args.sigma_px
+    )
+    t = out.triangulation
+    ids = tuple(str(i) for i in table["id"])
+    write_station_csv(
+        StationSet(ids, t.points, t.covariance, np.full(len(ids), np.nan)), args.output
+    )
+    print(
+        f"geodesy: {len(ids)} points ({out.mode}), RMS reprojection "
+        f"{t.rms_reprojection_px:.4f} px, "
+        f"written to {Path(args.output).resolve()}",
+        file=sys.stderr,
+    )
+    return EXIT_OK
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -405,6 +472,7 @@ COMMANDS = {
     "analyze": _cmd_analyze,
     "report": _cmd_report,
     "batch": _cmd_batch,
+    "triangulate": _cmd_triangulate,
     "serve": _cmd_serve,
     "demo": _cmd_demo,
 }

@@ -1,7 +1,12 @@
 """Two-view photogrammetry of seed 000: cameras, optimal (planar) triangulation, homographies."""
 
 from geodesy.photogrammetry.cameras import F0, Camera
-from geodesy.photogrammetry.homography import decompose_homography, homography_from_plane
+from geodesy.photogrammetry.homography import (
+    decompose_homography,
+    estimate_homography,
+    homography_from_plane,
+)
+from geodesy.photogrammetry.pipeline import SceneReconstruction, triangulate_points
 from geodesy.photogrammetry.triangulation import (
     Triangulation,
     triangulate,
@@ -11,9 +16,12 @@ from geodesy.photogrammetry.triangulation import (
 __all__ = [
     "F0",
     "Camera",
+    "SceneReconstruction",
     "Triangulation",
     "decompose_homography",
+    "estimate_homography",
     "homography_from_plane",
     "triangulate",
     "triangulate_planar",
+    "triangulate_points",
 ]

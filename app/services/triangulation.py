@@ -1,0 +1,43 @@
+"""POST /v1/triangulations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.errors import ProblemError
+from app.schemas import CameraIn, TriangulatedPoint, TriangulationRequest, TriangulationResponse
+from geodesy.photogrammetry import Camera, triangulate_points
+
+
+def _camera(c: CameraIn) -> Camera:
+    try:
+        return Camera(np.array(c.rotation), np.array(c.centre), c.focal_px)
+    except ValueError as err:
+        raise ProblemError(422, "Invalid data", str(err)) from None
+
+
+def triangulations(req: TriangulationRequest) -> TriangulationResponse:
+    p1 = np.array([p.p1 for p in req.points], dtype=float)
+    p2 = np.array([p.p2 for p in req.points], dtype=float)
+    plane = None if req.plane is None else (np.array(req.plane.normal), req.plane.distance)
+    out = triangulate_points(
+        p1,
+        p2,
+        _camera(req.camera1),
+        _camera(req.camera2),
+        plane=plane,
+        estimate_plane=req.estimate_plane,
+        sigma_px=req.sigma_px,
+    )
+    t = out.triangulation
+    xyz, cov, corr = t.points.tolist(), t.covariance.tolist(), t.corrected_px.tolist()
+    return TriangulationResponse(
+        mode=out.mode,
+        rms_reprojection_px=t.rms_reprojection_px,
+        iterations=t.iterations,
+        homography=None if out.homography is None else out.homography.tolist(),
+        points=[
+            TriangulatedPoint(id=p.id, xyz=xyz[k], cov=cov[k], corrected_px=corr[k])
+            for k, p in enumerate(req.points)
+        ],
+    )

@@ -1,0 +1,103 @@
+"""POST /v1/triangulations and `geodesy triangulate`: stereo points that feed the similarity."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from geodesy.cli import main
+from geodesy.io import read_stations
+from tests.app.conftest import assert_problem, make_client
+from tests.geodesy.photogrammetry.test_triangulation import DISTANCE, NORMAL, scene
+
+
+def _cameras_json(cam1, cam2) -> dict:
+    return {
+        k: {"rotation": c.rotation.tolist(), "centre": c.centre.tolist(), "focal_px": c.focal_px}
+        for k, c in (("camera1", cam1), ("camera2", cam2))
+    }
+
+
+def test_endpoint(tmp_path: Path) -> None:
+    cam1, cam2, X = scene()
+    p1, p2 = cam1.project(X), cam2.project(X)
+    body = {
+        **_cameras_json(cam1, cam2),
+        "points": [
+            {"id": f"G{k}", "p1": p1[k].tolist(), "p2": p2[k].tolist()} for k in range(len(X))
+        ],
+    }
+    with make_client(tmp_path) as c:
+        for extra, mode in (
+            ({}, "general"),
+            ({"plane": {"normal": NORMAL.tolist(), "distance": DISTANCE}}, "planar (known plane)"),
+            ({"estimate_plane": True}, "planar (estimated homography)"),
+        ):
+            r = c.post("/v1/triangulations", json={**body, **extra})
+            assert r.status_code == 200, r.text
+            out = r.json()
+            assert out["mode"] == mode
+            np.testing.assert_allclose([p["xyz"] for p in out["points"]], X, atol=1e-9)
+        bad = {
+            **body,
+            "camera1": {**body["camera1"], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]},
+        }
+        assert_problem(c.post("/v1/triangulations", json=bad), 422, "rotation matrix")
+        both = {
+            **body,
+            "estimate_plane": True,
+            "plane": {"normal": NORMAL.tolist(), "distance": DISTANCE},
+        }
+        assert_problem(c.post("/v1/triangulations", json=both), 422, "not both")
+        Xb = X + np.array([0.0, 0.0, -20.0])  # behind both cameras
+        b1, b2 = cam1.project(Xb), cam2.project(Xb)
+        behind = {
+            **body,
+            "points": [
+                {"id": f"B{k}", "p1": b1[k].tolist(), "p2": b2[k].tolist()} for k in range(3)
+            ],
+        }
+        assert_problem(c.post("/v1/triangulations", json=behind), 422, "behind a camera")
+
+
+def test_cli_writes_stations_that_the_estimator_reads(tmp_path: Path) -> None:
+    cam1, cam2, X = scene()
+    rng = np.random.default_rng(5)
+    p1 = cam1.project(X) + rng.normal(scale=0.5, size=(len(X), 2))
+    p2 = cam2.project(X) + rng.normal(scale=0.5, size=(len(X), 2))
+    corr = tmp_path / "corr.csv"
+    pd.DataFrame(
+        {
+            "id": [f"G{k:03d}" for k in range(len(X))],
+            "x1_px": p1[:, 0],
+            "y1_px": p1[:, 1],
+            "x2_px": p2[:, 0],
+            "y2_px": p2[:, 1],
+        }
+    ).to_csv(corr, index=False)
+    cams = tmp_path / "cams.json"
+    cams.write_text(json.dumps(_cameras_json(cam1, cam2)))
+    out = tmp_path / "points.csv"
+    plane = ",".join(str(v) for v in (*NORMAL, DISTANCE))
+    assert (
+        main(
+            [
+                "triangulate",
+                str(corr),
+                str(cams),
+                "-o",
+                str(out),
+                f"--plane={plane}",
+                "--sigma-px",
+                "0.5",
+            ]
+        )
+        == 0
+    )
+    s = read_stations(out)
+    assert len(s) == len(X) and np.abs(s.xyz @ NORMAL - DISTANCE).max() < 1e-9
+    assert main(["estimate", str(out), str(out), "--json"]) == 0  # the same epoch twice: identity
+    assert main(["triangulate", str(corr), str(tmp_path / "missing.json"), "-o", str(out)]) == 3
