@@ -36,7 +36,8 @@ def triangulate_points(
     whose homography is estimated from the correspondences (seed 000 sec. 6).
 
     ``sigma_px`` (pixels per coordinate) sets the predicted covariance of the points
-    (world units^2); ``None`` skips it.
+    (world units^2); ``None`` skips it. Points triangulated on a known plane have no
+    error across it: their covariance has rank 2.
     """
     if plane is not None and estimate_plane:
         raise ValueError("triangulate_points: give a plane or ask to estimate it, not both.")

@@ -99,5 +99,9 @@ def test_cli_writes_stations_that_the_estimator_reads(tmp_path: Path) -> None:
     )
     s = read_stations(out)
     assert len(s) == len(X) and np.abs(s.xyz @ NORMAL - DISTANCE).max() < 1e-9
-    assert main(["estimate", str(out), str(out), "--json"]) == 0  # the same epoch twice: identity
+    # planar points have no error across the plane (rank-2 covariance): general ones feed the estimator
+    assert np.allclose(np.linalg.eigvalsh(s.cov)[:, 0], 0.0, atol=1e-12)
+    general = tmp_path / "general.csv"
+    assert main(["triangulate", str(corr), str(cams), "-o", str(general)]) == 0
+    assert main(["estimate", str(general), str(general), "--json"]) == 0  # the same epoch twice
     assert main(["triangulate", str(corr), str(tmp_path / "missing.json"), "-o", str(out)]) == 3
