@@ -49,7 +49,7 @@ class Camera:
             or np.linalg.det(R) < 0
         ):
             raise ValueError("Camera: rotation must be a 3x3 rotation matrix.")
-        if not self.focal_px > 0:
+        if not (self.focal_px > 0 and np.isfinite(self.focal_px)):
             raise ValueError("Camera: focal_px must be positive.")
         object.__setattr__(self, "rotation", R)
         object.__setattr__(self, "centre", np.asarray(self.centre, dtype=float).reshape(3))
