@@ -43,16 +43,18 @@ class Camera:
 
     def __post_init__(self) -> None:
         R = np.asarray(self.rotation, dtype=float)
-        if (
-            R.shape != (3, 3)
-            or not np.allclose(R @ R.T, np.eye(3), atol=1e-9)
-            or np.linalg.det(R) < 0
-        ):
+        valid = (
+            R.shape == (3, 3) and bool(np.isfinite(R).all()) and bool(np.abs(R).max() <= 1 + 1e-9)
+        )
+        if not valid or not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
             raise ValueError("Camera: rotation must be a 3x3 rotation matrix.")
         if not (self.focal_px > 0 and np.isfinite(self.focal_px)):
             raise ValueError("Camera: focal_px must be positive.")
         object.__setattr__(self, "rotation", R)
-        object.__setattr__(self, "centre", np.asarray(self.centre, dtype=float).reshape(3))
+        centre = np.asarray(self.centre, dtype=float).reshape(3)
+        if not np.isfinite(centre).all():
+            raise ValueError("Camera: centre must be finite.")
+        object.__setattr__(self, "centre", centre)
 
     @property
     def projection_matrix(self) -> FloatArray:
