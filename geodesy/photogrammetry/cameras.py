@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.exceptions import DegenerateGeometryError
 
 F0 = 600.0
 """Scaling constant of image coordinates (pixels), as in the seed."""
@@ -94,6 +95,8 @@ def fundamental_matrix(cam1: Camera, cam2: Camera) -> FloatArray:
     With ``x_i ~ K_i R_i^T (X - t_i)``, the rays ``K1^-1 x1`` and ``R K2^-1 x2`` (camera-1
     coordinates) and the baseline ``b`` are coplanar: ``F = K1^-T [b]x R K2^-1``.
     """
+    if np.linalg.norm(cam2.centre - cam1.centre) == 0:
+        raise DegenerateGeometryError("the two cameras share their centre: no baseline, no depth.")
     K1 = np.diag([1.0, 1.0, F0 / cam1.focal_px])
     K2 = np.diag([1.0, 1.0, F0 / cam2.focal_px])
     R = cam1.rotation.T @ cam2.rotation  # camera-2 axes in camera-1 coordinates

@@ -167,6 +167,8 @@ def test_errors() -> None:
     behind = X + np.array([0.0, 0.0, -20.0])  # behind both cameras (z < -10)
     with pytest.raises(DegenerateGeometryError, match="behind a camera"):
         triangulate(cam1.project(behind), cam2.project(behind), cam1, cam2)
+    with pytest.raises(DegenerateGeometryError, match="no baseline"):
+        triangulate(cam1.project(X), cam1.project(X), cam1, cam1)
     with pytest.raises(ValueError, match="rotation matrix"):
         Camera(np.ones((3, 3)), np.zeros(3), 600.0)
 
