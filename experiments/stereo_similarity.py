@@ -11,9 +11,9 @@ epochs. Both epochs are triangulated optimally with their predicted 3-D covarian
 
 Prints Table 1 (J per iteration from the identity for sigma = 1, 2, 3), the mean
 iterations against sigma from the identity and from the isotropic start (Fig. 2),
-and the RMS errors of rotation (deg), translation and scale of the weighted and the
-isotropic estimates (Fig. 3); writes docs/stereo_iterations.png and
-docs/stereo_accuracy.png.
+the variance factor 2J/(3N - 7) of the weighted fit, and the RMS errors of rotation
+(deg), translation and scale of the weighted and the isotropic estimates (Fig. 3);
+writes docs/stereo_iterations.png and docs/stereo_accuracy.png.
 """
 
 from __future__ import annotations
@@ -94,7 +94,9 @@ def main() -> None:
         name: {k: [] for k in ("rotation_deg", "translation", "scale")}
         for name in ("weighted", "isotropic")
     }
+    variance_factor = []  # mean 2J / (3N - 7) of the weighted fit: 1 if the covariances are right
     for sigma in SIGMAS:
+        vf = []
         acc = {name: {k: [] for k in ("rotation_deg", "translation", "scale")} for name in err}
         counts = {key: [] for key in iters}
         for _ in range(opts.trials):
@@ -111,10 +113,13 @@ def main() -> None:
                 ("isotropic", "isotropic"),
             ):
                 r = run(src, tgt, cs, ct, method, "isotropic")
+                if name == "weighted":
+                    vf.append(2.0 * r.cost / (3 * len(X) - 7))
                 rel = Rotation.from_matrix(r.rotation_matrix) * ROTATION.inv()
                 acc[name]["rotation_deg"].append(np.degrees(rel.magnitude()))
                 acc[name]["translation"].append(np.linalg.norm(r.translation - TRANSLATION))
                 acc[name]["scale"].append(r.scale - SCALE)
+        variance_factor.append((np.mean(vf), np.std(vf) / np.sqrt(len(vf))))
         for key, c in counts.items():
             iters[key].append(np.nanmean(c) if np.isfinite(c).any() else np.nan)
             diverged[key].append(int(np.isnan(c).sum()))
@@ -138,6 +143,9 @@ def main() -> None:
             )
         )
     print("not converged: " + ", ".join(f"{m}/{st}: {sum(diverged[(m, st)])}" for m, st in iters))
+    print("\nVariance factor 2J/(3N - 7) of the weighted fit (mean +- its standard error):")
+    for sigma, (mean, se) in zip(SIGMAS, variance_factor, strict=True):
+        print(f"{sigma:>6.1f}{mean:>10.4f} +- {se:.4f}")
     print("\nFig. 3: RMS errors (weighted = modified GH; isotropic = closed form)")
     head = ("rot w [deg]", "rot iso", "trans w", "trans iso", "scale w", "scale iso")
     print(f"{'sigma':>6}" + "".join(f"{h:>12}" for h in head))
