@@ -29,6 +29,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_similarity.py
 	$(BIN)/python benchmarks/bench_sinex.py
+	$(BIN)/python benchmarks/bench_triangulation.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
