@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from _timing import median_time
 
 from geodesy.io import read_stations, write_sinex
 from geodesy.stations import StationSet, blocks_of
@@ -25,15 +25,6 @@ def make_set(n: int, rng: np.random.Generator) -> StationSet:
     full = 1e-6 * (A @ A.T / (3 * n) + np.eye(3 * n))
     ids = tuple(f"S{i:03d}" for i in range(n))
     return StationSet(ids, xyz, blocks_of(full), np.full(n, 2024.5), full_cov=full)
-
-
-def median_time(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def main() -> None:

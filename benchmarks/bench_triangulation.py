@@ -10,12 +10,12 @@ at a time, timed on the first 200 points, in the same run) to the vectorised cal
 from __future__ import annotations
 
 import argparse
-import time
 import tracemalloc
 from collections.abc import Callable
 from functools import partial
 
 import numpy as np
+from _timing import median_time
 
 from geodesy.photogrammetry import homography_from_plane, triangulate, triangulate_planar
 from geodesy.photogrammetry.cameras import look_at
@@ -37,16 +37,6 @@ def make_problem(n: int, rng: np.random.Generator):
     p1 = cam1.project(X) + rng.normal(scale=SIGMA_PX, size=(n, 2))
     p2 = cam2.project(X) + rng.normal(scale=SIGMA_PX, size=(n, 2))
     return p1, p2, cam1, cam2, homography_from_plane(normal, 0.0, cam1, cam2)
-
-
-def median_time(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def peak_mib(fn: Callable[[], object]) -> float:
