@@ -261,11 +261,22 @@ class TriangulationRequest(_Model):
     sigma_px: float = Field(
         1.0, gt=0, description="Image noise per coordinate (pixels) for the covariances."
     )
+    plane_sigma: float | None = Field(
+        None,
+        gt=0,
+        description=(
+            "Uncertainty of the plane along its normal n (world units); plane_sigma^2 n n^T "
+            "is added to each planar point's covariance, which otherwise has rank 2 and "
+            "cannot feed /v1/similarity. Needs plane or estimate_plane."
+        ),
+    )
 
     @model_validator(mode="after")
     def _plane_or_estimate(self) -> TriangulationRequest:
         if self.plane is not None and self.estimate_plane:
             raise ValueError("give a plane or estimate_plane, not both")
+        if self.plane_sigma is not None and self.plane is None and not self.estimate_plane:
+            raise ValueError("plane_sigma needs a plane or estimate_plane")
         return self
 
 

@@ -178,7 +178,15 @@ def _parser() -> argparse.ArgumentParser:
         "--estimate-plane", action="store_true", help="estimate the homography, triangulate on it"
     )
     tri.add_argument(
-        "--sigma-px", type=float, default=1.0, help="image noise per coordinate (pixels)"
+        "--sigma-px", type=_positive, default=1.0, help="image noise per coordinate (pixels)"
+    )
+    tri.add_argument(
+        "--plane-sigma",
+        type=_positive,
+        help=(
+            "uncertainty of the plane along its normal (world units), added to the planar "
+            "points' covariances, which otherwise have rank 2 and cannot feed estimate"
+        ),
     )
     srv = sub.add_parser("serve", help="start the REST service (uvicorn)")
     srv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
@@ -418,6 +426,14 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _positive(text: str) -> float:
+    """argparse type: a positive finite number."""
+    value = float(text)
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
 def _cmd_triangulate(args: argparse.Namespace) -> int:
     import pandas as pd
 
@@ -439,12 +455,21 @@ def _cmd_triangulate(args: argparse.Namespace) -> int:
         p2 = table[["x2_px", "y2_px"]].to_numpy(dtype=float)
     except (KeyError, ValueError, TypeError, json.JSONDecodeError, pd.errors.ParserError) as err:
         raise StationFileError(f"{args.correspondences} / {args.cameras}: {err}") from None
+    if args.plane_sigma is not None and not (args.plane or args.estimate_plane):
+        print("geodesy: --plane-sigma needs --plane or --estimate-plane", file=sys.stderr)
+        return EXIT_USAGE
     plane = None
     if args.plane:
         nx, ny, nz, d = (float(v) for v in args.plane.split(","))
         plane = (np.array([nx, ny, nz]), d)
     out = triangulate_points(
-        p1, p2, *cameras, plane=plane, estimate_plane=args.estimate_plane, sigma_px=args.sigma_px
+        p1,
+        p2,
+        *cameras,
+        plane=plane,
+        estimate_plane=args.estimate_plane,
+        sigma_px=args.sigma_px,
+        plane_sigma=args.plane_sigma,
     )
     t = out.triangulation
     ids = tuple(str(i) for i in table["id"])

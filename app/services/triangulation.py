@@ -28,6 +28,7 @@ def triangulations(req: TriangulationRequest) -> TriangulationResponse:
         plane=plane,
         estimate_plane=req.estimate_plane,
         sigma_px=req.sigma_px,
+        plane_sigma=req.plane_sigma,
     )
     t = out.triangulation
     xyz, cov, corr = t.points.tolist(), t.covariance.tolist(), t.corrected_px.tolist()

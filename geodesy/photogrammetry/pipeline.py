@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,23 +31,46 @@ def triangulate_points(
     plane: tuple[ArrayLike, float] | None = None,
     estimate_plane: bool = False,
     sigma_px: float | None = 1.0,
+    plane_sigma: float | None = None,
 ) -> SceneReconstruction:
     """Optimal triangulation: general, on a known plane ``(normal, distance)``, or on a plane
     whose homography is estimated from the correspondences (seed 000 sec. 6).
 
     ``sigma_px`` (pixels per coordinate) sets the predicted covariance of the points
-    (world units^2); ``None`` skips it. Points triangulated on a known plane have no
-    error across it: their covariance has rank 2.
+    (world units^2); ``None`` skips it. Points triangulated on a plane have no error
+    across it: their covariance has rank 2, and two epochs of such points cannot feed
+    :func:`geodesy.estimate_similarity` (the moved plane's normal is the null
+    direction of both epochs). ``plane_sigma`` (world units) is the uncertainty of
+    the plane itself along its normal n; ``plane_sigma^2 n n^T`` is added to every
+    planar point's covariance (n of the known plane, or of the least-squares plane
+    through the points when the homography is estimated).
     """
     if plane is not None and estimate_plane:
         raise ValueError("triangulate_points: give a plane or ask to estimate it, not both.")
+    if plane_sigma is not None and not (plane_sigma > 0 and np.isfinite(plane_sigma)):
+        raise ValueError(f"triangulate_points: plane_sigma must be positive, got {plane_sigma}.")
     if plane is not None:
         normal, distance = plane
         H = homography_from_plane(np.asarray(normal, dtype=float), float(distance), cam1, cam2)
         tri = triangulate_planar(p1, p2, cam1, cam2, H, sigma_px=sigma_px)
-        return SceneReconstruction(tri, "planar (known plane)", H)
+        return SceneReconstruction(_widen(tri, normal, plane_sigma), "planar (known plane)", H)
     if estimate_plane:
         H = estimate_homography(p1, p2).matrix
         tri = triangulate_planar(p1, p2, cam1, cam2, H, sigma_px=sigma_px)
-        return SceneReconstruction(tri, "planar (estimated homography)", H)
+        # the least-squares plane through the points: the last right singular vector
+        normal = np.linalg.svd(tri.points - tri.points.mean(axis=0))[2][-1]
+        return SceneReconstruction(
+            _widen(tri, normal, plane_sigma), "planar (estimated homography)", H
+        )
+    if plane_sigma is not None:
+        raise ValueError("triangulate_points: plane_sigma needs a plane (known or estimated).")
     return SceneReconstruction(triangulate(p1, p2, cam1, cam2, sigma_px=sigma_px), "general", None)
+
+
+def _widen(tri: Triangulation, normal: ArrayLike, plane_sigma: float | None) -> Triangulation:
+    """Add ``plane_sigma^2 n n^T`` (the plane's own uncertainty) to each covariance."""
+    if plane_sigma is None or tri.covariance is None:
+        return tri
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    return replace(tri, covariance=tri.covariance + plane_sigma**2 * np.outer(n, n))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from geodesy.cli import main
 from geodesy.io import read_stations
@@ -52,6 +53,13 @@ def test_endpoint(tmp_path: Path) -> None:
             "plane": {"normal": NORMAL.tolist(), "distance": DISTANCE},
         }
         assert_problem(c.post("/v1/triangulations", json=both), 422, "not both")
+        lone = {**body, "plane_sigma": 1e-3}
+        assert_problem(c.post("/v1/triangulations", json=lone), 422, "plane_sigma needs a plane")
+        widened = {**body, "estimate_plane": True, "plane_sigma": 1e-3}
+        r = c.post("/v1/triangulations", json=widened)
+        assert r.status_code == 200, r.text
+        cov = np.array([p["cov"] for p in r.json()["points"]])
+        assert np.allclose(np.linalg.eigvalsh(cov)[:, 0], 1e-6, rtol=1e-6)
         Xb = X + np.array([0.0, 0.0, -20.0])  # behind both cameras
         b1, b2 = cam1.project(Xb), cam2.project(Xb)
         behind = {
@@ -101,6 +109,13 @@ def test_cli_writes_stations_that_the_estimator_reads(tmp_path: Path) -> None:
     assert len(s) == len(X) and np.abs(s.xyz @ NORMAL - DISTANCE).max() < 1e-9
     # planar points have no error across the plane (rank-2 covariance): general ones feed the estimator
     assert np.allclose(np.linalg.eigvalsh(s.cov)[:, 0], 0.0, atol=1e-12)
+    args = ["triangulate", str(corr), str(cams), "-o", str(out)]
+    assert main([*args, f"--plane={plane}", "--plane-sigma", "0.001"]) == 0
+    assert np.allclose(np.linalg.eigvalsh(read_stations(out).cov)[:, 0], 1e-6, rtol=1e-6)
+    assert main(["estimate", str(out), str(out), "--json"]) == 0  # regular once widened
+    assert main([*args, "--plane-sigma", "0.001"]) == 2  # needs a plane
+    with pytest.raises(SystemExit):
+        main([*args, "--plane-sigma", "-1"])
     general = tmp_path / "general.csv"
     assert main(["triangulate", str(corr), str(cams), "-o", str(general)]) == 0
     assert main(["estimate", str(general), str(general), "--json"]) == 0  # the same epoch twice

@@ -213,3 +213,43 @@ def test_homography_estimation() -> None:
     assert abs(np.mean(chi) - dof) < 4 * np.sqrt(2 * dof / 20)
     assert np.mean(gap) < 1e-3
     assert np.mean(known) < np.mean(unknown)
+
+
+def test_planar_epochs_feed_the_similarity_only_with_a_plane_sigma() -> None:
+    """Rank-2 planar covariances share the moved plane's normal as null direction."""
+    from geodesy import CovarianceError, estimate_similarity
+    from geodesy.photogrammetry import triangulate_points
+
+    cam1, cam2, X = scene()
+    rng = np.random.default_rng(SEED + 7)
+    rot, t, s = Rotation.from_rotvec(np.radians(4.0) * np.array([0.0, 1.0, 0.0])), [0.1, 0, 0], 1.01
+    n2 = rot.apply(NORMAL)
+    Y = s * rot.apply(X) + t
+    images = [
+        (
+            cam1.project(P) + rng.normal(scale=0.5, size=(len(P), 2)),
+            cam2.project(P) + rng.normal(scale=0.5, size=(len(P), 2)),
+        )
+        for P in (X, Y)
+    ]
+    planes = [(NORMAL, DISTANCE), (n2, s * DISTANCE + n2 @ t)]
+
+    def epochs(plane_sigma):
+        return [
+            triangulate_points(
+                q1, q2, cam1, cam2, plane=pl, sigma_px=0.5, plane_sigma=plane_sigma
+            ).triangulation
+            for (q1, q2), pl in zip(images, planes, strict=True)
+        ]
+
+    a, b = epochs(None)
+    with pytest.raises(CovarianceError, match="station 0"):
+        estimate_similarity(a.points, b.points, a.covariance, b.covariance)
+    a, b = epochs(1e-3)
+    assert np.allclose(np.linalg.eigvalsh(a.covariance)[:, 0], 1e-6, rtol=1e-6)  # n n^T added
+    fit = estimate_similarity(a.points, b.points, a.covariance, b.covariance)
+    assert abs(fit.scale - s) < 5e-3
+    assert np.degrees((Rotation.from_matrix(fit.rotation_matrix) * rot.inv()).magnitude()) < 0.5
+    assert np.linalg.norm(fit.translation - t) < 0.02
+    with pytest.raises(ValueError, match="plane_sigma needs a plane"):
+        triangulate_points(*images[0], cam1, cam2, plane_sigma=1e-3)
