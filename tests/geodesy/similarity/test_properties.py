@@ -114,7 +114,7 @@ def test_station_order_does_not_matter(seed: int, method: str) -> None:
     )
     # Sums in another order round differently: agreement far below a sigma.
     assert np.all(np.abs(b.parameters - a.parameters) <= 1e-8 * a.sigmas)
-    np.testing.assert_allclose(b.covariance, a.covariance, rtol=1e-8, atol=0)
+    assert np.all(np.abs(b.covariance - a.covariance) <= 1e-8 * np.outer(a.sigmas, a.sigmas))
     np.testing.assert_allclose(b.residuals, a.residuals[perm], rtol=0, atol=1e-10)
     assert abs(b.cost - a.cost) <= 1e-9 * a.cost
 
@@ -136,5 +136,8 @@ def test_result_does_not_depend_on_the_centring_point(seed: int, method: str, wh
     # Centring far away, or at the geocentre, brings back part of the cancellation.
     tol_sigma = 1e-6 if where == "origin" else 1e-8
     assert np.all(np.abs(b.parameters - a.parameters) <= tol_sigma * a.sigmas)
-    np.testing.assert_allclose(b.covariance, a.covariance, rtol=1e-6)
+    # Covariances compared in units of sigma_i sigma_j: an element-wise relative test
+    # is meaningless for a near-zero correlation.
+    scale = np.outer(a.sigmas, a.sigmas)
+    assert np.all(np.abs(b.covariance - a.covariance) <= tol_sigma * scale)
     assert abs(b.cost - a.cost) <= 1e-9 * a.cost
