@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from functools import cache
+from typing import Literal
 
 import numpy as np
 from pyproj import Transformer
@@ -111,6 +112,27 @@ def ecef2enu_matrix(lon_deg: FloatArray, lat_deg: FloatArray) -> FloatArray:
         ],
         axis=-2,
     )
+
+
+#: Stations farther than this from the GRS80 ellipsoid mean the input is not geocentric.
+GEOCENTRIC_HEIGHT_LIMIT_M = 50e3
+
+LocalAxes = Literal["enu", "xyz"]
+
+
+def local_axes(xyz: FloatArray) -> tuple[FloatArray, LocalAxes]:
+    """The axes displacements are reported in, as rotations (n, 3, 3) from the input axes.
+
+    Geocentric input (every station within ``GEOCENTRIC_HEIGHT_LIMIT_M`` of the
+    ellipsoid): local East, North, Up at each station, ``"enu"``. Any other Cartesian
+    frame (a photogrammetric or engineering frame in metres about its own origin):
+    the identity, ``"xyz"`` -- its own x, y, z axes, with "horizontal" meaning x, y.
+    """
+    xyz = np.asarray(xyz, dtype=float)
+    lon, lat, h = ecef2geodetic(xyz)
+    if np.all(np.abs(h) <= GEOCENTRIC_HEIGHT_LIMIT_M):
+        return ecef2enu_matrix(lon, lat), "enu"
+    return np.broadcast_to(np.eye(3), (len(xyz), 3, 3)).copy(), "xyz"
 
 
 @cache

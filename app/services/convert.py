@@ -101,6 +101,7 @@ def response(
         stable_ids=list(result.stable_ids),
         moved_ids=list(result.moved_ids),
         history=list(result.history),
+        axes=result.axes,
         stations=stations,
         notes=notes,
     )

@@ -39,7 +39,7 @@ from geodesy.deformation.statistics import (
     point_tests,
 )
 from geodesy.exceptions import DegenerateGeometryError, InputShapeError
-from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.frames import LocalAxes, local_axes
 from geodesy.similarity import SimilarityResult, estimate_similarity
 
 Detection = Literal["none", "exclusion", "robust", "combinatorial"]
@@ -123,6 +123,10 @@ class DeformationResult:
     alpha : float
     power : float
         Power ``1 - beta`` the MDBs refer to.
+    axes : {"enu", "xyz"}
+        What the ``*_enu_m`` components of the station records are: East, North, Up
+        for geocentric input, the input's own x, y, z axes otherwise
+        (:func:`geodesy.frames.local_axes`).
     """
 
     stable_ids: tuple[str, ...]
@@ -135,6 +139,7 @@ class DeformationResult:
     detection: str
     alpha: float
     power: float
+    axes: LocalAxes
 
     def station(self, station_id: str) -> StationRecord:
         """The record of one station (KeyError if absent)."""
@@ -285,8 +290,7 @@ class _Context:
         Q = V + pred  # outside the fit: prediction
         Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
         d[mask] = fit.residuals
-        lon, lat, _ = ecef2geodetic(self.src)
-        enu = ecef2enu_matrix(lon, lat)
+        enu, _ = local_axes(self.src)
         W = inverse_spd(V, ids=self.ids)
         tests = point_tests(
             d,
@@ -355,6 +359,7 @@ class _Context:
             detection=detection,
             alpha=self.alpha,
             power=self.power,
+            axes=local_axes(self.src)[1],
         )
 
 

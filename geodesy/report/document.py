@@ -204,9 +204,10 @@ def render_html(c: ReportContent) -> str:
         f"<title>{html.escape(c.title)}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(c.title)}</h1>",
-        "<p>Model: target = scale · R · source + translation (position-vector convention, ECEF "
-        "metres); source = epoch 1 (from), target = epoch 2 (to). Displacements are relative to "
-        "the similarity of the stable set, in local North/East/Up.</p>",
+        "<p>Model: target = scale · R · source + translation (position-vector convention, "
+        f"{'ECEF' if a.axes == 'enu' else 'Cartesian'} metres); source = epoch 1 (from), "
+        "target = epoch 2 (to). Displacements are relative to the similarity of the stable set, "
+        f"{'in local North/East/Up' if a.axes == 'enu' else 'along the input x, y, z axes'}.</p>",
         "<h2>Tests and decision</h2>",
         _table(["", ""], _summary_rows(a)),
         "<h2>Plan</h2>",

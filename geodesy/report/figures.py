@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.patches import Ellipse as EllipsePatch
 
 from geodesy.deformation import DeformationResult
-from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.frames import local_axes
 from geodesy.similarity import PARAMETER_NAMES
 
 DPI = 110
@@ -31,8 +31,7 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
     """Station plan (East/North, m, about the centroid) with horizontal displacement arrows and
     95 % ellipses, both exaggerated; returns the PNG and the exaggeration factor."""
     centre = source_xyz.mean(axis=0)
-    lon, lat, _ = ecef2geodetic(centre[None])
-    R = ecef2enu_matrix(lon, lat)[0]
+    R = local_axes(centre[None])[0][0]
     en = (source_xyz - centre) @ R.T
     disp = np.array([s.displacement_enu_m[:2] for s in result.stations])
     extent = max(float(np.ptp(en[:, 0])), float(np.ptp(en[:, 1])), 1.0)
@@ -67,8 +66,9 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
         )
         ax.text(x, y, f"  {s.id}", fontsize=9, va="center")
     ax.set_aspect("equal")
-    ax.set_xlabel("East of the centroid [m]")
-    ax.set_ylabel("North of the centroid [m]")
+    east, north = ("East", "North") if result.axes == "enu" else ("x", "y")
+    ax.set_xlabel(f"{east} of the centroid [m]")
+    ax.set_ylabel(f"{north} of the centroid [m]")
     ax.set_title(f"Horizontal displacements and 95 % ellipses (x{exaggeration:g}); red: moved")
     ax.grid(alpha=0.3)
     ax.autoscale_view()
@@ -86,7 +86,7 @@ def vertical(result: DeformationResult) -> bytes:
     ax.errorbar(ids, up, yerr=1.96 * sig, fmt="none", ecolor="k", capsize=4, label="95 %")
     ax.errorbar(ids, up, yerr=sig, fmt="none", ecolor="0.4", capsize=8, lw=2, label="1 sigma")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_ylabel("Up displacement [mm]")
+    ax.set_ylabel(f"{'Up' if result.axes == 'enu' else 'z'} displacement [mm]")
     ax.set_title("Vertical displacements relative to the stable-set similarity")
     ax.legend()
     return _png(fig)

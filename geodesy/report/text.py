@@ -88,11 +88,17 @@ def format_similarity_report(
 def format_deformation_report(
     result: DeformationResult, *, title: str = "Deformation analysis"
 ) -> str:
-    """A plain-text page in the layout of Bernese HELMR1: residuals N/E/U in mm with flags.
+    """A plain-text page in the layout of Bernese HELMR1: residuals N/E/U (or X/Y/Z) in mm.
 
     Flags: ``M`` moved (outside the stable set), ``*`` significant station test.
     """
     r, sim, gt = result, result.similarity, result.global_test
+    if r.axes == "enu":
+        system, plane, azimuth = "LOCAL SYSTEM (NORTH, EAST, UP)", "horizontal", "azimuth"
+        order, (h2, h1, v) = (1, 0, 2), ("N", "E", "U")
+    else:  # not geocentric: the input's own axes
+        system, plane, azimuth = "THE INPUT AXES (X, Y, Z)", "x-y", "angle from y to x"
+        order, (h2, h1, v) = (0, 1, 2), ("X", "Y", "Z")
     lines = [
         title,
         "=" * len(title),
@@ -107,28 +113,28 @@ def format_deformation_report(
         f"  stable stations: {', '.join(r.stable_ids)}",
         f"  moved stations:  {', '.join(r.moved_ids) or 'none'}",
         "",
-        "RESIDUALS IN LOCAL SYSTEM (NORTH, EAST, UP) [mm], relative to the stable-set similarity;",
+        f"RESIDUALS IN {system} [mm], relative to the stable-set similarity;",
         "  flags: M moved (outside the stable set), * station test significant;",
-        "  T: station test statistic; ell95: 95 % horizontal ellipse semi-axes; az: azimuth [deg]",
-        f"  {'NUM':>3} {'NAME':<8} {'FLG':<3} {'N':>9} {'E':>9} {'U':>9}   "
-        f"{'sN':>6} {'sE':>6} {'sU':>6}  {'T':>9} {'dof':>3} {'p':>9}  "
+        f"  T: station test statistic; ell95: 95 % {plane} ellipse semi-axes; az: {azimuth} [deg]",
+        f"  {'NUM':>3} {'NAME':<8} {'FLG':<3} {h2:>9} {h1:>9} {v:>9}   "
+        f"{'s' + h2:>6} {'s' + h1:>6} {'s' + v:>6}  {'T':>9} {'dof':>3} {'p':>9}  "
         f"{'ell95 a/b [mm]':>14} {'az':>5}",
     ]
     for k, s in enumerate(r.stations, start=1):
         flag = ("M" if s.moved else "") + ("*" if s.significant else "")
-        e, n, u = 1e3 * s.displacement_enu_m
-        se, sn, su = 1e3 * s.sigma_enu_m
+        a, b, c = 1e3 * s.displacement_enu_m[list(order)]
+        sa, sb, sc = 1e3 * s.sigma_enu_m[list(order)]
         ell = s.ellipse
         lines.append(
-            f"  {k:>3} {s.id:<8} {flag:<3} {n:>9.2f} {e:>9.2f} {u:>9.2f}   {sn:>6.2f} {se:>6.2f} "
-            f"{su:>6.2f}  {s.statistic:>9.2f} {s.dof:>3.0f} {s.p_value:>9.3g}  "
+            f"  {k:>3} {s.id:<8} {flag:<3} {a:>9.2f} {b:>9.2f} {c:>9.2f}   {sa:>6.2f} {sb:>6.2f} "
+            f"{sc:>6.2f}  {s.statistic:>9.2f} {s.dof:>3.0f} {s.p_value:>9.3g}  "
             f"{1e3 * ell.semi_major_95_m:>6.2f}/{1e3 * ell.semi_minor_95_m:<7.2f} "
             f"{ell.azimuth_deg:>5.1f}"
         )
     stable = np.array([s.displacement_enu_m for s in r.stations if s.stable])
-    rms = 1e3 * np.sqrt(np.mean(stable**2, axis=0))
+    rms = 1e3 * np.sqrt(np.mean(stable**2, axis=0))[list(order)]
     lines += [
-        f"  {'RMS / COMPONENT (stable)':<24} {rms[1]:>9.2f} {rms[0]:>9.2f} {rms[2]:>9.2f}",
+        f"  {'RMS / COMPONENT (stable)':<24} {rms[0]:>9.2f} {rms[1]:>9.2f} {rms[2]:>9.2f}",
         "",
         f"NUMBER OF PARAMETERS    {3 * len(r.stable_ids) - sim.dof}",
         f"NUMBER OF COORDINATES   {3 * len(r.stable_ids)}",

@@ -61,6 +61,7 @@ def test_sigma_and_correlation_stations_and_options(client) -> None:
         a.xyz, b.xyz, a.cov, b.cov, ids=a.ids, method="gauss_newton", model="rigid"
     )
     assert out["detection"] == "exclusion" and out["moved_ids"] == list(lib.moved_ids)
+    assert out["axes"] == lib.axes == "enu"  # geocentric input: East, North, Up
     assert np.isclose(out["sigmas"][0] ** 2, out["covariance"][0][0])
 
 

@@ -10,6 +10,7 @@ from geodesy.frames import (
     ecef2enu_matrix,
     ecef2geodetic,
     geodetic2ecef,
+    local_axes,
     normalize_frame,
     transform_frame,
 )
@@ -57,6 +58,19 @@ def test_geodetic_round_trip_and_enu_rotation() -> None:
     _, lat2, h2 = ecef2geodetic(surface + up)
     np.testing.assert_allclose(h2 - h, 1.0, atol=1e-9)
     np.testing.assert_allclose(lat2, lat, atol=1e-12)
+
+
+def test_local_axes_are_enu_on_the_earth_and_the_input_axes_elsewhere() -> None:
+    surface = geodetic2ecef(np.array([29.0, 29.1]), np.array([41.0, 41.1]), np.array([50.0, 0.0]))
+    R, axes = local_axes(surface)
+    assert axes == "enu"
+    np.testing.assert_allclose(R, ecef2enu_matrix(np.array([29.0, 29.1]), np.array([41.0, 41.1])))
+    wall = np.array([[-10.5, 1.0, 0.0], [10.5, 9.0, 0.0], [0.0, 5.0, 0.2]])  # a local frame, m
+    R, axes = local_axes(wall)
+    assert axes == "xyz"
+    np.testing.assert_array_equal(R, np.broadcast_to(np.eye(3), (3, 3, 3)))
+    # one station 60 km above the ellipsoid is enough to make the input non-geocentric
+    assert local_axes(np.vstack([surface, surface[0] * (1 + 6e4 / 6.37e6)]))[1] == "xyz"
 
 
 def test_itrf2014_to_itrf2020_matches_the_published_parameters() -> None:

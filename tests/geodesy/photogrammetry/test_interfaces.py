@@ -120,3 +120,19 @@ def test_cli_writes_stations_that_the_estimator_reads(tmp_path: Path) -> None:
     assert main(["triangulate", str(corr), str(cams), "-o", str(general)]) == 0
     assert main(["estimate", str(general), str(general), "--json"]) == 0  # the same epoch twice
     assert main(["triangulate", str(corr), str(tmp_path / "missing.json"), "-o", str(out)]) == 3
+
+
+def test_stereo_example_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """data/stereo: triangulate both epochs, then the deformation analysis finds W34."""
+    data = Path(__file__).resolve().parents[3] / "data" / "stereo"
+    for epoch in (1, 2):
+        args = [str(data / f"targets_epoch{epoch}.csv"), str(data / "cameras.json")]
+        out = ["-o", str(tmp_path / f"wall{epoch}.csv"), "--sigma-px", "0.3"]
+        assert main(["triangulate", *args, *out]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(tmp_path / "wall1.csv"), str(tmp_path / "wall2.csv")]) == 0
+    page = capsys.readouterr().out
+    assert "RESIDUALS IN THE INPUT AXES (X, Y, Z)" in page  # a local frame, not geocentric
+    assert "moved stations:  W34\n" in page
+    w34 = next(line for line in page.splitlines() if " W34 " in line).split()
+    assert 30.0 < float(w34[3]) < 50.0  # 40 mm along the wall (x), sigma about 3 mm
