@@ -159,10 +159,11 @@ class SimilarityResponse(_Model):
     moved_ids: list[str]
     history: list[str]
     axes: Literal["enu", "xyz"] = Field(
+        "enu",  # analyses stored before the field existed were all reported as E, N, U
         description=(
             "What the stations' *_enu_m components are: enu = East, North, Up (geocentric "
             "input); xyz = the input's own x, y, z axes (a local, e.g. photogrammetric, frame)."
-        )
+        ),
     )
     stations: list[StationOut]
     notes: list[str] = Field(default_factory=list, description="What reading and pairing did.")

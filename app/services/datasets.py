@@ -17,7 +17,7 @@ from app.errors import ProblemError
 from app.schemas import DatasetOut
 from geodesy.epochs import EpochLike
 from geodesy.exceptions import GeodesyError
-from geodesy.frames import ecef2geodetic
+from geodesy.frames import ecef2geodetic, local_axes
 from geodesy.io import (
     FORMATS,
     TIME_SERIES_FORMATS,
@@ -190,8 +190,16 @@ def _utc(when: dt.datetime) -> dt.datetime:
     return when if when.tzinfo else when.replace(tzinfo=dt.UTC)
 
 
+NOT_GEOCENTRIC = (
+    "the coordinates are in a local Cartesian frame (a station lies more than 50 km from "
+    "the ellipsoid), so they have no longitude and latitude: GeoJSON needs ECEF input."
+)
+
+
 def stations_geojson(sset: StationSet) -> dict[str, Any]:
     """FeatureCollection of Points [lon, lat, h]; frame, epoch, ECEF and sigmas in properties."""
+    if local_axes(sset.xyz)[1] == "xyz":
+        raise ProblemError(422, "Not geocentric", NOT_GEOCENTRIC)
     lon, lat, h = ecef2geodetic(sset.xyz)
     features = []
     for k, sid in enumerate(sset.ids):

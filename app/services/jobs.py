@@ -24,7 +24,7 @@ from app.schemas import (
     JobOut,
     SimilarityResponse,
 )
-from app.services.datasets import DatasetStore
+from app.services.datasets import NOT_GEOCENTRIC, DatasetStore
 from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
@@ -255,6 +255,8 @@ def displacement_features(result: SimilarityResponse, exaggeration: float) -> di
     Drawn lengths are the displacement times ``exaggeration`` (default 1000: 1 mm -> 1 m);
     the true values are in the properties.
     """
+    if result.axes == "xyz":
+        raise ProblemError(422, "Not geocentric", NOT_GEOCENTRIC)
     xyz = np.array([s.xyz_m for s in result.stations])
     lon, lat, _ = ecef2geodetic(xyz)
     R = ecef2enu_matrix(lon, lat)

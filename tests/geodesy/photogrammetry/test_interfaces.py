@@ -136,3 +136,16 @@ def test_stereo_example_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "moved stations:  W34\n" in page
     w34 = next(line for line in page.splitlines() if " W34 " in line).split()
     assert 30.0 < float(w34[3]) < 50.0  # 40 mm along the wall (x), sigma about 3 mm
+    with make_client(tmp_path / "service") as c:  # no longitude/latitude for a map
+        ids = []
+        for epoch in (1, 2):
+            path = tmp_path / f"wall{epoch}.csv"
+            files = [("files", (path.name, path.read_bytes()))]
+            ids.append(c.post("/v1/datasets", files=files, data={"name": path.stem}).json()["id"])
+        r = c.get(f"/v1/datasets/{ids[0]}/stations", params={"format": "geojson"})
+        assert_problem(r, 422, "local Cartesian frame")
+        body = {"source": {"dataset": ids[0]}, "target": {"dataset": ids[1]}}
+        out = c.post("/v1/analyses", json=body).json()
+        assert out["result"]["axes"] == "xyz" and out["result"]["moved_ids"] == ["W34"]
+        r = c.get(f"/v1/analyses/{out['id']}/displacements.geojson")
+        assert_problem(r, 422, "local Cartesian frame")
