@@ -136,6 +136,37 @@ def test_predicted_covariance_matches_monte_carlo() -> None:
     assert np.all(np.sqrt(ev[:, -1] / ev[:, 0]) > 3)  # depth uncertainty several times the lateral
 
 
+def test_whitened_errors_follow_the_predicted_covariance() -> None:
+    """Full covariance, correlations included: E[e^T V^+ e] = rank V (3 general, 2 planar)."""
+    cam1, cam2, X = scene()
+    X = X[::20]
+    rng = np.random.default_rng(SEED + 11)
+    sigma = 1.0
+    p1, p2 = cam1.project(X), cam2.project(X)
+    H = homography_from_plane(NORMAL, DISTANCE, cam1, cam2)
+    cases = (
+        (lambda a, b, **kw: triangulate(a, b, cam1, cam2, **kw), 3),
+        (lambda a, b, **kw: triangulate_planar(a, b, cam1, cam2, H, **kw), 2),
+    )
+    for solve, rank in cases:
+        V = solve(p1, p2, sigma_px=sigma).covariance
+        assert np.all(np.linalg.matrix_rank(V, tol=1e-9 * np.abs(V).max()) == rank)
+        W = np.linalg.pinv(V, hermitian=True, rcond=1e-9)
+        draws = np.array(
+            [
+                solve(
+                    p1 + rng.normal(scale=sigma, size=p1.shape),
+                    p2 + rng.normal(scale=sigma, size=p2.shape),
+                ).points
+                - X
+                for _ in range(400)
+            ]
+        )
+        stat = np.einsum("tni,nij,tnj->tn", draws, W, draws)  # chi^2(rank) per draw and point
+        # 2800 values: the mean of chi^2(rank) is known to sqrt(2 rank / 2800) (0.046, 0.038)
+        assert abs(stat.mean() - rank) < 4 * np.sqrt(2 * rank / stat.size)
+
+
 def test_decomposition_recovers_plane_and_motion() -> None:
     R2 = Rotation.from_rotvec([0.05, -0.2, 0.02]).as_matrix()
     t2 = np.array([1.0, 0.2, 0.1])
