@@ -185,6 +185,16 @@ def _correct(
     )
 
 
+def _epipolar_gradient(f_vec: FloatArray) -> Callable[[FloatArray], FloatArray]:
+    """Gradient (n, 1, 4) of the epipolar constraint ``(xi(p), f)`` in the image coordinates."""
+    return lambda p: np.einsum("nij,i->nj", epipolar_xi(p)[1], f_vec)[:, None, :]
+
+
+def _homography_gradient(h_vec: FloatArray) -> Callable[[FloatArray], FloatArray]:
+    """Gradients (n, 3, 4) of the three (rank-2) homography constraints ``(xi^(k)(p), h)``."""
+    return lambda p: np.einsum("nkij,i->nkj", homography_xi(p)[1], h_vec)
+
+
 def _general_step(f_vec: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:
     def step(p_hat: FloatArray, p_tilde: FloatArray) -> FloatArray:
         xi, T = epipolar_xi(p_hat)
@@ -242,17 +252,28 @@ def _result(
     iterations: int,
     cam1: Camera,
     cam2: Camera,
-    solve: Callable[[FloatArray], FloatArray],
+    gradient: Callable[[FloatArray], FloatArray],
+    rank: int,
     sigma_px: float | None,
 ) -> Triangulation:
     points = reconstruct(cam1, cam2, corrected)
     cov = None
     if sigma_px is not None:
-        # first-order propagation through correction and reconstruction: central differences
-        # of the whole map p -> X (the map is smooth; h = 1e-3 px is far below the noise)
+        # First order: the correction moves p onto the constraint manifold along its normal
+        # space, so d p_hat / d p is the orthogonal projector P onto the tangent space
+        # (Kanatani's V0[p_hat]); the reconstruction is then differentiated numerically
+        # (cheap: no iteration; h = 1e-3 px is far below the noise).
+        G = gradient(corrected)  # (n, r, 4), rank ``rank``
+        N = _pinv_rank(G @ np.swapaxes(G, 1, 2), rank)
+        P = np.eye(4) - np.swapaxes(G, 1, 2) @ N @ G
         h = 1e-3
-        J = np.stack([(solve(p + h * e) - solve(p - h * e)) / (2 * h) for e in np.eye(4)], axis=-1)
-        cov = sigma_px**2 * J @ np.swapaxes(J, 1, 2)
+
+        def moved(e: FloatArray) -> FloatArray:
+            return reconstruct(cam1, cam2, corrected + h * e)
+
+        J = np.stack([(moved(e) - moved(-e)) / (2 * h) for e in np.eye(4)], axis=-1)  # (n, 3, 4)
+        cov = sigma_px**2 * J @ P @ np.swapaxes(J, 1, 2)
+        cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
     sq = np.sum((p - corrected) ** 2, axis=1)
     return Triangulation(corrected, points, sq, iterations, cov)
 
@@ -279,12 +300,8 @@ def triangulate(
     p = _check(p1, p2)
     F = fundamental_matrix(cam1, cam2)
     f_vec = F.ravel() / np.linalg.norm(F)
-
-    def solve(q: FloatArray) -> FloatArray:
-        return reconstruct(cam1, cam2, _correct(q, _general_step(f_vec), max_iter)[0])
-
     corrected, k = _correct(p, _general_step(f_vec), max_iter)
-    return _result(p, corrected, k, cam1, cam2, solve, sigma_px)
+    return _result(p, corrected, k, cam1, cam2, _epipolar_gradient(f_vec), 1, sigma_px)
 
 
 def triangulate_planar(
@@ -307,15 +324,8 @@ def triangulate_planar(
     p = _check(p1, p2)
     Hm = np.asarray(H, dtype=float)
     h_vec = Hm.ravel() / np.linalg.norm(Hm)
-    iters = 1 if first_approximation else max_iter
-
-    def corrected_of(q: FloatArray) -> tuple[FloatArray, int]:
-        if first_approximation:
-            return q - _planar_step(h_vec)(q, np.zeros_like(q)), 1
-        return _correct(q, _planar_step(h_vec), iters)
-
-    def solve(q: FloatArray) -> FloatArray:
-        return reconstruct(cam1, cam2, corrected_of(q)[0])
-
-    corrected, k = corrected_of(p)
-    return _result(p, corrected, k, cam1, cam2, solve, sigma_px)
+    if first_approximation:
+        corrected, k = p - _planar_step(h_vec)(p, np.zeros_like(p)), 1
+    else:
+        corrected, k = _correct(p, _planar_step(h_vec), max_iter)
+    return _result(p, corrected, k, cam1, cam2, _homography_gradient(h_vec), 2, sigma_px)
