@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import combinations
 from typing import Literal
 
@@ -257,6 +258,11 @@ class _Context:
     prior_variance: float
     prior_dof: float
 
+    @cached_property
+    def axes(self) -> tuple[FloatArray, LocalAxes]:
+        """Rotations to the reporting axes and their kind (once: the detection loop reuses it)."""
+        return local_axes(self.src)
+
     def fit(self, mask: FloatArray, scale: FloatArray | None = None) -> SimilarityResult:
         cs, ct = self.cs[mask], self.ct[mask]
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
@@ -290,7 +296,7 @@ class _Context:
         Q = V + pred  # outside the fit: prediction
         Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
         d[mask] = fit.residuals
-        enu, _ = local_axes(self.src)
+        enu, _ = self.axes
         W = inverse_spd(V, ids=self.ids)
         tests = point_tests(
             d,
@@ -359,7 +365,7 @@ class _Context:
             detection=detection,
             alpha=self.alpha,
             power=self.power,
-            axes=local_axes(self.src)[1],
+            axes=self.axes[1],
         )
 
 

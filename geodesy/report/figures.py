@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.patches import Ellipse as EllipsePatch
 
 from geodesy.deformation import DeformationResult
-from geodesy.frames import local_axes
+from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.similarity import PARAMETER_NAMES
 
 DPI = 110
@@ -31,7 +31,13 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
     """Station plan (East/North, m, about the centroid) with horizontal displacement arrows and
     95 % ellipses, both exaggerated; returns the PNG and the exaggeration factor."""
     centre = source_xyz.mean(axis=0)
-    R = local_axes(centre[None])[0][0]
+    # the analysis decided the axes; the centroid of a wide network lies deep below the
+    # ellipsoid, so it must not decide again
+    if result.axes == "enu":
+        lon, lat, _ = ecef2geodetic(centre[None])
+        R = ecef2enu_matrix(lon, lat)[0]
+    else:
+        R = np.eye(3)
     en = (source_xyz - centre) @ R.T
     disp = np.array([s.displacement_enu_m[:2] for s in result.stations])
     extent = max(float(np.ptp(en[:, 0])), float(np.ptp(en[:, 1])), 1.0)
