@@ -5,4 +5,4 @@ import uvicorn
 from app.config import Settings
 
 settings = Settings()
-uvicorn.run("app.main:app", host=settings.host, port=settings.port)
+uvicorn.run("app.main:create_app", factory=True, host=settings.host, port=settings.port)

@@ -1,10 +1,13 @@
-"""The application factory; ``uvicorn app.main:app`` serves the module-level app."""
+"""The application factory: ``uvicorn --factory app.main:create_app``.
+
+Importing this module builds nothing: the database, the data directory and the job
+threads are made by :func:`create_app`, once per application.
+"""
 
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 
 from fastapi import Depends, FastAPI
 
@@ -16,15 +19,7 @@ from app.routers import analyses, datasets, health, similarity, triangulation
 from app.security import require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
-
-SAMPLES = Path(__file__).resolve().parent.parent / "data"
-SAMPLE_FILES = (
-    "istanbul_1997-10.csv",
-    "istanbul_1998-03.csv",
-    "sinex/istanbul_1997-10.snx",
-    "sinex/istanbul_1998-03.snx",
-    "sinex/auspos_str1_excerpt.snx",
-)
+from geodesy.samples import SAMPLE_DATASETS, sample
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -72,11 +67,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 
 def _load_samples(store: DatasetStore) -> None:
-    for rel in SAMPLE_FILES:
+    for rel in SAMPLE_DATASETS:
         if store.find_by_name(rel) is None:
-            path = SAMPLES / rel
-            with path.open("rb") as fh:
-                store.add([(path.name, fh)], name=rel, format=None)
-
-
-app = create_app()
+            resource = sample(rel)
+            with resource.open("rb") as fh:
+                store.add([(resource.name, fh)], name=rel, format=None)

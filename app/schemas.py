@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+
+from geodesy.options import AnalysisOptions, EstimationOptions, option_fields
 
 Vector3 = tuple[float, float, float]
 Matrix3 = tuple[Vector3, Vector3, Vector3]
@@ -41,32 +43,31 @@ class EpochIn(_Model):
     frame: str | None = Field(None, description="Reference frame, e.g. ITRF2014.")
 
 
-Method = Literal[
-    "modified_gauss_helmert", "gauss_helmert", "gauss_helmert_full", "gauss_newton", "isotropic"
-]
+def _options_model(cls: type, name: str, doc: str) -> type[_Model]:
+    """A request model with one field per option of the library's options class ``cls``.
 
-
-class Options(_Model):
-    """Estimation and analysis options."""
-
-    method: Method = Field("modified_gauss_helmert", description="Estimator (seed 001 secs. 3-7).")
-    initial: Literal["isotropic", "identity"] = Field("isotropic", description="Initial value.")
-    model: Literal["similarity", "rigid", "translation"] = Field(
-        "similarity", description="Parameters: 7, 6 (scale 1) or 3 (translation only)."
+    Names, types, bounds, defaults and descriptions all come from
+    :mod:`geodesy.options`, so the service states no default of its own.
+    """
+    return create_model(
+        name,
+        __base__=_Model,
+        __doc__=doc,
+        **{f.name: (f.annotation, Field(f.default, description=f.doc)) for f in option_fields(cls)},
     )
-    conditioning: bool = Field(True, description="Centre, scale and use the displacement form.")
-    uncertainty: Literal["apriori", "aposteriori"] = Field(
-        "apriori",
-        description="Which covariance `covariance`/`sigmas` report: input covariances as "
-        "absolute (apriori) or scaled by the variance factor (aposteriori).",
-    )
-    detection: Literal["none", "exclusion", "robust", "combinatorial"] = Field(
-        "none", description="Stable-point detection; none keeps every station."
-    )
-    alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of every test.")
 
 
-class SimilarityRequest(Options):
+# mypy cannot see the fields of a model built at run time; the classes below are real
+# pydantic models (FastAPI and the OpenAPI document see every field).
+EstimationOptionsIn: Any = _options_model(
+    EstimationOptions, "EstimationOptionsIn", "Estimation options (geodesy.EstimationOptions)."
+)
+AnalysisOptionsIn: Any = _options_model(
+    AnalysisOptions, "AnalysisOptionsIn", "Analysis options (geodesy.AnalysisOptions)."
+)
+
+
+class SimilarityRequest(AnalysisOptionsIn):
     source: EpochIn = Field(description="Epoch 1 (from).")
     target: EpochIn = Field(description="Epoch 2 (to); stations matched to source by id.")
 
@@ -158,6 +159,10 @@ class SimilarityResponse(_Model):
     stable_ids: list[str]
     moved_ids: list[str]
     history: list[str]
+    axis_labels: list[str] = Field(
+        ["E", "N", "U"],
+        description="Names of the three components of the stations' *_enu_m fields, in order.",
+    )
     axes: Literal["enu", "xyz"] = Field(
         "enu",  # analyses stored before the field existed were all reported as E, N, U
         description=(
@@ -189,12 +194,9 @@ class DatasetRef(_Model):
     )
 
 
-class AnalysisRequest(Options):
+class AnalysisRequest(AnalysisOptionsIn):
     source: DatasetRef
     target: DatasetRef
-    detection: Literal["none", "exclusion", "robust", "combinatorial"] = Field(
-        "exclusion", description="Stable-point detection."
-    )
 
 
 class JobOut(_Model):
@@ -211,7 +213,7 @@ class AnalysisOut(_Model):
     result: SimilarityResponse
 
 
-class BatchRequest(Options):
+class BatchRequest(EstimationOptionsIn):
     reference: DatasetRef = Field(description="The reference epoch (from).")
     epochs: list[DatasetRef] = Field(min_length=1, max_length=10000, description="Epochs (to).")
 

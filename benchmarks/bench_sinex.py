@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 from _timing import median_time
 
+from geodesy.covariance import blocks_of
 from geodesy.io import read_stations, write_sinex
-from geodesy.stations import StationSet, blocks_of
+from geodesy.stations import StationSet
 
 
 def make_set(n: int, rng: np.random.Generator) -> StationSet:

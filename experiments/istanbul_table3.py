@@ -10,7 +10,7 @@ from pathlib import Path
 
 from geodesy import ConvergenceError, SimilarityResult, estimate_similarity
 from geodesy.io import read_station_csv
-from geodesy.stations import pair_epochs
+from geodesy.pairing import pair_epochs
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 METHODS = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")

@@ -8,22 +8,42 @@ from geodesy.exceptions import (
     FrameError,
     GeodesyError,
     InputShapeError,
+    OptionError,
     StationFileError,
 )
-from geodesy.similarity import METHODS, PARAMETER_NAMES, SimilarityResult, estimate_similarity
+from geodesy.io import read_stations
+from geodesy.options import (
+    DETECTIONS,
+    METHODS,
+    MODELS,
+    AnalysisOptions,
+    EstimationOptions,
+)
+from geodesy.pairing import EpochPair, pair_epochs
+from geodesy.similarity import PARAMETER_NAMES, SimilarityResult, estimate_similarity
+from geodesy.stations import StationSet
 
 __all__ = [
+    "DETECTIONS",
     "METHODS",
+    "MODELS",
     "PARAMETER_NAMES",
+    "AnalysisOptions",
     "ConvergenceError",
     "CovarianceError",
     "DeformationResult",
     "DegenerateGeometryError",
+    "EpochPair",
+    "EstimationOptions",
     "FrameError",
     "GeodesyError",
     "InputShapeError",
+    "OptionError",
     "SimilarityResult",
     "StationFileError",
+    "StationSet",
     "analyze_deformation",
     "estimate_similarity",
+    "pair_epochs",
+    "read_stations",
 ]

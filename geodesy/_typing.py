@@ -7,3 +7,5 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 """A float64 array; shape and unit are stated where it is used."""
+BoolArray = NDArray[np.bool_]
+"""A boolean mask, e.g. over stations."""

@@ -20,16 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-from geodesy.deformation import DETECTIONS
-from geodesy.exceptions import ConvergenceError, GeodesyError, StationFileError
+from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
 from geodesy.io import FORMATS, read_stations
+from geodesy.options import AnalysisOptions, EstimationOptions, OptionsT, option_fields
+from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import similarity_fields
-from geodesy.similarity import METHODS, MODELS, PARAMETER_NAMES
-from geodesy.stations import EpochPair, StationSet, pair_epochs
+from geodesy.samples import sample_path
+from geodesy.similarity import PARAMETER_NAMES
+from geodesy.stations import StationSet
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4
-SAMPLES = Path(__file__).resolve().parent.parent / "data"
 CONVENTIONS = (
     "Model: target = scale * R @ source + t, position-vector convention; ECEF metres, "
     "covariances m^2, rotations mas, scale change ppb. FROM is epoch 1, TO epoch 2; TO is "
@@ -67,50 +68,53 @@ def _two_files() -> argparse.ArgumentParser:
     return p
 
 
-def _estimation() -> argparse.ArgumentParser:
+def _option_flags(cls: type, title: str, skip: type | None = None) -> argparse.ArgumentParser:
+    """One flag per field of the options class ``cls`` (less those of ``skip``).
+
+    Flags, choices, defaults and help all come from :mod:`geodesy.options`:
+    ``--name-with-dashes``, booleans as ``--name``/``--no-name``.
+    """
     p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--method", choices=METHODS, default="modified_gauss_helmert", help="estimator")
-    p.add_argument(
-        "--model",
-        choices=MODELS,
-        default="similarity",
-        help="parameters: similarity (7), rigid (6, scale 1), translation (3)",
-    )
-    p.add_argument(
-        "--initial",
-        choices=("isotropic", "identity"),
-        default="isotropic",
-        help="initial value of the iterations",
-    )
-    p.add_argument(
-        "--no-conditioning",
-        action="store_true",
-        help="work on raw coordinates, as in the seed's Table 3 (J noisy from the 8th digit)",
-    )
-    p.add_argument(
-        "--tol", type=float, default=1e-12, help="relative change of J that ends the iteration"
-    )
-    p.add_argument("--max-iter", type=int, default=100, help="iteration cap")
-    p.add_argument(
-        "--aposteriori",
-        action="store_true",
-        help="report sigmas scaled by the variance factor 2J/dof",
-    )
+    group = p.add_argument_group(title)
+    skipped = {f.name for f in option_fields(skip)} if skip else set()
+    for f in option_fields(cls):
+        if f.name in skipped:
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        help_text = f.doc.replace("%", "%%") + " (default: %(default)s)"
+        if f.kind is bool:
+            group.add_argument(
+                flag, action=argparse.BooleanOptionalAction, default=f.default, help=help_text
+            )
+        elif f.choices is not None:
+            group.add_argument(flag, choices=f.choices, default=f.default, help=help_text)
+        elif f.kind is tuple:
+            group.add_argument(
+                flag, type=_vector3, metavar="X,Y,Z", default=f.default, help=help_text
+            )
+        else:
+            group.add_argument(flag, type=f.kind, default=f.default, help=help_text)
     return p
 
 
-def _analysis() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--alpha", type=float, default=0.05, help="significance level of every test")
-    p.add_argument(
-        "--detection", choices=DETECTIONS, default="exclusion", help="stable-point detection"
-    )
-    p.add_argument(
-        "--relative-covariances",
-        action="store_true",
-        help="covariances known up to a factor: F tests instead of chi-square",
-    )
-    return p
+def _vector3(text: str) -> tuple[float, ...]:
+    """argparse type: three comma-separated numbers."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three numbers), got {text!r}")
+    return values
+
+
+def _options(args: argparse.Namespace, cls: type[OptionsT]) -> OptionsT:
+    """The options of ``cls`` given on the command line."""
+    return cls.from_mapping(vars(args))
+
+
+_ESTIMATION = _option_flags(EstimationOptions, "estimation options")
+_ANALYSIS = _option_flags(AnalysisOptions, "analysis options", skip=EstimationOptions)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -120,20 +124,20 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     est = sub.add_parser(
         "estimate",
-        parents=[_two_files(), _estimation()],
+        parents=[_two_files(), _ESTIMATION],
         help="the similarity between two station files",
         description=CONVENTIONS,
     )
     est.add_argument("--json", action="store_true", help="JSON with the field names of the service")
     sub.add_parser(
         "analyze",
-        parents=[_two_files(), _estimation(), _analysis()],
+        parents=[_two_files(), _ESTIMATION, _ANALYSIS],
         help="which stations moved (HELMR1-style text)",
         description=CONVENTIONS,
     )
     rep = sub.add_parser(
         "report",
-        parents=[_two_files(), _estimation(), _analysis()],
+        parents=[_two_files(), _ESTIMATION, _ANALYSIS],
         help="a report: HTML with figures, Markdown or text",
         description=CONVENTIONS,
     )
@@ -146,7 +150,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     bat = sub.add_parser(
         "batch",
-        parents=[_reading(), _estimation()],
+        parents=[_reading(), _ESTIMATION],
         help="many epochs against a reference: a time series of transformations",
         description="Estimate the similarity of every FILE against REFERENCE. " + CONVENTIONS,
     )
@@ -223,29 +227,6 @@ def _select(pair: EpochPair, include: set[str] | None, exclude: set[str] | None)
     return pair_epochs(pair.source.subset(ids), pair.target.subset(ids))
 
 
-def _estimate(pair: EpochPair, args: argparse.Namespace):
-    return pair.estimate(
-        method=args.method,
-        model=args.model,
-        initial=args.initial,
-        conditioning=not args.no_conditioning,
-        tol=args.tol,
-        max_iter=args.max_iter,
-    )
-
-
-def _analyze(pair: EpochPair, args: argparse.Namespace):
-    return pair.analyze(
-        alpha=args.alpha,
-        detection=args.detection,
-        method=args.method,
-        model=args.model,
-        initial=args.initial,
-        conditioning=not args.no_conditioning,
-        variance_known=not args.relative_covariances,
-    )
-
-
 def _notes(pair: EpochPair) -> None:
     for note in (*pair.source.notes, *pair.target.notes, *pair.notes):
         print(f"geodesy: {note}", file=sys.stderr)
@@ -259,12 +240,10 @@ def _notes(pair: EpochPair) -> None:
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
     pair = _pair(args)
-    result = _estimate(pair, args)
+    result = pair.estimate(_options(args, EstimationOptions))
     _notes(pair)
     if args.json:
-        fields = similarity_fields(
-            result, uncertainty="aposteriori" if args.aposteriori else "apriori"
-        )
+        fields = similarity_fields(result)
         fields["stations"] = [
             {"id": i, "residual_ecef_m": r.tolist()}
             for i, r in zip(pair.source.ids, result.residuals, strict=True)
@@ -282,7 +261,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     pair = _pair(args)
-    result = _analyze(pair, args)
+    result = pair.analyze(_options(args, AnalysisOptions))
     _notes(pair)
     sys.stdout.write(
         format_deformation_report(result, title=f"Deformation {args.source} -> {args.target}")
@@ -294,22 +273,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _write_report(
     pair: EpochPair,
-    args: argparse.Namespace,
+    options: AnalysisOptions,
     output: str | None,
     fmt: str | None,
     names: tuple[str, str],
 ) -> int:
     from geodesy.report.document import build_report, render_html, render_markdown, render_text
 
-    content = build_report(
-        pair,
-        source_name=names[0],
-        target_name=names[1],
-        alpha=args.alpha,
-        detection=args.detection,
-        method=args.method,
-        model=args.model,
-    )
+    content = build_report(pair, options, source_name=names[0], target_name=names[1])
     fmt = fmt or (
         "html"
         if output and output.endswith((".html", ".htm"))
@@ -329,14 +300,20 @@ def _write_report(
 def _cmd_report(args: argparse.Namespace) -> int:
     pair = _pair(args)
     _notes(pair)
-    return _write_report(pair, args, args.output, args.report_format, (args.source, args.target))
+    return _write_report(
+        pair,
+        _options(args, AnalysisOptions),
+        args.output,
+        args.report_format,
+        (args.source, args.target),
+    )
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    a, b = SAMPLES / "istanbul_1997-10.csv", SAMPLES / "istanbul_1998-03.csv"
-    defaults = _parser().parse_args(["report", str(a), str(b)])
-    pair = pair_epochs(read_stations(a), read_stations(b))
-    _write_report(pair, defaults, args.output, "html", ("Istanbul 1997-10", "Istanbul 1998-03"))
+    with sample_path("istanbul_1997-10.csv") as a, sample_path("istanbul_1998-03.csv") as b:
+        pair = pair_epochs(read_stations(a), read_stations(b))
+    names = ("Istanbul 1997-10", "Istanbul 1998-03")
+    _write_report(pair, AnalysisOptions(), args.output, "html", names)
     print(Path(args.output).resolve())
     return EXIT_OK
 
@@ -364,6 +341,7 @@ def _progress(total: int):
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     reference = read_stations(args.reference, format=args.format, frame=args.frame)
+    options = _options(args, EstimationOptions)
     names = list(PARAMETER_NAMES)
     rows, epochs, params, sigmas = [], [], [], []
     bar = _progress(len(args.files))
@@ -376,12 +354,12 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                     _ids(args.include),
                     _ids(args.exclude),
                 )
-                r = _estimate(pair, args)
+                r = pair.estimate(options)
             except GeodesyError as err:
                 rows.append([path, "", 0, *[""] * 14, "", str(err)])
                 print(f"geodesy: {path}: {err}", file=sys.stderr)
             else:
-                sig = r.sigmas_aposteriori if args.aposteriori else r.sigmas
+                sig = r.reported_sigmas
                 epoch = pair.target.epoch
                 rows.append(
                     [
@@ -488,7 +466,7 @@ def _cmd_triangulate(args: argparse.Namespace) -> int:
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    uvicorn.run("app.main:app", host=args.host, port=args.port)
+    uvicorn.run("app.main:create_app", factory=True, host=args.host, port=args.port)
     return EXIT_OK
 
 
@@ -508,6 +486,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
+    except OptionError as err:
+        print(f"geodesy: {err}", file=sys.stderr)
+        return EXIT_USAGE
     except StationFileError as err:
         print(f"geodesy: invalid input file: {err}", file=sys.stderr)
         return EXIT_INPUT

@@ -167,3 +167,10 @@ def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:
     R[:, 0, 2] = R[:, 2, 0] = corr[:, 1]
     R[:, 1, 2] = R[:, 2, 1] = corr[:, 2]
     return sigma[:, :, None] * R * sigma[:, None, :]
+
+
+def blocks_of(full_cov: FloatArray) -> FloatArray:
+    """The (n, 3, 3) diagonal blocks of a (3n, 3n) covariance."""
+    n = full_cov.shape[0] // 3
+    idx = np.arange(n)
+    return full_cov.reshape(n, 3, n, 3)[idx, :, idx, :]

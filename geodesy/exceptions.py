@@ -57,3 +57,7 @@ class ConvergenceError(GeodesyError, RuntimeError):
 
 class FrameError(GeodesyError, ValueError):
     """A reference frame is unknown, or a transformation between frames is not possible."""
+
+
+class OptionError(GeodesyError, ValueError):
+    """An option is outside its choices or bounds; the message names the option."""

@@ -9,6 +9,7 @@ are aligned to, and here treated as, the ITRF of the same name). Every
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from functools import cache
 from typing import Literal
 
@@ -118,6 +119,73 @@ def ecef2enu_matrix(lon_deg: FloatArray, lat_deg: FloatArray) -> FloatArray:
 GEOCENTRIC_HEIGHT_LIMIT_M = 50e3
 
 LocalAxes = Literal["enu", "xyz"]
+
+
+@dataclass(frozen=True)
+class AxesLabels:
+    """How reports and the service name the components of a displacement.
+
+    The ``*_enu_m`` arrays of an analysis are stored in the order (E, N, U) for
+    ``"enu"`` and (x, y, z) for ``"xyz"``; reports show them in ``report_order``
+    (North first, the surveyor's habit, for ``"enu"``).
+
+    Attributes
+    ----------
+    kind : {"enu", "xyz"}
+    components : (3,) tuple of str
+        Short names in storage order: ``("E", "N", "U")`` or ``("x", "y", "z")``.
+    names : (3,) tuple of str
+        Long names in storage order (``"East"``, ...).
+    report_order : (3,) tuple of int
+        Indices into the storage order, in the order reports show them.
+    system : str
+        The axes in words, for a sentence.
+    horizontal : str
+        What "horizontal" is: ``"horizontal"`` or ``"x-y"``.
+    azimuth : str
+        What an ellipse's angle is measured from.
+    frame : str
+        What the coordinates are: ``"ECEF"`` or ``"Cartesian"``.
+    """
+
+    kind: LocalAxes
+    components: tuple[str, str, str]
+    names: tuple[str, str, str]
+    report_order: tuple[int, int, int]
+    system: str
+    horizontal: str
+    azimuth: str
+    frame: str
+
+    @property
+    def report_components(self) -> tuple[str, ...]:
+        """``components`` in ``report_order``."""
+        return tuple(self.components[k] for k in self.report_order)
+
+
+AXES_LABELS: dict[str, AxesLabels] = {
+    "enu": AxesLabels(
+        "enu",
+        ("E", "N", "U"),
+        ("East", "North", "Up"),
+        (1, 0, 2),
+        "local system (North, East, Up)",
+        "horizontal",
+        "azimuth",
+        "ECEF",
+    ),
+    "xyz": AxesLabels(
+        "xyz",
+        ("x", "y", "z"),
+        ("x", "y", "z"),
+        (0, 1, 2),
+        "the input axes (x, y, z)",
+        "x-y",
+        "angle from y to x",
+        "Cartesian",
+    ),
+}
+"""The labels of each kind of reporting axes (:func:`local_axes` decides the kind)."""
 
 
 def local_axes(xyz: FloatArray) -> tuple[FloatArray, LocalAxes]:

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from geodesy.io import read_station_csv
-from geodesy.stations import StationSet, pair_epochs
+from geodesy.pairing import pair_epochs
+from geodesy.stations import StationSet
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 

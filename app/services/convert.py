@@ -63,7 +63,7 @@ def _nullable(values: np.ndarray) -> list:
 
 
 def response(
-    result: DeformationResult, uncertainty: str, source_xyz: np.ndarray, notes: list[str]
+    result: DeformationResult, source_xyz: np.ndarray, notes: list[str]
 ) -> SimilarityResponse:
     """The response body of a similarity/analysis."""
     gt = result.global_test
@@ -94,7 +94,7 @@ def response(
         for k, s in enumerate(recs)
     ]
     return SimilarityResponse(
-        **similarity_fields(result.similarity, uncertainty=uncertainty),
+        **similarity_fields(result.similarity),
         global_test=GlobalTestOut(**vars(gt)),
         detection=result.detection,
         decided=result.decided,
@@ -102,6 +102,7 @@ def response(
         moved_ids=list(result.moved_ids),
         history=list(result.history),
         axes=result.axes,
+        axis_labels=list(result.axes_labels.components),
         stations=stations,
         notes=notes,
     )

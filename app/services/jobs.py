@@ -21,6 +21,7 @@ from app.schemas import (
     BatchOut,
     BatchRequest,
     BatchRow,
+    DatasetRef,
     JobOut,
     SimilarityResponse,
 )
@@ -28,8 +29,10 @@ from app.services.datasets import NOT_GEOCENTRIC, DatasetStore
 from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.options import AnalysisOptions, EstimationOptions
+from geodesy.pairing import pair_epochs
 from geodesy.similarity import PARAMETER_NAMES
-from geodesy.stations import pair_epochs
+from geodesy.stations import StationSet
 
 
 def _now() -> dt.datetime:
@@ -142,9 +145,10 @@ class JobRunner:
                 422, "Too many stations", f"{n} stations, the limit is {self.settings.max_stations}"
             )
         payload = req.model_dump(mode="json")
+        options = AnalysisOptions.from_mapping(req.model_dump())
 
         def work(progress: Callable[[float], None]) -> str:
-            result = compute(source, target, req)
+            result = compute(source, target, options)
             progress(0.9)
             return self._store("analysis", payload, result.model_dump_json())
 
@@ -169,28 +173,26 @@ class JobRunner:
         for ref in req.epochs:
             self.store.get_row(ref.dataset)  # 404 now rather than in the job
         payload = req.model_dump(mode="json")
+        options = EstimationOptions.from_mapping(req.model_dump())
 
         def work(progress: Callable[[float], None]) -> str:
             rows = []
             for k, ref in enumerate(req.epochs):
-                rows.append(self._batch_row(reference, ref, req))
+                rows.append(self._batch_row(reference, ref, options))
                 progress((k + 1) / len(req.epochs))
             out = BatchOut(id="", parameter_names=list(PARAMETER_NAMES), rows=rows)
             return self._store("batch", payload, out.model_dump_json())
 
         return self.submit("batch", work)
 
-    def _batch_row(self, reference, ref, req: BatchRequest) -> BatchRow:
+    def _batch_row(
+        self, reference: StationSet, ref: DatasetRef, options: EstimationOptions
+    ) -> BatchRow:
         try:
             target = self.store.stations(ref.dataset, ref.epoch)
             pair = pair_epochs(reference, target)
             s, t = pair.source, pair.target
-            r = pair.estimate(
-                method=req.method,
-                model=req.model,
-                initial=req.initial,
-                conditioning=req.conditioning,
-            )
+            r = pair.estimate(options)
         except (GeodesyError, ProblemError) as err:
             return BatchRow(
                 dataset=ref.dataset,
@@ -201,14 +203,13 @@ class JobRunner:
                 variance_factor=None,
                 error=str(err),
             )
-        sig = r.sigmas_aposteriori if req.uncertainty == "aposteriori" else r.sigmas
         epoch = t.epoch
         return BatchRow(
             dataset=ref.dataset,
             epoch=epoch,
             n_stations=len(s),
             parameters=r.parameters.tolist(),
-            sigmas=sig.tolist(),
+            sigmas=r.reported_sigmas.tolist(),
             variance_factor=r.variance_factor,
         )
 

@@ -24,13 +24,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import combinations
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from geodesy._typing import FloatArray
+from geodesy._typing import BoolArray, FloatArray
 from geodesy.covariance import inverse_spd, validate_covariances
 from geodesy.deformation.statistics import (
     Ellipse,
@@ -40,11 +39,20 @@ from geodesy.deformation.statistics import (
     point_tests,
 )
 from geodesy.exceptions import DegenerateGeometryError, InputShapeError
-from geodesy.frames import LocalAxes, local_axes
+from geodesy.frames import AXES_LABELS, AxesLabels, LocalAxes, local_axes
+from geodesy.options import (
+    AnalysisOptions,
+    Detection,
+    EstimationOptions,
+    Initial,
+    Method,
+    TransformModel,
+    Uncertainty,
+    resolve,
+)
 from geodesy.similarity import SimilarityResult, estimate_similarity
 
-Detection = Literal["none", "exclusion", "robust", "combinatorial"]
-DETECTIONS = ("none", "exclusion", "robust", "combinatorial")
+_DEFAULT = AnalysisOptions()
 MIN_STATIONS = 3
 COMBINATORIAL_MAX_STATIONS = 12
 ROBUST_MAX_ITER = 50
@@ -120,10 +128,8 @@ class DeformationResult:
         False when the global test still fails with the minimum of stations left.
     history : tuple of str
         The decisions taken, in order.
-    detection : str
-    alpha : float
-    power : float
-        Power ``1 - beta`` the MDBs refer to.
+    options : AnalysisOptions
+        The options the analysis ran with (``detection``, ``alpha``, ``power``, ...).
     axes : {"enu", "xyz"}
         What the ``*_enu_m`` components of the station records are: East, North, Up
         for geocentric input, the input's own x, y, z axes otherwise
@@ -137,10 +143,28 @@ class DeformationResult:
     stations: tuple[StationRecord, ...]
     decided: bool
     history: tuple[str, ...]
-    detection: str
-    alpha: float
-    power: float
+    options: AnalysisOptions
     axes: LocalAxes
+
+    @property
+    def axes_labels(self) -> AxesLabels:
+        """Names and report order of the displacement components (``axes``)."""
+        return AXES_LABELS[self.axes]
+
+    @property
+    def detection(self) -> Detection:
+        """The stable-point detection used."""
+        return self.options.detection
+
+    @property
+    def alpha(self) -> float:
+        """Significance level of every test."""
+        return self.options.alpha
+
+    @property
+    def power(self) -> float:
+        """Power ``1 - beta`` the MDBs refer to."""
+        return self.options.power
 
     def station(self, station_id: str) -> StationRecord:
         """The record of one station (KeyError if absent)."""
@@ -156,17 +180,22 @@ def analyze_deformation(
     source_cov: ArrayLike,
     target_cov: ArrayLike,
     *,
+    options: AnalysisOptions | None = None,
     ids: Sequence[str] | None = None,
-    alpha: float = 0.05,
-    power: float = 0.80,
-    detection: Detection = "exclusion",
-    method: str = "modified_gauss_helmert",
-    model: str = "similarity",
-    initial: str = "isotropic",
-    conditioning: bool = True,
-    variance_known: bool = True,
-    prior_variance: float = 1.0,
-    prior_dof: float = np.inf,
+    alpha: float = _DEFAULT.alpha,
+    power: float = _DEFAULT.power,
+    detection: Detection = _DEFAULT.detection,
+    method: Method = _DEFAULT.method,
+    model: TransformModel = _DEFAULT.model,
+    initial: Initial = _DEFAULT.initial,
+    tol: float = _DEFAULT.tol,
+    max_iter: int = _DEFAULT.max_iter,
+    conditioning: bool = _DEFAULT.conditioning,
+    centre: ArrayLike | None = _DEFAULT.centre,
+    uncertainty: Uncertainty = _DEFAULT.uncertainty,
+    variance_known: bool = _DEFAULT.variance_known,
+    prior_variance: float = _DEFAULT.prior_variance,
+    prior_dof: float | None = _DEFAULT.prior_dof,
 ) -> DeformationResult:
     """Find the stations that moved relative to the rest of the network.
 
@@ -176,6 +205,9 @@ def analyze_deformation(
         ECEF coordinates of epoch 1 ("from") and epoch 2 ("to"), m.
     source_cov, target_cov : (n, 3, 3) array_like
         Covariances, m^2.
+    options : AnalysisOptions, optional
+        All the options below as one object (:mod:`geodesy.options` documents
+        each); give either ``options`` or the keywords.
     ids : sequence of str, optional
         Station ids (default ``"0"``, ``"1"``, ...).
     alpha : float
@@ -184,11 +216,13 @@ def analyze_deformation(
         Power for the minimal detectable displacements.
     detection : {"exclusion", "robust", "combinatorial", "none"}
         Stable-point search (see the module docstring); ``"none"`` fits all stations.
-    method, model, initial, conditioning
-        Passed to :func:`geodesy.estimate_similarity` for every fit.
+    method, model, initial, tol, max_iter, conditioning, centre, uncertainty
+        The estimation options (:class:`geodesy.EstimationOptions`), used by
+        every fit of the search and by the final one.
     variance_known : bool
         True: covariances are absolute, chi^2 tests. False: relative, F tests
-        with the a-priori variance factor ``prior_variance`` and its ``prior_dof``.
+        with the a-priori variance factor ``prior_variance`` and its ``prior_dof``
+        (``None``: infinite).
 
     Returns
     -------
@@ -198,13 +232,29 @@ def analyze_deformation(
     ------
     DegenerateGeometryError
         Fewer than 3 usable stations.
+    OptionError
+        An option outside its choices or bounds, or both ``options`` and keywords.
     """
-    if detection not in DETECTIONS:
-        raise ValueError(
-            f"analyze_deformation: unknown detection {detection!r}; expected {DETECTIONS}."
-        )
-    if not 0 < alpha < 1 or not 0 < power < 1:
-        raise ValueError("analyze_deformation: alpha and power must lie in (0, 1).")
+    opts = resolve(
+        options,
+        AnalysisOptions(
+            alpha=alpha,
+            power=power,
+            detection=detection,
+            method=method,
+            model=model,
+            initial=initial,
+            tol=tol,
+            max_iter=max_iter,
+            conditioning=conditioning,
+            centre=None if centre is None else np.asarray(centre, dtype=float).ravel().tolist(),
+            uncertainty=uncertainty,
+            variance_known=variance_known,
+            prior_variance=prior_variance,
+            prior_dof=prior_dof,
+        ),
+        "analyze_deformation",
+    )
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
     n = src.shape[0] if src.ndim == 2 else 0
@@ -213,32 +263,17 @@ def analyze_deformation(
         raise InputShapeError("analyze_deformation: ids must be unique, one per station.")
     cs = validate_covariances(source_cov, n, name="source_cov", ids=names)
     ct = validate_covariances(target_cov, n, name="target_cov", ids=names)
-    ctx = _Context(
-        src,
-        tgt,
-        cs,
-        ct,
-        names,
-        alpha,
-        power,
-        method,
-        model,
-        initial,
-        conditioning,
-        variance_known,
-        prior_variance,
-        prior_dof,
-    )
+    ctx = _Context(src, tgt, cs, ct, names, opts, opts.estimation)
     fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
-    if detection == "none":
+    if opts.detection == "none":
         stable, history, decided = np.ones(n, dtype=bool), [_describe(ctx.test(fit_all), n)], True
-    elif detection == "exclusion":
+    elif opts.detection == "exclusion":
         stable, history, decided = _exclusion(ctx, fit_all)
-    elif detection == "robust":
+    elif opts.detection == "robust":
         stable, history, decided = _robust(ctx)
     else:
         stable, history, decided = _combinatorial(ctx)
-    return ctx.result(stable, history, decided, detection)
+    return ctx.result(stable, history, decided)
 
 
 @dataclass
@@ -248,22 +283,15 @@ class _Context:
     cs: FloatArray
     ct: FloatArray
     ids: tuple[str, ...]
-    alpha: float
-    power: float
-    method: str
-    model: str
-    initial: str
-    conditioning: bool
-    variance_known: bool
-    prior_variance: float
-    prior_dof: float
+    options: AnalysisOptions
+    estimation: EstimationOptions  # options.estimation, built once for every fit
 
     @cached_property
     def axes(self) -> tuple[FloatArray, LocalAxes]:
         """Rotations to the reporting axes and their kind (once: the detection loop reuses it)."""
         return local_axes(self.src)
 
-    def fit(self, mask: FloatArray, scale: FloatArray | None = None) -> SimilarityResult:
+    def fit(self, mask: BoolArray, scale: FloatArray | None = None) -> SimilarityResult:
         cs, ct = self.cs[mask], self.ct[mask]
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
             cs, ct = cs / scale[mask, None, None], ct / scale[mask, None, None]
@@ -272,22 +300,22 @@ class _Context:
             self.tgt[mask],
             cs,
             ct,
-            method=self.method,
-            model=self.model,
+            options=self.estimation,
             ids=[i for i, m in zip(self.ids, mask, strict=True) if m],
         )
 
     def test(self, fit: SimilarityResult) -> GlobalTest:
+        o = self.options
         return global_test(
             2 * fit.cost,
             fit.dof,
-            alpha=self.alpha,
-            variance_known=self.variance_known,
-            prior_variance=self.prior_variance,
-            prior_dof=self.prior_dof,
+            alpha=o.alpha,
+            variance_known=o.variance_known,
+            prior_variance=o.prior_variance,
+            prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
         )
 
-    def station_tests(self, mask: FloatArray, fit: SimilarityResult):
+    def station_tests(self, mask: BoolArray, fit: SimilarityResult):
         """Displacements, covariances, weights and tests of all stations w.r.t. ``fit``."""
         S = fit.scale * fit.rotation_matrix
         d = self.tgt - fit.transform(self.src)
@@ -306,25 +334,23 @@ class _Context:
             fitted=mask,
             two_j=2 * fit.cost,
             dof=fit.dof,
-            alpha=self.alpha,
-            power=self.power,
-            variance_known=self.variance_known,
+            alpha=self.options.alpha,
+            power=self.options.power,
+            variance_known=self.options.variance_known,
         )
         return d, Q, enu, tests
 
-    def usable(self, mask: FloatArray) -> bool:
+    def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
         if mask.sum() < MIN_STATIONS:
             return False
-        if self.model == "translation":
+        if self.options.model == "translation":
             return True
         x = self.src[mask] - self.src[mask].mean(axis=0)
         sv = np.linalg.svd(x, compute_uv=False)
         return bool(sv[1] > 1e-9 * sv[0])
 
-    def result(
-        self, stable: FloatArray, history: list[str], decided: bool, detection: str
-    ) -> DeformationResult:
+    def result(self, stable: BoolArray, history: list[str], decided: bool) -> DeformationResult:
         fit = self.fit(stable)
         gt = self.test(fit)
         d, Q, enu, t = self.station_tests(stable, fit)
@@ -344,7 +370,7 @@ class _Context:
                 statistic=float(t.statistic[a]),
                 dof=float(t.dof[a]),
                 p_value=float(t.p_value[a]),
-                significant=bool(t.p_value[a] < self.alpha),
+                significant=bool(t.p_value[a] < self.options.alpha),
                 w_enu=t.w_enu[a],
                 redundancy_enu=t.redundancy_enu[a],
                 mdb_enu_m=t.mdb_enu_m[a],
@@ -362,9 +388,7 @@ class _Context:
             stations=records,
             decided=decided,
             history=tuple(history),
-            detection=detection,
-            alpha=self.alpha,
-            power=self.power,
+            options=self.options,
             axes=self.axes[1],
         )
 
@@ -377,7 +401,7 @@ def _describe(gt: GlobalTest, n: int) -> str:
     )
 
 
-def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[FloatArray, list[str], bool]:
+def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[str], bool]:
     mask = np.ones(len(ctx.ids), dtype=bool)
     history: list[str] = []
     while True:
@@ -401,11 +425,11 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[FloatArray, list[s
         fit = ctx.fit(mask)
 
 
-def _robust(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
+def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
     n = len(ctx.ids)
     everything = np.ones(n, dtype=bool)
     weights = np.ones(n)
-    k = float(np.sqrt(stats.chi2.ppf(1 - ctx.alpha, 3)))
+    k = float(np.sqrt(stats.chi2.ppf(1 - ctx.options.alpha, 3)))
     history = []
     iteration = 0
     for iteration in range(1, ROBUST_MAX_ITER + 1):  # noqa: B007 (reported below)
@@ -429,7 +453,9 @@ def _robust(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
         if ctx.usable(core):
             fit = ctx.fit(core)
             _, _, _, tests = ctx.station_tests(core, fit)
-            level = ctx.alpha / n  # Bonferroni: every station is tested, keep the family rate
+            level = (
+                ctx.options.alpha / n
+            )  # Bonferroni: every station is tested, keep the family rate
             moved = candidates & (tests.p_value < level)
             mask = ~moved
             for a in np.flatnonzero(moved):
@@ -445,7 +471,7 @@ def _robust(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
     return mask, history, gt.passed
 
 
-def _combinatorial(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
+def _combinatorial(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
     n = len(ctx.ids)
     if n > COMBINATORIAL_MAX_STATIONS:
         raise ValueError(
@@ -454,7 +480,7 @@ def _combinatorial(ctx: _Context) -> tuple[FloatArray, list[str], bool]:
         )
     history = []
     for size in range(n, MIN_STATIONS - 1, -1):
-        best: tuple[float, FloatArray] | None = None
+        best: tuple[float, BoolArray] | None = None
         passing = 0
         for subset in combinations(range(n), size):
             mask = np.zeros(n, dtype=bool)

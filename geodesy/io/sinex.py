@@ -30,10 +30,11 @@ from typing import Any
 import numpy as np
 
 from geodesy._typing import FloatArray
+from geodesy.covariance import blocks_of
 from geodesy.epochs import EpochLike, from_year_doy_seconds, parse_epoch, to_datetime
 from geodesy.exceptions import StationFileError
 from geodesy.io._common import checked_covariances, file_error, parse_float, read_text_lines
-from geodesy.stations import StationSet, blocks_of
+from geodesy.stations import StationSet
 
 STD_DEV_RTOL = 1e-3
 """Relative disagreement between STD_DEV and sqrt(diag(cov)) that is reported

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import base64
 import html
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import ConvergenceError
+from geodesy.options import AnalysisOptions, EstimationOptions, Method
+from geodesy.pairing import EpochPair
 from geodesy.report import figures
 from geodesy.report.text import LABELS, format_deformation_report
 from geodesy.similarity import PARAMETER_NAMES
-from geodesy.stations import EpochPair
 
-TRACE_METHODS = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")
+TRACE_METHODS: tuple[Method, ...] = ("gauss_newton", "gauss_helmert", "modified_gauss_helmert")
 TRACE_ITERATIONS = 10
 
 
@@ -33,15 +34,20 @@ class ReportContent:
     notes: tuple[str, ...]
 
 
-def _trace(pair: EpochPair, method: str, conditioning: bool) -> tuple[float, ...] | None:
+def _trace(
+    pair: EpochPair, options: EstimationOptions, method: Method, conditioning: bool
+) -> tuple[float, ...] | None:
+    """J per iteration from the identity, ``TRACE_ITERATIONS`` iterations, the rest as given."""
+    traced = replace(
+        options,
+        method=method,
+        initial="identity",
+        conditioning=conditioning,
+        tol=0.0,
+        max_iter=TRACE_ITERATIONS,
+    )
     try:
-        r = pair.estimate(
-            method=method,
-            initial="identity",
-            conditioning=conditioning,
-            tol=0.0,
-            max_iter=TRACE_ITERATIONS,
-        )
+        r = pair.estimate(traced)
     except ConvergenceError as err:
         return None if err.result is None else err.result.cost_trace
     return r.cost_trace
@@ -49,26 +55,28 @@ def _trace(pair: EpochPair, method: str, conditioning: bool) -> tuple[float, ...
 
 def build_report(
     pair: EpochPair,
+    options: AnalysisOptions | None = None,
     *,
     source_name: str,
     target_name: str,
-    alpha: float = 0.05,
-    detection: str = "exclusion",
-    method: str = "modified_gauss_helmert",
-    model: str = "similarity",
 ) -> ReportContent:
-    """Run the analysis and the convergence traces for a report."""
+    """Run the analysis with ``options`` and the convergence traces for a report.
+
+    The traces (seed 001, Table 3) run every iterative method from the identity,
+    with and without conditioning, and the other estimation options as given.
+    """
+    options = options or AnalysisOptions()
     s, t = pair.source, pair.target
-    analysis = pair.analyze(alpha=alpha, detection=detection, method=method, model=model)
+    analysis = pair.analyze(options)
     notes = [*s.notes, *t.notes, *pair.notes]
     traces = {}
     for m in TRACE_METHODS:
-        trace = _trace(pair, m, True)
+        trace = _trace(pair, options.estimation, m, True)
         if trace is None:
             notes.append(f"{m} diverged from the identity; its trace is not shown.")
         else:
             traces[m] = trace
-    raw = _trace(pair, "gauss_newton", False) or ()
+    raw = _trace(pair, options.estimation, "gauss_newton", False) or ()
     return ReportContent(
         f"Deformation {source_name} -> {target_name}",
         source_name,
@@ -78,6 +86,15 @@ def build_report(
         traces,
         tuple(raw),
         tuple(notes),
+    )
+
+
+def _model_sentence(a: DeformationResult) -> str:
+    axes = a.axes_labels
+    return (
+        "Model: target = scale * R @ source + translation (position-vector convention, "
+        f"{axes.frame} metres); source = epoch 1 (from), target = epoch 2 (to). "
+        f"Displacements are relative to the similarity of the stable set, in {axes.system}."
     )
 
 
@@ -94,19 +111,29 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def _station_head(a: DeformationResult) -> list[str]:
+    comps = a.axes_labels.report_components
+    return [
+        "station",
+        "flags",
+        *(f"{c} [mm]" for c in comps),
+        f"95 % ellipse a / b [mm] @ {a.axes_labels.azimuth}",
+        "test T (dof)",
+        "p",
+    ]
+
+
 def _station_rows(a: DeformationResult) -> list[list[str]]:
+    order = list(a.axes_labels.report_order)
     rows = []
     for s in a.stations:
-        e, n, u = 1e3 * s.displacement_enu_m
-        se, sn, su = 1e3 * s.sigma_enu_m
+        d, sd = 1e3 * s.displacement_enu_m[order], 1e3 * s.sigma_enu_m[order]
         flag = ("moved " if s.moved else "") + ("significant" if s.significant else "")
         rows.append(
             [
                 s.id,
                 flag.strip() or "-",
-                f"{n:.2f} ± {sn:.2f}",
-                f"{e:.2f} ± {se:.2f}",
-                f"{u:.2f} ± {su:.2f}",
+                *(f"{v:.2f} ± {sv:.2f}" for v, sv in zip(d, sd, strict=True)),
                 f"{1e3 * s.ellipse.semi_major_95_m:.2f} / "
                 f"{1e3 * s.ellipse.semi_minor_95_m:.2f} @ {s.ellipse.azimuth_deg:.0f}°",
                 f"{s.statistic:.2f} ({s.dof:.0f})",
@@ -114,18 +141,6 @@ def _station_rows(a: DeformationResult) -> list[list[str]]:
             ]
         )
     return rows
-
-
-STATION_HEAD = [
-    "station",
-    "flags",
-    "N [mm]",
-    "E [mm]",
-    "U [mm]",
-    "95 % ellipse a / b [mm] @ az",
-    "test T (dof)",
-    "p",
-]
 
 
 def _parameter_rows(a: DeformationResult) -> list[list[str]]:
@@ -204,10 +219,7 @@ def render_html(c: ReportContent) -> str:
         f"<title>{html.escape(c.title)}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(c.title)}</h1>",
-        "<p>Model: target = scale · R · source + translation (position-vector convention, "
-        f"{'ECEF' if a.axes == 'enu' else 'Cartesian'} metres); source = epoch 1 (from), "
-        "target = epoch 2 (to). Displacements are relative to the similarity of the stable set, "
-        f"{'in local North/East/Up' if a.axes == 'enu' else 'along the input x, y, z axes'}.</p>",
+        f"<p>{html.escape(_model_sentence(a))}</p>",
         "<h2>Tests and decision</h2>",
         _table(["", ""], _summary_rows(a)),
         "<h2>Plan</h2>",
@@ -215,7 +227,7 @@ def render_html(c: ReportContent) -> str:
         "<h2>Vertical</h2>",
         _img(figures.vertical(a), "vertical displacements"),
         "<h2>Stations</h2>",
-        _table(STATION_HEAD, _station_rows(a)),
+        _table(_station_head(a), _station_rows(a)),
         "<h2>Parameters</h2>",
         _table(PARAMETER_HEAD, _parameter_rows(a)),
         "<h2>Convergence</h2>",
@@ -253,7 +265,7 @@ def render_markdown(c: ReportContent) -> str:
     parts = [
         f"# {c.title}",
         "",
-        "Model: target = scale * R @ source + translation (position-vector convention, ECEF m).",
+        _model_sentence(a),
         "",
         "## Tests and decision",
         "",
@@ -261,7 +273,7 @@ def render_markdown(c: ReportContent) -> str:
         "",
         "## Stations",
         "",
-        _md_table(STATION_HEAD, _station_rows(a)),
+        _md_table(_station_head(a), _station_rows(a)),
         "",
         "## Parameters",
         "",

@@ -1,16 +1,17 @@
-"""Report figures (matplotlib, non-interactive): PNG bytes, ready to embed."""
+"""Report figures: PNG bytes, ready to embed.
+
+Figures are :class:`matplotlib.figure.Figure` objects drawn straight to memory
+(no pyplot, no global backend switch, nothing left open), so that importing the
+report never changes the matplotlib state of the caller.
+"""
 
 from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
 
-import matplotlib
-
-matplotlib.use("Agg")  # no display: figures are written to memory
-
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse as EllipsePatch
 
 from geodesy.deformation import DeformationResult
@@ -20,10 +21,9 @@ from geodesy.similarity import PARAMETER_NAMES
 DPI = 110
 
 
-def _png(fig) -> bytes:
+def _png(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
     return buf.getvalue()
 
 
@@ -46,7 +46,8 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
     target = 0.15 * extent / largest
     decade = 10 ** np.floor(np.log10(target))
     exaggeration = max(f * decade for f in (1, 2, 5) if f * decade <= target)
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig = Figure(figsize=(7, 6))
+    ax = fig.subplots()
     for k, s in enumerate(result.stations):
         colour = "tab:red" if s.moved else "tab:blue"
         x, y = en[k, 0], en[k, 1]
@@ -72,7 +73,7 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
         )
         ax.text(x, y, f"  {s.id}", fontsize=9, va="center")
     ax.set_aspect("equal")
-    east, north = ("East", "North") if result.axes == "enu" else ("x", "y")
+    east, north, _ = result.axes_labels.names
     ax.set_xlabel(f"{east} of the centroid [m]")
     ax.set_ylabel(f"{north} of the centroid [m]")
     ax.set_title(f"Horizontal displacements and 95 % ellipses (x{exaggeration:g}); red: moved")
@@ -87,12 +88,13 @@ def vertical(result: DeformationResult) -> bytes:
     up = np.array([1e3 * s.displacement_enu_m[2] for s in result.stations])
     sig = np.array([1e3 * s.sigma_enu_m[2] for s in result.stations])
     colours = ["tab:red" if s.moved else "tab:blue" for s in result.stations]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig = Figure(figsize=(7, 3.5))
+    ax = fig.subplots()
     ax.bar(ids, up, color=colours, alpha=0.7)
     ax.errorbar(ids, up, yerr=1.96 * sig, fmt="none", ecolor="k", capsize=4, label="95 %")
     ax.errorbar(ids, up, yerr=sig, fmt="none", ecolor="0.4", capsize=8, lw=2, label="1 sigma")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_ylabel(f"{'Up' if result.axes == 'enu' else 'z'} displacement [mm]")
+    ax.set_ylabel(f"{result.axes_labels.names[2]} displacement [mm]")
     ax.set_title("Vertical displacements relative to the stable-set similarity")
     ax.legend()
     return _png(fig)
@@ -101,7 +103,8 @@ def vertical(result: DeformationResult) -> bytes:
 def convergence(traces: Mapping[str, Sequence[float]]) -> bytes:
     """J - J_final per iteration for every method (log scale)."""
     final = min(min(t) for t in traces.values())
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig = Figure(figsize=(7, 3.5))
+    ax = fig.subplots()
     for name, trace in traces.items():
         gap = np.maximum(np.asarray(trace) - final, 1e-18 * final)
         ax.semilogy(range(len(trace)), gap, "o-", label=name)
@@ -117,7 +120,8 @@ def cancellation(with_conditioning: Sequence[float], without: Sequence[float]) -
     """|J_k / J_ref - 1| per iteration with and without conditioning (seed 001, Table 3);
     ``J_ref`` is the last conditioned value."""
     ref = with_conditioning[-1]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig = Figure(figsize=(7, 3.5))
+    ax = fig.subplots()
     for label, trace in (("conditioned", with_conditioning), ("raw coordinates", without)):
         t = np.asarray(trace)
         rel = np.maximum(np.abs(t / ref - 1.0), 1e-17)
@@ -135,7 +139,8 @@ def time_series(epochs: np.ndarray, parameters: np.ndarray, sigmas: np.ndarray) 
     """The 7 parameters against epoch with 1-sigma bands."""
     order = np.argsort(epochs)
     t, p, s = epochs[order], parameters[order], sigmas[order]
-    fig, axes = plt.subplots(7, 1, figsize=(7, 12), sharex=True)
+    fig = Figure(figsize=(7, 12))
+    axes = fig.subplots(7, 1, sharex=True)
     for k, (ax, name) in enumerate(zip(axes, PARAMETER_NAMES, strict=True)):
         ax.fill_between(t, p[:, k] - s[:, k], p[:, k] + s[:, k], alpha=0.3)
         ax.plot(t, p[:, k], ".-", lw=1)

@@ -9,20 +9,19 @@ import numpy as np
 from geodesy.similarity import PARAMETER_NAMES, SimilarityResult
 
 
-def similarity_fields(sim: SimilarityResult, *, uncertainty: str = "apriori") -> dict[str, Any]:
+def similarity_fields(sim: SimilarityResult) -> dict[str, Any]:
     """The fields the CLI's ``--json`` and the service's response share (JSON-ready).
 
-    ``uncertainty="aposteriori"`` reports ``covariance``/``sigmas`` and the centroid-form
-    covariance scaled by the variance factor.
+    ``covariance``/``sigmas``, the angle's sigma and the centroid-form covariance are
+    the ones ``sim.uncertainty`` names (a priori, or scaled by the variance factor).
     """
-    posterior = uncertainty == "aposteriori"
-    factor = sim.variance_factor if posterior else 1.0
-    cov = factor * sim.covariance
+    factor = sim.reported_factor
+    cov = sim.reported_covariance
     angle_sigma = sim.rotation_angle_sigma_deg * np.sqrt(factor)
     return {
         "method": sim.method,
         "model": sim.model,
-        "uncertainty": uncertainty,
+        "uncertainty": sim.uncertainty,
         "parameter_names": list(PARAMETER_NAMES),
         "parameters": sim.parameters.tolist(),
         "translation": sim.translation.tolist(),

@@ -93,12 +93,9 @@ def format_deformation_report(
     Flags: ``M`` moved (outside the stable set), ``*`` significant station test.
     """
     r, sim, gt = result, result.similarity, result.global_test
-    if r.axes == "enu":
-        system, plane, azimuth = "LOCAL SYSTEM (NORTH, EAST, UP)", "horizontal", "azimuth"
-        order, (h2, h1, v) = (1, 0, 2), ("N", "E", "U")
-    else:  # not geocentric: the input's own axes
-        system, plane, azimuth = "THE INPUT AXES (X, Y, Z)", "x-y", "angle from y to x"
-        order, (h2, h1, v) = (0, 1, 2), ("X", "Y", "Z")
+    axes = r.axes_labels
+    order = list(axes.report_order)
+    h2, h1, v = (c.upper() for c in axes.report_components)
     lines = [
         title,
         "=" * len(title),
@@ -113,17 +110,18 @@ def format_deformation_report(
         f"  stable stations: {', '.join(r.stable_ids)}",
         f"  moved stations:  {', '.join(r.moved_ids) or 'none'}",
         "",
-        f"RESIDUALS IN {system} [mm], relative to the stable-set similarity;",
+        f"RESIDUALS IN {axes.system.upper()} [mm], relative to the stable-set similarity;",
         "  flags: M moved (outside the stable set), * station test significant;",
-        f"  T: station test statistic; ell95: 95 % {plane} ellipse semi-axes; az: {azimuth} [deg]",
+        f"  T: station test statistic; ell95: 95 % {axes.horizontal} ellipse semi-axes; "
+        f"az: {axes.azimuth} [deg]",
         f"  {'NUM':>3} {'NAME':<8} {'FLG':<3} {h2:>9} {h1:>9} {v:>9}   "
         f"{'s' + h2:>6} {'s' + h1:>6} {'s' + v:>6}  {'T':>9} {'dof':>3} {'p':>9}  "
         f"{'ell95 a/b [mm]':>14} {'az':>5}",
     ]
     for k, s in enumerate(r.stations, start=1):
         flag = ("M" if s.moved else "") + ("*" if s.significant else "")
-        a, b, c = 1e3 * s.displacement_enu_m[list(order)]
-        sa, sb, sc = 1e3 * s.sigma_enu_m[list(order)]
+        a, b, c = 1e3 * s.displacement_enu_m[order]
+        sa, sb, sc = 1e3 * s.sigma_enu_m[order]
         ell = s.ellipse
         lines.append(
             f"  {k:>3} {s.id:<8} {flag:<3} {a:>9.2f} {b:>9.2f} {c:>9.2f}   {sa:>6.2f} {sb:>6.2f} "
@@ -132,7 +130,7 @@ def format_deformation_report(
             f"{ell.azimuth_deg:>5.1f}"
         )
     stable = np.array([s.displacement_enu_m for s in r.stations if s.stable])
-    rms = 1e3 * np.sqrt(np.mean(stable**2, axis=0))[list(order)]
+    rms = 1e3 * np.sqrt(np.mean(stable**2, axis=0))[order]
     lines += [
         f"  {'RMS / COMPONENT (stable)':<24} {rms[0]:>9.2f} {rms[1]:>9.2f} {rms[2]:>9.2f}",
         "",

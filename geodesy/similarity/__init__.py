@@ -1,7 +1,7 @@
 """3-D similarity (Helmert) estimators of seed 001."""
 
-from geodesy.similarity._parameters import MODELS
+from geodesy.options import METHODS, MODELS
 from geodesy.similarity._result import PARAMETER_NAMES, SimilarityResult
-from geodesy.similarity.estimate import METHODS, estimate_similarity
+from geodesy.similarity.estimate import estimate_similarity
 
 __all__ = ["METHODS", "MODELS", "PARAMETER_NAMES", "SimilarityResult", "estimate_similarity"]

@@ -14,14 +14,10 @@ Bernese HELMR1 and pytrf expect: 3, 6 or 7 parameters).
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from geodesy._typing import FloatArray
 
-TransformModel = Literal["similarity", "rigid", "translation"]
-MODELS: tuple[str, ...] = ("similarity", "rigid", "translation")
 N_PARAMETERS = {"similarity": 7, "rigid": 6, "translation": 3}
 FIXED_PARAMETERS = {"similarity": (), "rigid": (6,), "translation": (3, 4, 5, 6)}
 """Indices into PARAMETER_NAMES (tx, ty, tz, rx, ry, rz, scale) that a model holds fixed."""

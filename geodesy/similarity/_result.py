@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
+from geodesy.options import Uncertainty
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
     RAD2MAS,
@@ -108,6 +109,9 @@ class SimilarityResult:
         Condition number of the Jacobi-scaled 7x7 normal matrix at the solution.
     conditioned : bool
         Whether the computation was centred, scaled and in displacement form.
+    uncertainty : {"apriori", "aposteriori"}
+        Which covariance :attr:`reported_covariance` and :attr:`reported_sigmas`
+        give (the ``uncertainty`` option of the estimate).
     """
 
     method: str
@@ -138,6 +142,7 @@ class SimilarityResult:
     residual_covariance: FloatArray
     normal_matrix_condition: float
     conditioned: bool
+    uncertainty: Uncertainty = "apriori"
     # Internal parameterisation, kept for transform_covariance(): (dq, tau) covariance in
     # conditioned units and the conditioning (centre in m, length in m).
     _theta_covariance: FloatArray = field(repr=False, default_factory=lambda: np.zeros((7, 7)))
@@ -166,7 +171,7 @@ class SimilarityResult:
 
     @property
     def variance_factor(self) -> float:
-        """A-posteriori variance factor ``2 J / (3n - 7)`` (dimensionless)."""
+        """A-posteriori variance factor ``2 J / dof``, ``dof = 3n - m`` (dimensionless)."""
         return 2.0 * self.cost / self.dof
 
     @property
@@ -178,6 +183,21 @@ class SimilarityResult:
     def sigmas_aposteriori(self) -> FloatArray:
         """A-posteriori standard deviations (7,), units of :data:`PARAMETER_NAMES`."""
         return np.sqrt(np.diag(self.covariance_aposteriori))
+
+    @property
+    def reported_factor(self) -> float:
+        """The factor applied to the a-priori covariances: 1, or the variance factor."""
+        return self.variance_factor if self.uncertainty == "aposteriori" else 1.0
+
+    @property
+    def reported_covariance(self) -> FloatArray:
+        """``covariance`` or ``covariance_aposteriori``, as ``uncertainty`` says."""
+        return self.reported_factor * self.covariance
+
+    @property
+    def reported_sigmas(self) -> FloatArray:
+        """Standard deviations (7,) of :attr:`reported_covariance`, units of PARAMETER_NAMES."""
+        return np.sqrt(np.diag(self.reported_covariance))
 
     @property
     def centroid_form_parameters(self) -> FloatArray:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,6 +13,14 @@ from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem, condition
 from geodesy.covariance import propagate, station_label, validate_covariances
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
+from geodesy.options import (
+    EstimationOptions,
+    Initial,
+    Method,
+    TransformModel,
+    Uncertainty,
+    resolve,
+)
 from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
 from geodesy.similarity._iterate import (
     IterationOutcome,
@@ -26,12 +34,7 @@ from geodesy.similarity._model import (
     true_source,
     true_target,
 )
-from geodesy.similarity._parameters import (
-    FIXED_PARAMETERS,
-    MODELS,
-    N_PARAMETERS,
-    TransformModel,
-)
+from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS
 from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import (
     axis_angle_covariance,
@@ -50,16 +53,6 @@ from geodesy.similarity.gauss_helmert import (
 )
 from geodesy.similarity.gauss_newton import gauss_newton_step
 
-Method = Literal[
-    "isotropic", "gauss_newton", "gauss_helmert", "gauss_helmert_full", "modified_gauss_helmert"
-]
-METHODS: tuple[str, ...] = (
-    "isotropic",
-    "gauss_newton",
-    "gauss_helmert",
-    "gauss_helmert_full",
-    "modified_gauss_helmert",
-)
 _STEPS: dict[str, StepFunction] = {
     "gauss_newton": gauss_newton_step,
     "gauss_helmert": gauss_helmert_step,
@@ -70,6 +63,7 @@ COLLINEAR_RTOL = 1e-9
 """Second singular value of the centred source, relative to the first, below which
 the stations count as collinear."""
 _CONTEXT = "estimate_similarity: "
+_DEFAULT = EstimationOptions()
 
 
 def estimate_similarity(
@@ -78,13 +72,15 @@ def estimate_similarity(
     source_cov: ArrayLike,
     target_cov: ArrayLike,
     *,
-    method: Method = "modified_gauss_helmert",
-    model: TransformModel = "similarity",
-    initial: Literal["isotropic", "identity"] = "isotropic",
-    tol: float = 1e-12,
-    max_iter: int = 100,
-    conditioning: bool = True,
-    centre: ArrayLike | None = None,
+    options: EstimationOptions | None = None,
+    method: Method = _DEFAULT.method,
+    model: TransformModel = _DEFAULT.model,
+    initial: Initial = _DEFAULT.initial,
+    tol: float = _DEFAULT.tol,
+    max_iter: int = _DEFAULT.max_iter,
+    conditioning: bool = _DEFAULT.conditioning,
+    centre: ArrayLike | None = _DEFAULT.centre,
+    uncertainty: Uncertainty = _DEFAULT.uncertainty,
     ids: Sequence[str] | None = None,
 ) -> SimilarityResult:
     """Maximum-likelihood 3-D similarity between two epochs with per-station covariances.
@@ -103,6 +99,9 @@ def estimate_similarity(
         Per-station covariances (m^2), taken as absolute. One epoch may have zero
         blocks (error-free reference coordinates) as long as every combined
         ``S V S^T + V'`` is positive definite.
+    options : EstimationOptions, optional
+        All the options below as one object (:mod:`geodesy.options`, which
+        documents each); give either ``options`` or the keywords.
     method : str
         ``"modified_gauss_helmert"`` (sec. 6, default), ``"gauss_helmert"``
         (sec. 5, reduced 7x7 form of eq. 37), ``"gauss_helmert_full"`` (the
@@ -130,6 +129,9 @@ def estimate_similarity(
     centre : (3,) array_like, optional
         Reference point for centring (m); default the source centroid. The
         result does not depend on it beyond rounding.
+    uncertainty : {"apriori", "aposteriori"}
+        Which covariance ``reported_covariance`` and ``reported_sigmas`` give
+        (both are always available as ``covariance`` and ``covariance_aposteriori``).
     ids : sequence of str, optional
         Station ids, used in error messages.
 
@@ -137,8 +139,8 @@ def estimate_similarity(
     -------
     SimilarityResult
         Parameters, their covariance (a-priori; ``covariance_aposteriori`` is
-        scaled by ``2J / (3n - 7)``), residuals, adjusted positions and the
-        convergence history.
+        scaled by the variance factor ``2J / dof``, ``dof = 3n - m``), residuals,
+        adjusted positions and the convergence history.
 
     Raises
     ------
@@ -151,6 +153,8 @@ def estimate_similarity(
         Fewer than 3 stations, or collinear/coincident stations.
     ConvergenceError
         ``max_iter`` reached.
+    OptionError
+        An option outside its choices or bounds, or both ``options`` and keywords.
 
     Notes
     -----
@@ -177,24 +181,31 @@ def estimate_similarity(
     >>> bool(res.converged), res.dof
     (True, 11)
     """
-    if method not in METHODS:
-        raise ValueError(f"{_CONTEXT}unknown method {method!r}; expected one of {METHODS}.")
-    if model not in MODELS:
-        raise ValueError(f"{_CONTEXT}unknown model {model!r}; expected one of {MODELS}.")
-    if initial not in ("isotropic", "identity"):
-        raise ValueError(
-            f"{_CONTEXT}unknown initial value {initial!r}; expected 'isotropic' or 'identity'."
-        )
-    src, tgt = _validate_points(source, target, ids)
+    opts = resolve(
+        options,
+        EstimationOptions(
+            method=method,
+            model=model,
+            initial=initial,
+            tol=tol,
+            max_iter=max_iter,
+            conditioning=conditioning,
+            centre=None if centre is None else np.asarray(centre, dtype=float).ravel().tolist(),
+            uncertainty=uncertainty,
+        ),
+        "estimate_similarity",
+    )
+    method, model = opts.method, opts.model
+    src, tgt = _validate_points(source, target, ids, model)
     n = src.shape[0]
     v_src = validate_covariances(source_cov, n, name="source_cov", ids=ids, context=_CONTEXT)
     v_tgt = validate_covariances(target_cov, n, name="target_cov", ids=ids, context=_CONTEXT)
     if model != "translation":
         _check_geometry(src)
-    c = None if centre is None else _validate_centre(centre)
-    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=conditioning, model=model)
+    c = None if opts.centre is None else np.array(opts.centre)
+    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=opts.conditioning, model=model)
 
-    theta0 = isotropic_theta(problem) if initial == "isotropic" else np.zeros(7)
+    theta0 = isotropic_theta(problem) if opts.initial == "isotropic" else np.zeros(7)
     if method == "isotropic":
         state = evaluate(problem, isotropic_theta(problem), ids=ids)
         outcome = IterationOutcome(state, 0, True, (state.cost,), 0.0)
@@ -203,7 +214,7 @@ def estimate_similarity(
     else:
         memory: Any = problem.source if method in ("gauss_helmert", "gauss_helmert_full") else None
         outcome = iterate(
-            problem, theta0, _STEPS[method], memory, tol=tol, max_iter=max_iter, ids=ids
+            problem, theta0, _STEPS[method], memory, tol=opts.tol, max_iter=opts.max_iter, ids=ids
         )
         information = information_matrix(problem, outcome.state)
         try:
@@ -218,14 +229,14 @@ def estimate_similarity(
                 last_step_norm=outcome.last_step_norm,
             ) from err
     result = _build_result(
-        method, problem, src, tgt, outcome, cov_theta, normal_matrix_condition(information)
+        opts, problem, src, tgt, outcome, cov_theta, normal_matrix_condition(information)
     )
     if not outcome.converged:
         raise ConvergenceError(
             f"{_CONTEXT}{method} did not converge in {outcome.iterations} iterations "
-            f"(last relative change of J {_last_relative_change(outcome):.3g}, tol {tol:g}; "
+            f"(last relative change of J {_last_relative_change(outcome):.3g}, tol {opts.tol:g}; "
             f"last step norm {outcome.last_step_norm:.3g})."
-            + ("" if conditioning else " Without conditioning J is noisy; loosen `tol`."),
+            + ("" if opts.conditioning else " Without conditioning J is noisy; loosen `tol`."),
             iterations=outcome.iterations,
             last_step_norm=outcome.last_step_norm,
             result=result,
@@ -239,7 +250,7 @@ def _last_relative_change(outcome: IterationOutcome) -> float:
 
 
 def _validate_points(
-    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None
+    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None, model: TransformModel
 ) -> tuple[FloatArray, FloatArray]:
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
@@ -260,16 +271,10 @@ def _validate_points(
             )
     if src.shape[0] < 3:
         raise DegenerateGeometryError(
-            f"{_CONTEXT}need at least 3 stations for the 7 parameters, got {src.shape[0]}."
+            f"{_CONTEXT}need at least 3 stations for the {N_PARAMETERS[model]} parameters of "
+            f"the {model} model, got {src.shape[0]}."
         )
     return src, tgt
-
-
-def _validate_centre(centre: ArrayLike) -> FloatArray:
-    c = np.asarray(centre, dtype=float)
-    if c.shape != (3,) or not np.isfinite(c).all():
-        raise InputShapeError(f"{_CONTEXT}Expected `centre` to be 3 finite numbers (m), got {c}.")
-    return c
 
 
 def _check_geometry(src: FloatArray) -> None:
@@ -284,7 +289,7 @@ def _check_geometry(src: FloatArray) -> None:
 
 
 def _build_result(
-    method: str,
+    opts: EstimationOptions,
     problem: ConditionedProblem,
     src: FloatArray,
     tgt: FloatArray,
@@ -311,7 +316,7 @@ def _build_result(
     angle_rad = float(np.linalg.norm(rotvec_rad))
     L = problem.length
     return SimilarityResult(
-        method=method,
+        method=opts.method,
         translation=problem.translation_to_origin(tau, state.s_minus_i),
         scale=1.0 + scale_change,
         scale_change_ppb=1e9 * scale_change,
@@ -336,9 +341,10 @@ def _build_result(
         source_adjusted=src + L * (true_source(problem, state) - problem.source),
         target_adjusted=tgt + L * (true_target(problem, state) - problem.target),
         combined_covariance=L**2 * state.combined_cov,
-        residual_covariance=L**2 * residual_covariance(problem, state, cov_theta, method),
+        residual_covariance=L**2 * residual_covariance(problem, state, cov_theta, opts.method),
         normal_matrix_condition=condition_number,
         conditioned=problem.exact,
+        uncertainty=opts.uncertainty,
         _theta_covariance=cov_theta,
         _centre=problem.centre,
         _length=L,

@@ -12,7 +12,10 @@ E1, E2 = DATA / "istanbul_1997-10.csv", DATA / "istanbul_1998-03.csv"
 
 
 def test_istanbul_equals_the_library_to_the_last_digit(client) -> None:
-    r = client.post("/v1/similarity", json={"source": epoch_json(E1), "target": epoch_json(E2)})
+    r = client.post(
+        "/v1/similarity",
+        json={"source": epoch_json(E1), "target": epoch_json(E2), "detection": "none"},
+    )
     assert r.status_code == 200, r.text
     body = r.json()
     a, b = read_stations(E1), read_stations(E2)

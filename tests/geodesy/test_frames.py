@@ -14,7 +14,8 @@ from geodesy.frames import (
     normalize_frame,
     transform_frame,
 )
-from geodesy.stations import StationSet, pair_epochs
+from geodesy.pairing import pair_epochs
+from geodesy.stations import StationSet
 
 XYZ = np.array([[4.0e6, 3.0e6, 3.5e6], [4.1e6, 2.9e6, 3.4e6], [3.9e6, 3.1e6, 3.6e6]])
 

@@ -10,7 +10,7 @@ import pytest
 from geodesy import StationFileError, estimate_similarity
 from geodesy.io import read_station_csv, read_stations, write_sinex
 from geodesy.io.sinex import format_sinex_epoch, parse_sinex_epoch, read_sinex
-from geodesy.stations import pair_epochs
+from geodesy.pairing import pair_epochs
 from tests.sinex_text import random_cov, sinex_text
 
 DATA = Path(__file__).resolve().parents[2] / "data"

@@ -67,8 +67,8 @@ def test_rigid_model_and_records() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"detection": "magic"}, "unknown detection 'magic'"),
-        ({"alpha": 1.5}, "alpha and power must lie in"),
+        ({"detection": "magic"}, "`detection` must be one of .*, got 'magic'"),
+        ({"alpha": 1.5}, "`alpha` must be < 1, got 1.5"),
         ({"ids": ["A", "A", "B", "C", "D", "E"]}, "ids must be unique"),
     ],
 )

@@ -1,0 +1,98 @@
+"""Two epochs matched by station id in one frame, and the estimates of the pair."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from geodesy.deformation import DeformationResult, analyze_deformation
+from geodesy.exceptions import DegenerateGeometryError
+from geodesy.frames import normalize_frame
+from geodesy.options import AnalysisOptions, EstimationOptions
+from geodesy.similarity import SimilarityResult, estimate_similarity
+from geodesy.stations import StationSet
+
+
+@dataclass(frozen=True)
+class EpochPair:
+    """Two epochs restricted to their common stations, in the same order.
+
+    Attributes
+    ----------
+    source, target : StationSet
+        Epoch 1 ("from") and epoch 2 ("to") on the common stations.
+    only_in_source, only_in_target : tuple of str
+        Ids present in one epoch only (left out of the pair).
+    notes : tuple of str
+        What pairing did (a frame transformation, an assumed frame).
+    """
+
+    source: StationSet
+    target: StationSet
+    only_in_source: tuple[str, ...]
+    only_in_target: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+
+    def estimate(self, options: EstimationOptions | None = None) -> SimilarityResult:
+        """:func:`geodesy.estimate_similarity` of the pair (default options if none)."""
+        s, t = self.source, self.target
+        return estimate_similarity(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, options=options)
+
+    def analyze(self, options: AnalysisOptions | None = None) -> DeformationResult:
+        """:func:`geodesy.analyze_deformation` of the pair (default options if none)."""
+        s, t = self.source, self.target
+        return analyze_deformation(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, options=options)
+
+
+def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = None) -> EpochPair:
+    """Match two epochs by station id (order of ``source``), in one reference frame.
+
+    Parameters
+    ----------
+    source, target : StationSet
+        Epoch 1 ("from") and epoch 2 ("to").
+    frame : str, optional
+        Frame of a set whose files name none.
+
+    When the two sets are in different frames, ``target`` is moved into the
+    frame of ``source`` at its own epochs (:meth:`StationSet.to_frame`).
+
+    Raises
+    ------
+    DegenerateGeometryError
+        Fewer than 3 common stations; the message lists the unmatched ids.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xyz, cov, epochs = np.ones((4, 3)), np.zeros((4, 3, 3)), np.full(4, np.nan)
+    >>> a = StationSet(("A", "B", "C", "D"), xyz, cov, epochs)
+    >>> b = StationSet(("D", "C", "B", "E"), xyz, cov, epochs)
+    >>> p = pair_epochs(a, b)
+    >>> p.source.ids, p.only_in_source, p.only_in_target
+    (('B', 'C', 'D'), ('A',), ('E',))
+    """
+    notes: list[str] = []
+    src_frame, tgt_frame = source.frame or frame, target.frame or frame
+    if src_frame and tgt_frame:
+        source = replace(source, frame=src_frame)
+        target = replace(target, frame=tgt_frame)
+        if normalize_frame(src_frame) != normalize_frame(tgt_frame):
+            target = target.to_frame(src_frame)
+            notes.append(target.notes[-1])
+    elif src_frame or tgt_frame:
+        notes.append(
+            f"only one epoch names its frame ({src_frame or tgt_frame}); the other is "
+            "assumed to be in the same frame."
+        )
+    in_target = set(target.ids)
+    common = tuple(s for s in source.ids if s in in_target)
+    only_src = tuple(s for s in source.ids if s not in in_target)
+    in_source = set(source.ids)
+    only_tgt = tuple(s for s in target.ids if s not in in_source)
+    if len(common) < 3:
+        raise DegenerateGeometryError(
+            f"only {len(common)} stations are common to {source.source or 'the source'} and "
+            f"{target.source or 'the target'} (need 3); only in source: {list(only_src)}, "
+            f"only in target: {list(only_tgt)}."
+        )
+    return EpochPair(source.subset(common), target.subset(common), only_src, only_tgt, tuple(notes))
