@@ -24,6 +24,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check geodesy app tests benchmarks experiments tools
 	$(BIN)/ruff format --check geodesy app tests benchmarks experiments tools
+	$(BIN)/mypy
 	$(BIN)/pytest
 
 bench: $(STAMP)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import BinaryIO, cast
 
 from fastapi import Depends, FastAPI
 
@@ -71,4 +72,4 @@ def _load_samples(store: DatasetStore) -> None:
         if store.find_by_name(rel) is None:
             resource = sample(rel)
             with resource.open("rb") as fh:
-                store.add([(resource.name, fh)], name=rel, format=None)
+                store.add([(resource.name, cast(BinaryIO, fh))], name=rel, format=None)

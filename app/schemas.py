@@ -49,12 +49,10 @@ def _options_model(cls: type, name: str, doc: str) -> type[_Model]:
     Names, types, bounds, defaults and descriptions all come from
     :mod:`geodesy.options`, so the service states no default of its own.
     """
-    return create_model(
-        name,
-        __base__=_Model,
-        __doc__=doc,
-        **{f.name: (f.annotation, Field(f.default, description=f.doc)) for f in option_fields(cls)},
-    )
+    definitions: dict[str, Any] = {
+        f.name: (f.annotation, Field(f.default, description=f.doc)) for f in option_fields(cls)
+    }
+    return create_model(name, __base__=_Model, __doc__=doc, **definitions)
 
 
 # mypy cannot see the fields of a model built at run time; the classes below are real

@@ -452,7 +452,7 @@ def _cmd_triangulate(args: argparse.Namespace) -> int:
     t = out.triangulation
     ids = tuple(str(i) for i in table["id"])
     write_station_csv(
-        StationSet(ids, t.points, t.covariance, np.full(len(ids), np.nan)), args.output
+        StationSet(ids, t.points, t.points_covariance, np.full(len(ids), np.nan)), args.output
     )
     print(
         f"geodesy: {len(ids)} points ({out.mode}), RMS reprojection "

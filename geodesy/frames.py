@@ -86,9 +86,8 @@ def ecef2geodetic(
     xyz: FloatArray, *, ellps: str = "GRS80"
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(lon [deg], lat [deg], h [m]) of ECEF points (n, 3) in m."""
-    lon, lat, h = _cart(ellps).transform(
-        *np.asarray(xyz, dtype=float).T, direction="INVERSE", errcheck=True
-    )
+    x, y, z = np.asarray(xyz, dtype=float).T
+    lon, lat, h = _cart(ellps).transform(x, y, z, direction="INVERSE", errcheck=True)
     return np.asarray(lon), np.asarray(lat), np.asarray(h)
 
 
@@ -255,7 +254,7 @@ def transform_frame(
     tr = _frame_transformer(src, dst)
 
     def apply(points: FloatArray) -> FloatArray:
-        x, y, z, _ = tr.transform(*points.T, epochs, errcheck=True)
+        x, y, z, _ = tr.transform(points[:, 0], points[:, 1], points[:, 2], epochs, errcheck=True)
         return np.column_stack([x, y, z])
 
     out = apply(xyz)

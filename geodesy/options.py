@@ -110,12 +110,16 @@ class OptionField:
     bounds: Mapping[str, float]
 
 
-@cache
 def option_fields(cls: type) -> tuple[OptionField, ...]:
     """The fields of an options class, in declaration order."""
+    return _fields_of(cls)
+
+
+@cache
+def _fields_of(cls: Any) -> tuple[OptionField, ...]:
     hints = get_type_hints(cls, include_extras=True)
     out = []
-    for f in fields(cls):  # type: ignore[arg-type]  # cls is one of the dataclasses below
+    for f in fields(cls):
         annotation = hints[f.name]
         base, nullable = annotation, False
         if get_origin(base) in (Union, UnionType):
@@ -128,12 +132,11 @@ def option_fields(cls: type) -> tuple[OptionField, ...]:
                 key = _BOUNDS[type(c)]
                 bounds[key] = float(getattr(c, key))
         choices = None
+        kind: type = base
         if get_origin(base) is Literal:
             choices, kind = tuple(get_args(base)), str
         elif get_origin(base) is tuple:
             kind = tuple
-        else:
-            kind = base
         out.append(
             OptionField(
                 f.name, annotation, kind, nullable, f.default, f.metadata["doc"], choices, bounds

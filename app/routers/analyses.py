@@ -21,8 +21,8 @@ router = APIRouter(tags=["analyses"])
     summary="Analyse two stored datasets (or one time series at two epochs)",
 )
 def post_analysis(request: AnalysisRequest, jobs: JobsDep) -> AnalysisOut | JSONResponse:
-    status, body = jobs.analysis(request)
-    if status == 202:
+    body = jobs.analysis(request)
+    if isinstance(body, JobOut):  # large: queued
         location = {"Location": f"/v1/jobs/{body.id}"}
         return JSONResponse(body.model_dump(mode="json"), status_code=202, headers=location)
     return body

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from app.errors import ProblemError
@@ -57,9 +59,12 @@ def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationS
     return StationSet(tuple(ids), xyz, cov, np.full(len(ids), t), frame=epoch.frame, source=label)
 
 
-def _nullable(values: np.ndarray) -> list:
+def _nullable(values: np.ndarray) -> list[Any]:
     """Nested lists with NaN/inf as None (JSON has no NaN)."""
-    return np.where(np.isfinite(values), values, None).tolist()
+    out = values.astype(object)
+    out[~np.isfinite(values)] = None
+    listed: list[Any] = out.tolist()
+    return listed
 
 
 def response(

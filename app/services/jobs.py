@@ -69,6 +69,8 @@ class JobRunner:
     def _update(self, job_id: str, **values: Any) -> None:
         with self.db.session.begin() as s:
             job = s.get(Job, job_id)
+            if job is None:  # the row is written before the work is submitted
+                raise RuntimeError(f"job {job_id} has no row")
             for k, v in values.items():
                 setattr(job, k, v)
             job.updated = _now()
@@ -136,7 +138,7 @@ class JobRunner:
 
     # --- analyses -------------------------------------------------------------------------
 
-    def analysis(self, req: AnalysisRequest) -> tuple[int, AnalysisOut | JobOut]:
+    def analysis(self, req: AnalysisRequest) -> AnalysisOut | JobOut:
         source = self.store.stations(req.source.dataset, req.source.epoch)
         target = self.store.stations(req.target.dataset, req.target.epoch)
         n = max(len(source), len(target))
@@ -153,9 +155,8 @@ class JobRunner:
             return self._store("analysis", payload, result.model_dump_json())
 
         if n <= self.settings.sync_station_limit:
-            result_id = work(lambda _: None)
-            return 201, self.get_analysis(result_id)
-        return 202, self.submit("analysis", work)
+            return self.get_analysis(work(lambda _: None))
+        return self.submit("analysis", work)
 
     def get_analysis(self, result_id: str) -> AnalysisOut:
         return AnalysisOut(
@@ -234,8 +235,9 @@ class JobRunner:
             ]
         )
         for row in out.rows:
-            p = row.parameters or [None] * 7
-            sg = row.sigmas or [None] * 7
+            blank: list[float | None] = [None] * len(names)
+            p = row.parameters or blank
+            sg = row.sigmas or blank
             w.writerow(
                 [
                     row.dataset,

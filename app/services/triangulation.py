@@ -31,7 +31,7 @@ def triangulations(req: TriangulationRequest) -> TriangulationResponse:
         plane_sigma=req.plane_sigma,
     )
     t = out.triangulation
-    xyz, cov, corr = t.points.tolist(), t.covariance.tolist(), t.corrected_px.tolist()
+    xyz, cov, corr = t.points.tolist(), t.points_covariance.tolist(), t.corrected_px.tolist()
     return TriangulationResponse(
         mode=out.mode,
         rms_reprojection_px=t.rms_reprojection_px,

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import combinations
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -247,7 +248,7 @@ def analyze_deformation(
             tol=tol,
             max_iter=max_iter,
             conditioning=conditioning,
-            centre=None if centre is None else np.asarray(centre, dtype=float).ravel().tolist(),
+            centre=cast(Any, centre),  # any 3 numbers: EstimationOptions validates them
             uncertainty=uncertainty,
             variance_known=variance_known,
             prior_variance=prior_variance,

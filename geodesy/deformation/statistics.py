@@ -37,7 +37,7 @@ from functools import cache
 import numpy as np
 from scipy import optimize, stats
 
-from geodesy._typing import FloatArray
+from geodesy._typing import BoolArray, FloatArray
 
 ELLIPSE_95_SCALE = float(np.sqrt(stats.chi2.ppf(0.95, 2)))
 """Factor from 1-sigma to 95 % horizontal error ellipse (2.4477)."""
@@ -161,7 +161,7 @@ def point_tests(
     W: FloatArray,
     enu: FloatArray,
     *,
-    fitted: FloatArray,
+    fitted: BoolArray,
     two_j: float,
     dof: int,
     alpha: float,

@@ -91,7 +91,7 @@ def choose_by_depth(solutions: list[PlaneMotion], p1: ArrayLike, f1: float) -> P
     """
     q = np.asarray(p1, dtype=float)
     m = np.column_stack([q, np.full(len(q), f1)])
-    best, score = None, -1
+    best, score = solutions[0], -1
     for sol in solutions:
         depth1 = sol.distance / (m @ sol.normal)
         X = depth1[:, None] * m  # camera-1 coordinates

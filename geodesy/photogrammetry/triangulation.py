@@ -57,6 +57,13 @@ class Triangulation:
     covariance: FloatArray | None = None
 
     @property
+    def points_covariance(self) -> FloatArray:
+        """``covariance``, which must have been requested (ValueError otherwise)."""
+        if self.covariance is None:
+            raise ValueError("the triangulation was computed without covariance (sigma_px=None).")
+        return self.covariance
+
+    @property
     def rms_reprojection_px(self) -> float:
         """``e`` of eq. (30): RMS correction per point over the 4 coordinates (px)."""
         return float(np.sqrt(np.mean(self.reprojection_sq_px2)))

@@ -69,7 +69,7 @@ def build_report(
     s, t = pair.source, pair.target
     analysis = pair.analyze(options)
     notes = [*s.notes, *t.notes, *pair.notes]
-    traces = {}
+    traces: dict[str, tuple[float, ...]] = {}
     for m in TRACE_METHODS:
         trace = _trace(pair, options.estimation, m, True)
         if trace is None:

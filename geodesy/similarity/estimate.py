@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -190,7 +190,7 @@ def estimate_similarity(
             tol=tol,
             max_iter=max_iter,
             conditioning=conditioning,
-            centre=None if centre is None else np.asarray(centre, dtype=float).ravel().tolist(),
+            centre=cast(Any, centre),  # any 3 numbers: EstimationOptions validates them
             uncertainty=uncertainty,
         ),
         "estimate_similarity",

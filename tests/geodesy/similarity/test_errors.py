@@ -121,7 +121,7 @@ def test_ids_of_wrong_length(data) -> None:
 
 
 def test_unknown_method_and_initial(data) -> None:
-    with pytest.raises(ValueError, match="`method` must be one of .*, got 'lm'"):
+    with pytest.raises(ValueError, match=r"`method` must be one of .*, got 'lm'"):
         estimate_similarity(*data, method="lm")
     with pytest.raises(ValueError, match="`initial` must be one of"):
         estimate_similarity(*data, initial="zero")
