@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -21,8 +22,10 @@ def make_client(tmp_path: Path, **settings) -> TestClient:
 
 @pytest.fixture
 def client(tmp_path: Path):
+    """A service on a data directory of its own, removed after the test."""
     with make_client(tmp_path) as c:
         yield c
+    shutil.rmtree(tmp_path / "var", ignore_errors=True)
 
 
 @pytest.fixture

@@ -5,15 +5,25 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 
 from app.config import Settings
 from app.main import create_app
 
-_tmp = tempfile.mkdtemp(prefix="geodesy-fuzz-")
-APP = create_app(Settings(data_dir=Path(_tmp) / "var", load_samples=False, max_upload_mb=1.0))
+# schemathesis parametrises from the schema at collection, so the app is built here, on a
+# temporary data directory that the fixture below removes after the module.
+_DATA = tempfile.TemporaryDirectory(prefix="geodesy-fuzz-")
+APP = create_app(Settings(data_dir=Path(_DATA.name) / "var", load_samples=False, max_upload_mb=1.0))
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _cleanup():
+    yield
+    APP.state.jobs.shutdown()
+    _DATA.cleanup()
 
 
 @schema.parametrize()

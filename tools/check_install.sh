@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The package as a user gets it: `pip install .` into a fresh venv outside the checkout,
+# then `geodesy demo` and the service with GEODESY_LOAD_SAMPLES=1, both run from another
+# directory, so that the sample data can only come from inside the installed package.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+work=$(mktemp -d)
+server=""
+cleanup() {
+  [ -n "$server" ] && kill "$server" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+python3 -m venv "$work/venv"
+"$work/venv/bin/pip" install --quiet --disable-pip-version-check "$root" 2>&1 | grep -v '^WARNING: Location' || true
+cd "$work"
+"$work/venv/bin/geodesy" demo -o demo.html
+grep -q "Deformation Istanbul 1997-10 -&gt; Istanbul 1998-03" demo.html
+port=$((20000 + RANDOM % 20000))
+GEODESY_LOAD_SAMPLES=1 GEODESY_DATA_DIR="$work/var" \
+  "$work/venv/bin/geodesy" serve --port "$port" >"$work/server.log" 2>&1 &
+server=$!
+for _ in $(seq 1 100); do
+  curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
+  sleep 0.2
+done
+n=$(curl -fsS "http://127.0.0.1:$port/v1/datasets" | "$work/venv/bin/python" -c 'import json, sys; print(len(json.load(sys.stdin)))')
+if [ "$n" != 5 ]; then
+  echo "check_install: the service loaded $n sample datasets, expected 5" >&2
+  cat "$work/server.log" >&2
+  exit 1
+fi
+echo "check_install: pip install . in a fresh venv; geodesy demo and the service's samples work from $work"
