@@ -22,7 +22,13 @@ import numpy as np
 
 from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
 from geodesy.io import FORMATS, read_stations
-from geodesy.options import AnalysisOptions, EstimationOptions, OptionsT, option_fields
+from geodesy.options import (
+    AnalysisOptions,
+    EstimationOptions,
+    OptionsT,
+    option_fields,
+    options_table,
+)
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import similarity_fields
@@ -195,6 +201,10 @@ def _parser() -> argparse.ArgumentParser:
     srv = sub.add_parser("serve", help="start the REST service (uvicorn)")
     srv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     srv.add_argument("--port", type=int, default=8000)
+    sub.add_parser(
+        "options",
+        help="every estimation and analysis option with its default, flag and JSON field",
+    )
     demo = sub.add_parser("demo", help="write the HTML report of the Istanbul sample data")
     demo.add_argument(
         "-o", "--output", default="geodesy-demo-report.html", help="where to write it"
@@ -470,6 +480,11 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_options(args: argparse.Namespace) -> int:
+    sys.stdout.write(options_table())
+    return EXIT_OK
+
+
 COMMANDS = {
     "estimate": _cmd_estimate,
     "analyze": _cmd_analyze,
@@ -478,6 +493,7 @@ COMMANDS = {
     "triangulate": _cmd_triangulate,
     "serve": _cmd_serve,
     "demo": _cmd_demo,
+    "options": _cmd_options,
 }
 
 

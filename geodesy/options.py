@@ -25,6 +25,7 @@ geodesy.exceptions.OptionError: AnalysisOptions: `alpha` must be < 1, got 2.0.
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import operator
@@ -324,3 +325,23 @@ class AnalysisOptions(EstimationOptions):
     def estimation(self) -> EstimationOptions:
         """The estimation part (what every fit of the analysis uses)."""
         return EstimationOptions.from_mapping(self.as_dict())
+
+
+def options_table() -> str:
+    """The options as a Markdown table: default, CLI flag, JSON field, meaning.
+
+    What ``geodesy options`` prints and the README shows (a test keeps them equal).
+    """
+    estimation = {f.name for f in option_fields(EstimationOptions)}
+    rows = [
+        "| option | default | CLI flag | JSON field | kind | what |",
+        "|---|---|---|---|---|---|",
+    ]
+    for f in option_fields(AnalysisOptions):
+        flag = "--" + f.name.replace("_", "-")
+        if f.kind is bool:
+            flag = f"{flag} / --no-{f.name.replace('_', '-')}"
+        default = json.dumps(f.default)
+        used = "estimation" if f.name in estimation else "analysis"
+        rows.append(f"| `{f.name}` | `{default}` | `{flag}` | `{f.name}` | {used} | {f.doc} |")
+    return "\n".join(rows) + "\n"

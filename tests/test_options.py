@@ -27,7 +27,7 @@ from geodesy import (
 )
 from geodesy.cli import _parser, main
 from geodesy.io import write_station_csv
-from geodesy.options import option_fields
+from geodesy.options import option_fields, options_table
 from geodesy.report.serialize import similarity_fields
 from geodesy.stations import StationSet
 from tests.app.conftest import assert_problem, make_client
@@ -268,3 +268,8 @@ def test_openapi_has_every_option_with_its_default(client, model, cls: type) -> 
             json_key = {"ge": "minimum", "le": "maximum"}.get(json_key, json_key)
             number = next(s for s in props[f.name].get("anyOf", [props[f.name]]) if "type" in s)
             assert number[json_key] == limit, f.name
+
+
+def test_readme_shows_the_options_table_of_the_code() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert options_table() in readme  # regenerate with `geodesy options`

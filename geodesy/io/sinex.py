@@ -751,7 +751,7 @@ def write_sinex(
 ) -> None:
     """Write station coordinates with their covariance as a SINEX 2.02 file.
 
-    Values are written with 15 significant digits (E22.15), the covariance as
+    Values are written with 15 significant digits (Fortran E21.14), the covariance as
     ``MATRIX_ESTIMATE L COVA`` (the full matrix when the set has one, else its
     3x3 blocks), epochs as YY:DDD:SSSSS (1-second resolution).
     """

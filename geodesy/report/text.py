@@ -9,6 +9,7 @@ import numpy as np
 from geodesy.deformation import DeformationResult
 from geodesy.similarity import PARAMETER_NAMES, SimilarityResult
 
+UNCERTAINTY_WORDS = {"apriori": "a-priori", "aposteriori": "a-posteriori"}
 LABELS = {
     "tx_m": "tx [m]",
     "ty_m": "ty [m]",
@@ -138,11 +139,13 @@ def format_deformation_report(
         f"NUMBER OF COORDINATES   {3 * len(r.stable_ids)}",
         f"NUMBER OF ITERATIONS    {sim.iterations}",
         "",
-        "PARAMETERS (stable set; a-priori sigmas)",
+        f"PARAMETERS (stable set; {UNCERTAINTY_WORDS[sim.uncertainty]} sigmas)",
     ]
-    for name, value, sigma in zip(PARAMETER_NAMES, sim.parameters, sim.sigmas, strict=True):
+    for name, value, sigma in zip(
+        PARAMETER_NAMES, sim.parameters, sim.reported_sigmas, strict=True
+    ):
         lines.append(f"  {LABELS[name]:<20}{value:>18.6f} +- {sigma:.6f}")
-    mb_sigma = np.sqrt(np.diag(sim.centroid_form_covariance))[:3]
+    mb_sigma = np.sqrt(sim.reported_factor * np.diag(sim.centroid_form_covariance))[:3]
     lines += ["  centroid form (Molodensky-Badekas), translation of the network centre [mm]:"]
     for axis, value, sigma in zip("XYZ", sim.centroid_displacement, mb_sigma, strict=True):
         lines.append(f"    d{axis} {1e3 * value:>10.2f} +- {1e3 * sigma:.2f}")

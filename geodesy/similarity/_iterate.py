@@ -48,7 +48,7 @@ def solve_normal_equations(
     if not cond < CONDITION_LIMIT:
         raise DegenerateGeometryError(
             f"estimate_similarity: the normal matrix is singular (condition number {cond:.3g}); "
-            "the stations are collinear or coincident and do not determine the 7 parameters."
+            "the stations are collinear or coincident and do not determine the parameters."
         )
     return scipy.linalg.cho_solve(scipy.linalg.cho_factor(N), b)
 
