@@ -30,7 +30,7 @@ from geodesy.io import write_station_csv
 from geodesy.options import option_fields, options_table
 from geodesy.report.serialize import similarity_fields
 from geodesy.stations import StationSet
-from tests.app.conftest import assert_problem, make_client
+from tests.app.conftest import assert_problem, epoch_json, make_client
 from tests.networks import make_network, perturb
 
 COMPARED = ("parameters", "sigmas", "covariance", "iterations", "cost_trace", "converged")
@@ -97,18 +97,8 @@ def _cli(paths: tuple[Path, Path], options: dict, capsys) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-def _epoch_json(path: Path) -> dict:
-    s = read_stations(path)
-    return {
-        "stations": [
-            {"id": i, "xyz": s.xyz[k].tolist(), "cov": s.cov[k].tolist()}
-            for k, i in enumerate(s.ids)
-        ]
-    }
-
-
 def _service(client, paths: tuple[Path, Path], options: dict, **extra):
-    body = {"source": _epoch_json(paths[0]), "target": _epoch_json(paths[1]), **options, **extra}
+    body = {"source": epoch_json(paths[0]), "target": epoch_json(paths[1]), **options, **extra}
     return client.post("/v1/similarity", json=body)
 
 

@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import combinations
-from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -236,26 +235,9 @@ def analyze_deformation(
     OptionError
         An option outside its choices or bounds, or both ``options`` and keywords.
     """
-    opts = resolve(
-        options,
-        AnalysisOptions(
-            alpha=alpha,
-            power=power,
-            detection=detection,
-            method=method,
-            model=model,
-            initial=initial,
-            tol=tol,
-            max_iter=max_iter,
-            conditioning=conditioning,
-            centre=cast(Any, centre),  # any 3 numbers: EstimationOptions validates them
-            uncertainty=uncertainty,
-            variance_known=variance_known,
-            prior_variance=prior_variance,
-            prior_dof=prior_dof,
-        ),
-        "analyze_deformation",
-    )
+    # the keywords are this function's parameters: the options are built from them (and
+    # validated) in one place, geodesy.options
+    opts = resolve(options, AnalysisOptions.from_mapping(locals()), "analyze_deformation")
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
     n = src.shape[0] if src.ndim == 2 else 0

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -181,20 +181,9 @@ def estimate_similarity(
     >>> bool(res.converged), res.dof
     (True, 11)
     """
-    opts = resolve(
-        options,
-        EstimationOptions(
-            method=method,
-            model=model,
-            initial=initial,
-            tol=tol,
-            max_iter=max_iter,
-            conditioning=conditioning,
-            centre=cast(Any, centre),  # any 3 numbers: EstimationOptions validates them
-            uncertainty=uncertainty,
-        ),
-        "estimate_similarity",
-    )
+    # the keywords are this function's parameters: the options are built from them (and
+    # validated) in one place, geodesy.options
+    opts = resolve(options, EstimationOptions.from_mapping(locals()), "estimate_similarity")
     method, model = opts.method, opts.model
     src, tgt = _validate_points(source, target, ids, model)
     n = src.shape[0]
