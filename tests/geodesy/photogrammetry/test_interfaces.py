@@ -136,6 +136,24 @@ def test_stereo_example_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "moved stations:  W34\n" in page
     w34 = next(line for line in page.splitlines() if " W34 " in line).split()
     assert 30.0 < float(w34[3]) < 50.0  # 40 mm along the wall (x), sigma about 3 mm
+    for suffix in ("md", "html"):  # the other reports name the same axes
+        report = tmp_path / f"wall.{suffix}"
+        assert (
+            main(
+                [
+                    "report",
+                    str(tmp_path / "wall1.csv"),
+                    str(tmp_path / "wall2.csv"),
+                    "-o",
+                    str(report),
+                ]
+            )
+            == 0
+        )
+        text = report.read_text()
+        assert "x [mm]" in text and "y [mm]" in text and "z [mm]" in text
+        assert "N [mm]" not in text and "E [mm]" not in text
+        assert "in the input axes (x, y, z)" in text and "Cartesian metres" in text
     with make_client(tmp_path / "service") as c:  # no longitude/latitude for a map
         ids = []
         for epoch in (1, 2):
@@ -147,5 +165,6 @@ def test_stereo_example_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
         body = {"source": {"dataset": ids[0]}, "target": {"dataset": ids[1]}}
         out = c.post("/v1/analyses", json=body).json()
         assert out["result"]["axes"] == "xyz" and out["result"]["moved_ids"] == ["W34"]
+        assert out["result"]["axis_labels"] == ["x", "y", "z"]
         r = c.get(f"/v1/analyses/{out['id']}/displacements.geojson")
         assert_problem(r, 422, "local Cartesian frame")
