@@ -196,6 +196,11 @@ def resolve(options: OptionsT | None, keywords: OptionsT, owner: str) -> Options
     """
     if options is None:
         return keywords
+    if not isinstance(options, type(keywords)):
+        raise OptionError(
+            f"{owner}: options= must be of type {type(keywords).__name__}, "
+            f"got {type(options).__name__}."
+        )
     if keywords != type(keywords)():
         raise OptionError(f"{owner}: give the options as options= or as keywords, not both.")
     return options

@@ -192,6 +192,10 @@ def test_options_and_keywords_are_exclusive() -> None:
     cov = np.broadcast_to(np.eye(3) * 1e-6, (3, 3, 3))
     with pytest.raises(OptionError, match="not both"):
         estimate_similarity(x, x, cov, cov, options=EstimationOptions(), method="gauss_newton")
+    with pytest.raises(OptionError, match="options= must be of type EstimationOptions, got dict"):
+        estimate_similarity(x, x, cov, cov, options={"method": "gauss_newton"})
+    with pytest.raises(OptionError, match="must be of type AnalysisOptions, got EstimationOptions"):
+        analyze_deformation(x, x, cov, cov, options=EstimationOptions())
     with pytest.raises(OptionError, match="`max_iter` must be >= 1"):
         EstimationOptions(max_iter=0)
     with pytest.raises(OptionError, match="`centre` must be 3 numbers"):
