@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -18,6 +19,12 @@ class Settings(BaseSettings):
         None, description="SQLAlchemy URL; default: SQLite file geodesy.db in data_dir."
     )
     max_upload_mb: float = Field(64.0, description="Largest upload (MiB), checked while streaming.")
+    body_timeout_s: float = Field(
+        30.0,
+        gt=0,
+        description="Longest wait (s) for the next part of a request body: a client that "
+        "stops sending mid-body is answered 408 and disconnected.",
+    )
     max_request_mb: float = Field(16.0, description="Largest JSON request body (MiB).")
     max_stations: int = Field(20000, description="Most stations per epoch in one request.")
     sync_station_limit: int = Field(
@@ -25,9 +32,32 @@ class Settings(BaseSettings):
     )
     max_concurrent_jobs: int = Field(2, description="Worker threads for jobs.")
     max_queued_jobs: int = Field(16, description="Jobs queued or running before 429 is returned.")
+    job_lease_s: float = Field(
+        30.0,
+        gt=0,
+        description="Lease of a claimed job (s): renewed every third of it while the worker "
+        "lives; a job whose lease ran out is claimed again by any worker.",
+    )
+    job_max_attempts: int = Field(
+        3, ge=1, description="Claims of one job before it is failed (a worker died every time)."
+    )
+    job_poll_s: float = Field(0.5, gt=0, description="How often an idle worker looks for jobs (s).")
+    stale_upload_s: float = Field(
+        3600.0,
+        gt=0,
+        description="Age (s) after which a staging folder of an upload that no live process "
+        "owns is removed at start.",
+    )
     api_keys: str = Field("", description="Comma-separated API keys; empty: no authentication.")
     api_keys_file: Path | None = Field(None, description="File with one API key per line.")
     load_samples: bool = Field(False, description="Load the sample data as datasets at start.")
+    log_level: str = Field("INFO", description="Level of the geodesy loggers (DEBUG ... ERROR).")
+    log_format: Literal["text", "json"] = Field(
+        "text", description="text or json (one object per line)."
+    )
+    metrics: bool = Field(
+        True, description="Serve GET /metrics (Prometheus text; behind the API key when set)."
+    )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")
 

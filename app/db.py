@@ -1,20 +1,59 @@
-"""Persistence: SQLAlchemy tables for datasets, analyses, batches and jobs."""
+"""Persistence: tables, the engine (SQLite tuned for several processes, or PostgreSQL) and
+schema migrations (Alembic, applied at start under a lock).
+
+SQLite is the single-machine default: WAL journal (readers never block the writer),
+``busy_timeout`` and ``BEGIN IMMEDIATE`` for every transaction (a writer waits for
+the lock instead of failing on an upgrade from a read lock), and a bounded retry of a
+transaction that still meets ``database is locked``. Any other SQLAlchemy URL
+(``postgresql+psycopg://...``) works unchanged.
+"""
 
 from __future__ import annotations
 
 import datetime as dt
-from typing import Any, cast
+import fcntl
+import logging
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, TypeVar
 
-from sqlalchemy import JSON, DateTime, Float, String, Text, create_engine, select, update
-from sqlalchemy.engine import CursorResult, Engine
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, sessionmaker
+from alembic import command
+from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from sqlalchemy import (
+    JSON,
+    DateTime,
+    Float,
+    Integer,
+    String,
+    Text,
+    create_engine,
+    event,
+    func,
+    inspect,
+    select,
+    text,
+)
+from sqlalchemy.engine import Connection, Engine
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+
+log = logging.getLogger("geodesy.db")
+MIGRATIONS = Path(__file__).resolve().parent / "migrations"
+SQLITE_BUSY_TIMEOUT_MS = 30_000
+LOCKED_RETRIES = 5
+ADVISORY_LOCK_KEY = 7_272_741  # PostgreSQL advisory lock of start-up work
+T = TypeVar("T")
 
 
 class Base(DeclarativeBase):
     pass
 
 
-def _now() -> dt.datetime:
+def now() -> dt.datetime:
+    """The current time, UTC."""
     return dt.datetime.now(dt.UTC)
 
 
@@ -26,7 +65,7 @@ class Dataset(Base):
     files: Mapped[list[str]] = mapped_column(JSON)  # stored file names, relative to the dataset dir
     original_names: Mapped[list[str]] = mapped_column(JSON)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
-    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=_now)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class Analysis(Base):
@@ -35,49 +74,132 @@ class Analysis(Base):
     kind: Mapped[str] = mapped_column(String(16))  # "analysis" or "batch"
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
     result: Mapped[str | None] = mapped_column(Text, nullable=True)  # JSON text, exact floats
-    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=_now)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class Job(Base):
+    """A unit of background work: queued, claimed by a worker under a lease, finished.
+
+    ``payload`` is everything the job function needs (the request as JSON), so that a
+    job whose worker died can run again anywhere; ``attempts`` counts the claims.
+    """
+
     __tablename__ = "jobs"
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     kind: Mapped[str] = mapped_column(String(16))
-    state: Mapped[str] = mapped_column(String(16))  # queued, running, succeeded, failed
+    state: Mapped[str] = mapped_column(String(16), index=True)  # queued running succeeded failed
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     error: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     result_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
-    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=_now)
-    updated: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=_now)
+    payload: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    worker: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    lease_expires: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
+    updated: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class Database:
-    """Engine and session factory; ``recover()`` fails jobs a dead server left running."""
+    """The engine, a session factory, and the schema at the newest migration."""
 
     def __init__(self, url: str) -> None:
-        kwargs: dict[str, Any] = {}
-        if url.startswith("sqlite"):
-            kwargs["connect_args"] = {"check_same_thread": False}
+        self.url = url
+        self.sqlite = url.startswith("sqlite")
+        kwargs: dict[str, Any] = {"pool_pre_ping": not self.sqlite}
+        if self.sqlite:
+            # isolation_level=None: the driver issues no BEGIN of its own; _begin_immediate does
+            kwargs["connect_args"] = {"check_same_thread": False, "isolation_level": None}
         self.engine: Engine = create_engine(url, **kwargs)
-        Base.metadata.create_all(self.engine)
+        if self.sqlite:
+            event.listen(self.engine, "connect", _sqlite_pragmas)
+            event.listen(self.engine, "begin", _begin_immediate)
         self.session = sessionmaker(self.engine, expire_on_commit=False)
 
-    def recover(self) -> int:
-        """Mark jobs left queued/running by a previous process as failed; returns how many."""
-        with self.session.begin() as s:
-            result = s.execute(
-                update(Job)
-                .where(Job.state.in_(("queued", "running")))
-                .values(
-                    state="failed",
-                    updated=_now(),
-                    error={
-                        "title": "Interrupted",
-                        "detail": "the server stopped while the job ran",
-                    },
-                )
-            )
-            return cast(CursorResult[Any], result).rowcount or 0
+    def write(self, work: Callable[[Session], T]) -> T:
+        """Run ``work`` in one transaction, retried while SQLite reports the file locked."""
+        for attempt in range(LOCKED_RETRIES):
+            try:
+                with self.session.begin() as s:
+                    return work(s)
+            except OperationalError as err:
+                if not (self.sqlite and "locked" in str(err)) or attempt == LOCKED_RETRIES - 1:
+                    raise
+                time.sleep(0.05 * 2**attempt)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def upgrade(self) -> None:
+        """Bring the schema to the newest migration (every process may call it at start)."""
+        with self.exclusive() as conn:
+            _stamp_unversioned(conn)
+            cfg = Config()
+            cfg.set_main_option("script_location", str(MIGRATIONS))
+            cfg.attributes["connection"] = conn
+            command.upgrade(cfg, "head")
+            conn.commit()
+
+    def revision(self) -> str | None:
+        """The schema's migration revision (``None`` for an empty database)."""
+        with self.engine.connect() as conn:
+            return MigrationContext.configure(conn).get_current_revision()
+
+    def ping(self) -> None:
+        with self.engine.connect() as conn:
+            conn.execute(text("SELECT 1"))
 
     def active_jobs(self) -> int:
         with self.session() as s:
-            return len(s.scalars(select(Job.id).where(Job.state.in_(("queued", "running")))).all())
+            count = s.scalar(
+                select(func.count()).select_from(Job).where(Job.state.in_(("queued", "running")))
+            )
+        return int(count or 0)
+
+    @contextmanager
+    def exclusive(self) -> Iterator[Connection]:
+        """A connection held by one process at a time (start-up work: migrations, samples).
+
+        A file lock beside the SQLite file; a session advisory lock on PostgreSQL.
+        """
+        with self.engine.connect() as conn:
+            if self.sqlite:
+                database = self.engine.url.database
+                if not database or database == ":memory:":
+                    yield conn
+                    return
+                with Path(f"{database}.lock").open("w") as fh:
+                    fcntl.flock(fh, fcntl.LOCK_EX)
+                    try:
+                        yield conn
+                    finally:
+                        fcntl.flock(fh, fcntl.LOCK_UN)
+                return
+            conn.execute(text("SELECT pg_advisory_lock(:k)"), {"k": ADVISORY_LOCK_KEY})
+            conn.commit()
+            try:
+                yield conn
+            finally:
+                conn.rollback()
+                conn.execute(text("SELECT pg_advisory_unlock(:k)"), {"k": ADVISORY_LOCK_KEY})
+                conn.commit()
+
+
+def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
+    cursor = dbapi_connection.cursor()
+    cursor.execute("PRAGMA journal_mode=WAL")
+    cursor.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
+    cursor.execute("PRAGMA synchronous=NORMAL")
+    cursor.close()
+
+
+def _begin_immediate(conn: Connection) -> None:
+    conn.exec_driver_sql("BEGIN IMMEDIATE")
+
+
+def _stamp_unversioned(conn: Connection) -> None:
+    """A database made by the pre-migration ``create_all`` is taken as revision 0001."""
+    tables = set(inspect(conn).get_table_names())
+    if "datasets" in tables and "alembic_version" not in tables:
+        cfg = Config()
+        cfg.set_main_option("script_location", str(MIGRATIONS))
+        cfg.attributes["connection"] = conn
+        command.stamp(cfg, "0001")
+        log.info("database without migration history stamped at revision 0001")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -9,7 +11,10 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from app.observability import request_id_of
 from geodesy.exceptions import ConvergenceError, GeodesyError
+
+log = logging.getLogger("geodesy.errors")
 
 PROBLEM_TYPE = "https://geodesy.invalid/problems/"
 MEDIA_TYPE = "application/problem+json"
@@ -21,6 +26,17 @@ class ProblemError(Exception):
     def __init__(self, status: int, title: str, detail: str, **extra: Any) -> None:
         super().__init__(detail)
         self.status, self.title, self.detail, self.extra = status, title, detail, extra
+
+
+def problem_fields(exc: ProblemError) -> dict[str, Any]:
+    """The members of the problem document of ``exc`` (also stored on a failed job)."""
+    return {"title": exc.title, "status": exc.status, "detail": exc.detail, **exc.extra}
+
+
+def library_problem(exc: GeodesyError) -> dict[str, Any]:
+    """A library error as a 422 problem: the library's message names station, file, line."""
+    title = "Did not converge" if isinstance(exc, ConvergenceError) else "Invalid data"
+    return {"title": title, "status": 422, "detail": str(exc), "error": type(exc).__name__}
 
 
 def problem_response(
@@ -39,17 +55,22 @@ def problem_response(
     return JSONResponse(body, status_code=status, media_type=MEDIA_TYPE, headers=headers)
 
 
-def install(app: FastAPI) -> None:
-    """Register the handlers: library errors -> 422, validation -> 422, HTTP errors as problems."""
+KeyGuard = Callable[[Request, str | None], "ProblemError | None"]
+
+
+def install(app: FastAPI, *, guard: KeyGuard) -> None:
+    """Register the handlers: library errors -> 422, validation -> 422, HTTP errors as problems.
+
+    ``guard`` checks the API key of a /v1 request that matched no route.
+    """
 
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
-        return problem_response(request, exc.status, exc.title, exc.detail, **exc.extra)
+        return problem_response(request, **problem_fields(exc))
 
     @app.exception_handler(GeodesyError)
     async def _geodesy(request: Request, exc: GeodesyError) -> JSONResponse:
-        title = "Did not converge" if isinstance(exc, ConvergenceError) else "Invalid data"
-        return problem_response(request, 422, title, str(exc), error=type(exc).__name__)
+        return problem_response(request, **library_problem(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -76,10 +97,28 @@ def install(app: FastAPI) -> None:
             413: "Content too large",
             429: "Too many requests",
         }
-        return problem_response(
+        if exc.status_code in (404, 405) and request.url.path.startswith("/v1"):
+            # no route ran, so no key was checked: unknown /v1 paths are guarded too
+            problem = guard(request, request.headers.get("x-api-key"))
+            if problem is not None:
+                return problem_response(request, **problem_fields(problem))
+        response = problem_response(
             request, exc.status_code, titles.get(exc.status_code, "Error"), str(exc.detail)
         )
+        response.headers.update(exc.headers or {})  # Allow on 405
+        return response
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> JSONResponse:
-        return problem_response(request, 500, "Internal error", f"{type(exc).__name__}: {exc}")
+        # the client learns only the request id; the log has the traceback under it
+        request_id = request_id_of(request.state)
+        log.error("internal error in request %s", request_id, exc_info=exc)
+        response = problem_response(
+            request,
+            500,
+            "Internal error",
+            f"internal error; quote request id {request_id}",
+            request_id=request_id,
+        )
+        response.headers["X-Request-ID"] = request_id
+        return response

@@ -1,7 +1,8 @@
-"""Request-size limits enforced while the body streams in (ASGI middleware)."""
+"""Request-size and body-time limits enforced while the body streams in (ASGI middleware)."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 from typing import Any
 
@@ -14,16 +15,25 @@ class _TooLargeError(Exception):
     pass
 
 
+class _TooSlowError(Exception):
+    pass
+
+
 class BodySizeLimit:
-    """413 as soon as a body exceeds its limit (``upload_bytes`` multipart, else ``body_bytes``).
+    """413 as soon as a body exceeds its limit (``upload_bytes`` multipart, else ``body_bytes``);
+    408 when the next part of a body takes longer than ``read_timeout_s`` to arrive.
 
     The declared Content-Length is checked first; the bytes actually received
     are counted as they arrive, so an over-long chunked upload is cut off
-    without being read to the end.
+    without being read to the end, and a client that stops sending half-way holds
+    its connection for at most ``read_timeout_s``.
     """
 
-    def __init__(self, app: ASGIApp, *, upload_bytes: int, body_bytes: int) -> None:
+    def __init__(
+        self, app: ASGIApp, *, upload_bytes: int, body_bytes: int, read_timeout_s: float = 30.0
+    ) -> None:
         self.app, self.upload_bytes, self.body_bytes = app, upload_bytes, body_bytes
+        self.read_timeout_s = read_timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -34,17 +44,27 @@ class BodySizeLimit:
         limit = self.upload_bytes if multipart else self.body_bytes
         declared = headers.get("content-length")
         if declared is not None and declared.isdigit() and int(declared) > limit:
-            await _reject(scope, send, limit)
+            detail = f"the request body exceeds the limit of {limit} bytes"
+            await _reject(scope, send, 413, "Content too large", detail)
             return
         received = 0
         exceeded = False
         started = False
+        body_done = False
+        slow = False
 
         async def counting_receive() -> Message:
-            nonlocal received, exceeded
-            message = await receive()
+            nonlocal received, exceeded, body_done, slow
+            if body_done:  # later calls wait for the disconnect: no time limit
+                return await receive()
+            try:
+                message = await asyncio.wait_for(receive(), self.read_timeout_s)
+            except TimeoutError:
+                exceeded = slow = True
+                raise _TooSlowError from None
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
+                body_done = not message.get("more_body", False)
                 if received > limit:
                     exceeded = True
                     raise _TooLargeError
@@ -52,40 +72,45 @@ class BodySizeLimit:
 
         async def guarded_send(message: Message) -> None:
             # The framework may turn our exception into its own error response (FastAPI
-            # answers 400 "error parsing the body"): replace that by the 413.
+            # answers 400 "error parsing the body"): replace that by the 413 or 408.
             nonlocal started
             if exceeded:
                 if not started and message["type"] == "http.response.start":
                     started = True
-                    await _reject(scope, send, limit)
+                    await rejection()
                 return
             started = started or message["type"] == "http.response.start"
             await send(message)
 
+        async def rejection() -> None:
+            if slow:
+                detail = f"the request body stalled for more than {self.read_timeout_s:g} s"
+                await _reject(scope, send, 408, "Request timeout", detail)
+            else:
+                detail = f"the request body exceeds the limit of {limit} bytes"
+                await _reject(scope, send, 413, "Content too large", detail)
+
         try:
             await self.app(scope, counting_receive, guarded_send)
-        except _TooLargeError:
+        except (_TooSlowError, _TooLargeError):
             if not started:
-                await _reject(scope, send, limit)
+                await rejection()
 
 
-async def _reject(scope: Scope, send: Send, limit: int) -> None:
+async def _reject(scope: Scope, send: Send, status: int, title: str, detail: str) -> None:
     body: dict[str, Any] = {
-        "type": PROBLEM_TYPE + "content-too-large",
-        "title": "Content too large",
-        "status": 413,
-        "detail": f"the request body exceeds the limit of {limit} bytes",
+        "type": PROBLEM_TYPE + title.lower().replace(" ", "-"),
+        "title": title,
+        "status": status,
+        "detail": detail,
         "instance": scope.get("path", ""),
     }
     data = json.dumps(body).encode()
-    await send(
-        {
-            "type": "http.response.start",
-            "status": 413,
-            "headers": [
-                (b"content-type", MEDIA_TYPE.encode()),
-                (b"content-length", str(len(data)).encode()),
-            ],
-        }
-    )
+    headers = [
+        (b"content-type", MEDIA_TYPE.encode()),
+        (b"content-length", str(len(data)).encode()),
+    ]
+    if status == 408:
+        headers.append((b"connection", b"close"))
+    await send({"type": "http.response.start", "status": status, "headers": headers})
     await send({"type": "http.response.body", "body": data})

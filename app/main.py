@@ -6,6 +6,7 @@ threads are made by :func:`create_app`, once per application.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import BinaryIO, cast
@@ -15,27 +16,44 @@ from fastapi import Depends, FastAPI
 from app import errors
 from app.config import Settings
 from app.db import Database
+from app.errors import ProblemError
 from app.limits import BodySizeLimit
+from app.observability import Metrics, RequestLog, configure_logging
 from app.routers import analyses, datasets, health, similarity, triangulation
-from app.security import require_api_key
+from app.routers import metrics as metrics_router
+from app.schemas import COMMON_ERRORS
+from app.security import api_key_problem, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from geodesy.samples import SAMPLE_DATASETS, sample
 
+log = logging.getLogger("geodesy.app")
+
 
 def create_app(settings: Settings | None = None) -> FastAPI:
-    """Build the service; tests pass their own ``Settings``."""
+    """Build the service; tests pass their own ``Settings``.
+
+    At start (the lifespan), each process migrates the schema, removes stale upload
+    staging folders, loads the samples if asked (all three one process at a time) and
+    starts its job workers; at shutdown the workers finish their jobs.
+    """
     settings = settings or Settings()
+    configure_logging(settings.log_level, settings.log_format)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     db = Database(settings.resolved_database_url)
-    store = DatasetStore(db, settings.data_dir)
+    store = DatasetStore(
+        db, settings.data_dir, stale_s=settings.stale_upload_s, max_stations=settings.max_stations
+    )
+    metrics = Metrics()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        db.recover()  # jobs a previous process left running are failed, never running forever
-        store.cleanup()
-        if settings.load_samples:
-            _load_samples(store)
+        db.upgrade()
+        with db.exclusive():
+            store.cleanup()
+            if settings.load_samples:
+                _load_samples(store)
+        app.state.jobs.start()
         yield
         app.state.jobs.shutdown()
 
@@ -46,22 +64,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description=(
             "ECEF coordinates in metres, covariances in m^2, rotations in mas, scale in ppb, "
             "position-vector convention: target = scale * R @ source + translation. "
-            "Errors are RFC 9457 problem documents. Send the API key in X-API-Key when the "
-            "service is configured with keys."
+            "Errors are RFC 9457 problem documents (application/problem+json). Send the API "
+            "key in X-API-Key when the service is configured with keys."
         ),
         lifespan=lifespan,
+        responses=COMMON_ERRORS,
     )
     app.state.settings, app.state.db, app.state.store = settings, db, store
     app.state.jobs = JobRunner(db, settings, store)
     app.state.api_keys = settings.keys()
-    errors.install(app)
+    app.state.metrics = metrics
+    store.on_ingest = metrics.ingested.inc
+    errors.install(app, guard=api_key_problem)
     app.add_middleware(
         BodySizeLimit,
         upload_bytes=int(settings.max_upload_mb * 2**20),
         body_bytes=int(settings.max_request_mb * 2**20),
+        read_timeout_s=settings.body_timeout_s,
     )
+    app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router)
     guarded = [Depends(require_api_key)]
+    if settings.metrics:
+        app.include_router(metrics_router.router, dependencies=guarded)
     for module in (similarity, datasets, analyses, triangulation):
         app.include_router(module.router, prefix="/v1", dependencies=guarded)
     return app
@@ -72,4 +97,7 @@ def _load_samples(store: DatasetStore) -> None:
         if store.find_by_name(rel) is None:
             resource = sample(rel)
             with resource.open("rb") as fh:
-                store.add([(resource.name, cast(BinaryIO, fh))], name=rel, format=None)
+                try:
+                    store.add([(resource.name, cast(BinaryIO, fh))], name=rel, format=None)
+                except ProblemError as err:  # e.g. over GEODESY_MAX_STATIONS
+                    log.warning("sample %s not loaded: %s", rel, err.detail)

@@ -19,6 +19,38 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", ser_json_inf_nan="null")
 
 
+class Problem(BaseModel):
+    """An RFC 9457 problem document (``application/problem+json``)."""
+
+    model_config = ConfigDict(extra="allow")
+    type: str = Field(description="URI of the problem type.")
+    title: str
+    status: int = Field(description="The HTTP status code.")
+    detail: str = Field(description="What went wrong, naming the field, file, line or station.")
+    instance: str = Field(description="The request path.")
+
+
+def _problem(description: str) -> dict[str, Any]:
+    return {
+        "description": description,
+        "content": {"application/problem+json": {"schema": Problem.model_json_schema()}},
+    }
+
+
+COMMON_ERRORS: dict[int | str, dict[str, Any]] = {
+    401: _problem("No API key (the service has keys)."),
+    403: _problem("The API key is not valid."),
+    404: _problem("No such resource."),
+    405: _problem("Method not allowed (the Allow header lists the methods)."),
+    408: _problem("The request body did not arrive in time."),
+    413: _problem("The request body is over the size limit."),
+    422: _problem("Invalid request or data; the detail names the field, file, line or station."),
+    429: _problem("The job queue is full; retry later."),
+    500: _problem("Internal error: only a request id, which the server log has."),
+}
+"""Error responses every route may give, declared in the OpenAPI document."""
+
+
 class StationIn(_Model):
     """One station of an epoch: ECEF position with a covariance or sigmas + correlations."""
 
@@ -197,12 +229,18 @@ class AnalysisRequest(AnalysisOptionsIn):
     target: DatasetRef
 
 
+JobState = Literal["queued", "running", "succeeded", "failed"]
+
+
 class JobOut(_Model):
     id: str
     kind: str
-    state: Literal["queued", "running", "succeeded", "failed"]
+    state: JobState
     progress: float = Field(description="Fraction done, 0..1.")
-    error: dict | None = None
+    attempts: int = Field(
+        0, description="Times a worker claimed the job (more than 1: a worker died and it re-ran)."
+    )
+    error: dict[str, Any] | None = Field(None, description="The problem document of a failure.")
     result_url: str | None = None
 
 

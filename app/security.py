@@ -15,14 +15,22 @@ api_key_header = APIKeyHeader(
 )
 
 
-def require_api_key(request: Request, key: Annotated[str | None, Depends(api_key_header)]) -> None:
-    """401 without a key, 403 with a wrong one; nothing when the service has no keys."""
+def api_key_problem(request: Request, key: str | None) -> ProblemError | None:
+    """401 without a key, 403 with a wrong one; None when it is valid or none is configured."""
     keys: tuple[str, ...] = request.app.state.api_keys
     if not keys:
-        return
+        return None
     if key is None:
-        raise ProblemError(401, "Unauthorized", "this endpoint needs an X-API-Key header")
+        return ProblemError(401, "Unauthorized", "this endpoint needs an X-API-Key header")
     # compare against every key so that the time does not depend on which one matches
     matches = [hmac.compare_digest(key.encode(), k.encode()) for k in keys]
     if not any(matches):
-        raise ProblemError(403, "Forbidden", "the API key is not valid")
+        return ProblemError(403, "Forbidden", "the API key is not valid")
+    return None
+
+
+def require_api_key(request: Request, key: Annotated[str | None, Depends(api_key_header)]) -> None:
+    """The dependency of every guarded route."""
+    problem = api_key_problem(request, key)
+    if problem is not None:
+        raise problem

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import datetime as dt
+import os
 import re
 import shutil
+import socket
+import time
 import uuid
+from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -28,30 +33,77 @@ from geodesy.io import (
 from geodesy.stations import StationSet
 
 CHUNK = 1 << 20
+MAX_NAME = 255
 _SAFE = re.compile(r"[^A-Za-z0-9._-]")
+_HOST = re.sub(r"[^A-Za-z0-9.]", "_", socket.gethostname())[:32]  # no "-": it separates
+_OWNER = f"{_HOST}-{os.getpid()}"
+
+
+def _printable(text: str) -> bool:
+    return text.isprintable()
+
+
+def _uploaded_names(message: str, folder: Path, stored: list[str], original: list[str]) -> str:
+    """``message`` with the stored paths replaced by the names the files were uploaded as."""
+    message = message.replace(str(folder) + "/", "").replace(str(folder), "")
+    for stored_name, name in zip(stored, original, strict=False):
+        message = message.replace(stored_name, name or "file")
+    return message
+
+
+def _age_s(path: Path) -> float:
+    try:
+        return time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return 0.0
+
+
+def _abandoned(tmp: Path, stale_s: float) -> bool:
+    """A staging folder whose owner process is gone (this host), or that is stale."""
+    parts = tmp.name.split("-")  # tmp-<host>-<pid>-<id>
+    if len(parts) == 4 and parts[1] == _HOST and parts[2].isdigit():
+        pid = int(parts[2])
+        if pid == os.getpid():
+            return False
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            pass  # alive, another user's
+    return _age_s(tmp) > stale_s
 
 
 class DatasetStore:
     """Datasets under ``<data_dir>/datasets/<id>/``; rows in the database.
 
-    An upload is written to ``<data_dir>/tmp-<id>/``, parsed, then renamed into
-    place and only then recorded: a crash leaves at most a temporary folder (or a
-    folder without a row), both removed by :meth:`cleanup` at start.
+    An upload is written to ``<data_dir>/tmp-<host>-<pid>-<id>/``, parsed, then renamed
+    into place and only then recorded: a crash leaves at most a staging folder (or a
+    folder without a row). :meth:`cleanup` removes those when no live process owns
+    them: a staging folder of a dead process of this host at once, any other only
+    when older than ``stale_s`` (it may belong to a process of another host).
     """
 
-    def __init__(self, db: Database, data_dir: Path) -> None:
+    def __init__(
+        self, db: Database, data_dir: Path, *, stale_s: float = 3600.0, max_stations: int = 0
+    ) -> None:
         self.db = db
         self.root = data_dir.resolve() / "datasets"
         self.tmp_root = data_dir.resolve()
         self.root.mkdir(parents=True, exist_ok=True)
+        self.stale_s = stale_s
+        self.max_stations = max_stations  # 0: no limit
+        self.on_ingest: Callable[[], None] = lambda: None
 
     def cleanup(self) -> None:
+        """Remove staging folders and unrecorded dataset folders that nobody can finish."""
         for tmp in self.tmp_root.glob("tmp-*"):
-            shutil.rmtree(tmp, ignore_errors=True)
+            if _abandoned(tmp, self.stale_s):
+                shutil.rmtree(tmp, ignore_errors=True)
         with self.db.session() as s:
             known = set(s.scalars(select(Dataset.id)).all())
         for folder in self.root.iterdir():
-            if folder.name not in known:
+            if folder.name not in known and _age_s(folder) > self.stale_s:
                 shutil.rmtree(folder, ignore_errors=True)
 
     def add(
@@ -61,6 +113,16 @@ class DatasetStore:
             raise ProblemError(
                 422, "Invalid request", "no file in the form field 'files'", field="files"
             )
+        for original, _ in uploads:
+            if not _printable(original) or len(original) > MAX_NAME:
+                raise ProblemError(
+                    422,
+                    "Invalid request",
+                    f"a file name must be printable text of at most {MAX_NAME} characters",
+                    field="files",
+                )
+        if name is not None and not _printable(name):
+            raise ProblemError(422, "Invalid request", "name must be printable text", field="name")
         if format is not None and format not in FORMATS:
             raise ProblemError(
                 422,
@@ -69,8 +131,9 @@ class DatasetStore:
                 field="format",
             )
         ds_id = uuid.uuid4().hex
-        tmp = self.tmp_root / f"tmp-{ds_id}"
+        tmp = self.tmp_root / f"tmp-{_OWNER}-{ds_id}"
         tmp.mkdir()
+        names = [original or f"file {k}" for k, (original, _) in enumerate(uploads)]
         try:
             stored = []
             for k, (original, stream) in enumerate(uploads):
@@ -81,14 +144,24 @@ class DatasetStore:
                 stored.append(target.name)
             fmt = format or detect_format(tmp / stored[0])
             summary = _summarize([tmp / f for f in stored], fmt)
+            n = len(summary["ids"])
+            if self.max_stations and n > self.max_stations:
+                raise ProblemError(
+                    422,
+                    "Too many stations",
+                    f"{n} stations, the limit is {self.max_stations}",
+                    field="files",
+                )
             final = self.root / ds_id
             tmp.replace(final)
         except GeodesyError as err:
             shutil.rmtree(tmp, ignore_errors=True)
-            detail = str(err).replace(str(tmp) + "/", "")
-            for k, (original, _) in enumerate(uploads):
-                detail = re.sub(rf"\bfile{k}[^\s,:]*", original or f"file {k}", detail)
-            raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+            raise ProblemError(
+                422,
+                "Invalid data",
+                _uploaded_names(str(err), tmp, stored, names),
+                error=type(err).__name__,
+            ) from None
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -101,11 +174,11 @@ class DatasetStore:
             summary=summary,
         )
         try:
-            with self.db.session.begin() as s:
-                s.add(row)
+            self.db.write(lambda s: s.add(row))
         except BaseException:
             shutil.rmtree(final, ignore_errors=True)
             raise
+        self.on_ingest()
         return _out(row)
 
     def get_row(self, ds_id: str) -> Dataset:
@@ -123,8 +196,13 @@ class DatasetStore:
             return [_out(r) for r in s.scalars(select(Dataset).order_by(Dataset.created)).all()]
 
     def stations(self, ds_id: str, epoch: EpochLike | None = None) -> StationSet:
+        """The stations of a dataset (at ``epoch`` for a time series).
+
+        Messages and the set's ``source`` name the uploaded files, never stored paths.
+        """
         row = self.get_row(ds_id)
-        paths = [self.root / ds_id / f for f in row.files]
+        folder = self.root / ds_id
+        paths = [folder / f for f in row.files]
         if row.format in TIME_SERIES_FORMATS and epoch is None:
             raise ProblemError(
                 422,
@@ -135,13 +213,11 @@ class DatasetStore:
         try:
             sset = read_stations(paths, format=row.format, epoch=epoch)
         except GeodesyError as err:
-            raise ProblemError(
-                422,
-                "Invalid data",
-                str(err).replace(str(self.root / ds_id) + "/", ""),
-                error=type(err).__name__,
-            ) from None
-        return sset
+            detail = _uploaded_names(str(err), folder, row.files, row.original_names)
+            raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+        source = f"dataset {row.name!r}"
+        notes = tuple(_uploaded_names(n, folder, row.files, row.original_names) for n in sset.notes)
+        return replace(sset, source=source, notes=notes)
 
     def find_by_name(self, name: str) -> str | None:
         with self.db.session() as s:

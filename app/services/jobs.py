@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import csv
-import datetime as dt
 import io
 import uuid
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from app.config import Settings
 from app.db import Analysis, Database, Job
-from app.errors import ProblemError
+from app.errors import ProblemError, library_problem, problem_fields
 from app.schemas import (
     AnalysisOut,
     AnalysisRequest,
@@ -23,9 +20,11 @@ from app.schemas import (
     BatchRow,
     DatasetRef,
     JobOut,
+    JobState,
     SimilarityResponse,
 )
 from app.services.datasets import NOT_GEOCENTRIC, DatasetStore
+from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
@@ -35,74 +34,39 @@ from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
 
-def _now() -> dt.datetime:
-    return dt.datetime.now(dt.UTC)
-
-
 class JobRunner:
-    """A thread pool plus the job rows that report on it."""
+    """Analyses and batches, run at once or queued as durable jobs (:mod:`app.services.queue`)."""
 
     def __init__(self, db: Database, settings: Settings, store: DatasetStore) -> None:
         self.db, self.settings, self.store = db, settings, store
-        self.pool = ThreadPoolExecutor(
-            max_workers=settings.max_concurrent_jobs, thread_name_prefix="job"
+        self.queue = JobQueue(
+            db, lease_s=settings.job_lease_s, max_attempts=settings.job_max_attempts
+        )
+        self.workers = Workers(
+            self.queue,
+            {"analysis": self._run_analysis, "batch": self._run_batch},
+            threads=settings.max_concurrent_jobs,
+            poll_s=settings.job_poll_s,
         )
 
+    def start(self) -> None:
+        self.workers.start()
+
     def shutdown(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.workers.stop()
 
     # --- jobs ---------------------------------------------------------------------------
 
-    def submit(self, kind: str, work: Callable[[Callable[[float], None]], str]) -> JobOut:
+    def submit(self, kind: str, payload: dict[str, Any]) -> JobOut:
         if self.db.active_jobs() >= self.settings.max_queued_jobs:
             raise ProblemError(
                 429,
                 "Too many requests",
                 f"{self.settings.max_queued_jobs} jobs are queued or running; retry later",
             )
-        job = Job(id=uuid.uuid4().hex, kind=kind, state="queued", progress=0.0)
-        with self.db.session.begin() as s:
-            s.add(job)
-        self.pool.submit(self._run, job.id, work)
-        return self.job(job.id)
-
-    def _update(self, job_id: str, **values: Any) -> None:
-        with self.db.session.begin() as s:
-            job = s.get(Job, job_id)
-            if job is None:  # the row is written before the work is submitted
-                raise RuntimeError(f"job {job_id} has no row")
-            for k, v in values.items():
-                setattr(job, k, v)
-            job.updated = _now()
-
-    def _run(self, job_id: str, work: Callable[[Callable[[float], None]], str]) -> None:
-        self._update(job_id, state="running")
-        try:
-            result_id = work(lambda fraction: self._update(job_id, progress=float(fraction)))
-        except ProblemError as err:
-            self._update(
-                job_id,
-                state="failed",
-                error={"title": err.title, "status": err.status, "detail": err.detail},
-            )
-        except GeodesyError as err:
-            self._update(
-                job_id,
-                state="failed",
-                error={"title": "Invalid data", "status": 422, "detail": str(err)},
-            )
-        except Exception as err:
-            self._update(
-                job_id,
-                state="failed",
-                error={
-                    "title": "Internal error",
-                    "status": 500,
-                    "detail": f"{type(err).__name__}: {err}",
-                },
-            )
-        else:
-            self._update(job_id, state="succeeded", progress=1.0, result_id=result_id)
+        job_id = self.queue.enqueue(kind, payload)
+        self.workers.wake()
+        return self.job(job_id)
 
     def job(self, job_id: str) -> JobOut:
         with self.db.session() as s:
@@ -115,19 +79,20 @@ class JobRunner:
         return JobOut(
             id=job.id,
             kind=job.kind,
-            state=job.state,
+            state=cast(JobState, job.state),
             progress=job.progress,
+            attempts=job.attempts,
             error=job.error,
             result_url=url,
         )
 
     # --- results --------------------------------------------------------------------------
 
-    def _store(self, kind: str, request: dict[str, Any], result_json: str) -> str:
-        row = Analysis(id=uuid.uuid4().hex, kind=kind, request=request, result=result_json)
-        with self.db.session.begin() as s:
-            s.add(row)
-        return row.id
+    def _store(self, kind: str, request: dict[str, Any], result_json: str, result_id: str) -> str:
+        """Store a result under ``result_id`` (a job's id: a re-run overwrites, never doubles)."""
+        row = Analysis(id=result_id, kind=kind, request=request, result=result_json)
+        self.db.write(lambda s: s.merge(row))
+        return result_id
 
     def _load(self, kind: str, result_id: str) -> str:
         with self.db.session() as s:
@@ -139,6 +104,16 @@ class JobRunner:
     # --- analyses -------------------------------------------------------------------------
 
     def analysis(self, req: AnalysisRequest) -> AnalysisOut | JobOut:
+        source, target = self._analysis_epochs(req)
+        if max(len(source), len(target)) <= self.settings.sync_station_limit:
+            result = compute(source, target, AnalysisOptions.from_mapping(req.model_dump()))
+            payload = req.model_dump(mode="json")
+            return self.get_analysis(
+                self._store("analysis", payload, result.model_dump_json(), uuid.uuid4().hex)
+            )
+        return self.submit("analysis", req.model_dump(mode="json"))
+
+    def _analysis_epochs(self, req: AnalysisRequest) -> tuple[StationSet, StationSet]:
         source = self.store.stations(req.source.dataset, req.source.epoch)
         target = self.store.stations(req.target.dataset, req.target.epoch)
         n = max(len(source), len(target))
@@ -146,17 +121,19 @@ class JobRunner:
             raise ProblemError(
                 422, "Too many stations", f"{n} stations, the limit is {self.settings.max_stations}"
             )
-        payload = req.model_dump(mode="json")
-        options = AnalysisOptions.from_mapping(req.model_dump())
+        return source, target
 
-        def work(progress: Callable[[float], None]) -> str:
-            result = compute(source, target, options)
-            progress(0.9)
-            return self._store("analysis", payload, result.model_dump_json())
-
-        if n <= self.settings.sync_station_limit:
-            return self.get_analysis(work(lambda _: None))
-        return self.submit("analysis", work)
+    def _run_analysis(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
+        req = AnalysisRequest.model_validate(payload)
+        try:
+            source, target = self._analysis_epochs(req)
+            result = compute(source, target, AnalysisOptions.from_mapping(req.model_dump()))
+        except ProblemError as err:
+            raise JobFailedError(problem_fields(err)) from None
+        except GeodesyError as err:
+            raise JobFailedError(library_problem(err)) from None
+        progress(0.9)
+        return self._store("analysis", payload, result.model_dump_json(), job_id)
 
     def get_analysis(self, result_id: str) -> AnalysisOut:
         return AnalysisOut(
@@ -170,21 +147,24 @@ class JobRunner:
     # --- batches --------------------------------------------------------------------------
 
     def batch(self, req: BatchRequest) -> JobOut:
-        reference = self.store.stations(req.reference.dataset, req.reference.epoch)
+        self.store.stations(req.reference.dataset, req.reference.epoch)  # 404/422 now
         for ref in req.epochs:
             self.store.get_row(ref.dataset)  # 404 now rather than in the job
-        payload = req.model_dump(mode="json")
+        return self.submit("batch", req.model_dump(mode="json"))
+
+    def _run_batch(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
+        req = BatchRequest.model_validate(payload)
+        try:
+            reference = self.store.stations(req.reference.dataset, req.reference.epoch)
+        except ProblemError as err:
+            raise JobFailedError(problem_fields(err)) from None
         options = EstimationOptions.from_mapping(req.model_dump())
-
-        def work(progress: Callable[[float], None]) -> str:
-            rows = []
-            for k, ref in enumerate(req.epochs):
-                rows.append(self._batch_row(reference, ref, options))
-                progress((k + 1) / len(req.epochs))
-            out = BatchOut(id="", parameter_names=list(PARAMETER_NAMES), rows=rows)
-            return self._store("batch", payload, out.model_dump_json())
-
-        return self.submit("batch", work)
+        rows = []
+        for k, ref in enumerate(req.epochs):
+            rows.append(self._batch_row(reference, ref, options))
+            progress((k + 1) / len(req.epochs))
+        out = BatchOut(id="", parameter_names=list(PARAMETER_NAMES), rows=rows)
+        return self._store("batch", payload, out.model_dump_json(), job_id)
 
     def _batch_row(
         self, reference: StationSet, ref: DatasetRef, options: EstimationOptions
