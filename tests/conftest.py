@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -21,3 +22,37 @@ def istanbul() -> tuple[StationSet, StationSet]:
         read_station_csv(DATA / "istanbul_1998-03.csv"),
     )
     return pair.source, pair.target
+
+
+@pytest.fixture(scope="session")
+def postgres_server():
+    """URL of a PostgreSQL server (a throwaway cluster started here, or the one in
+    GEODESY_TEST_DATABASE_URL); skipped where PostgreSQL is not installed, except in CI."""
+    from tests.postgres import Cluster, find_bindir
+
+    given = os.environ.get("GEODESY_TEST_DATABASE_URL")
+    if given:
+        yield given.rstrip("/")
+        return
+    bindir = find_bindir()
+    if bindir is None:
+        if os.environ.get("CI"):
+            pytest.fail("PostgreSQL is not installed (.ci/run installs Debian's postgresql)")
+        pytest.skip("PostgreSQL is not installed (apt-get install postgresql)")
+    cluster = Cluster(bindir)
+    try:
+        yield cluster.url
+    finally:
+        cluster.stop()
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database_url(request):
+    """Every service test runs on SQLite (the default, in the data directory) and PostgreSQL."""
+    if request.param == "sqlite":
+        yield None
+        return
+    from tests.postgres import fresh_database
+
+    with fresh_database(request.getfixturevalue("postgres_server")) as url:
+        yield url

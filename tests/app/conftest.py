@@ -15,17 +15,34 @@ DATA = Path(__file__).resolve().parents[2] / "data"
 
 
 def make_client(tmp_path: Path, **settings) -> TestClient:
+    """A service on ``tmp_path/var`` (SQLite there unless ``database_url`` is given)."""
     return TestClient(
         create_app(Settings(data_dir=tmp_path / "var", load_samples=True, **settings))
     )
 
 
 @pytest.fixture
-def client(tmp_path: Path):
-    """A service on a data directory of its own, removed after the test."""
-    with make_client(tmp_path) as c:
+def app_client(tmp_path: Path, database_url: str | None):
+    """``app_client(**settings)``: services on both databases (the ``database_url`` params);
+    their data directories are removed after the test."""
+    made = []
+
+    def build(**settings) -> TestClient:
+        c = make_client(tmp_path / str(len(made)), database_url=database_url, **settings)
+        made.append(c)
+        return c
+
+    yield build
+    for c in made:
+        c.app.state.db.engine.dispose()
+        shutil.rmtree(c.app.state.settings.data_dir, ignore_errors=True)
+
+
+@pytest.fixture
+def client(app_client):
+    """A service with the samples, on SQLite and on PostgreSQL."""
+    with app_client() as c:
         yield c
-    shutil.rmtree(tmp_path / "var", ignore_errors=True)
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from geodesy import analyze_deformation
 from geodesy.io import read_stations
-from tests.app.conftest import DATA, assert_problem, make_client
+from tests.app.conftest import DATA, assert_problem
 
 
 def _wait(client, job_id: str, timeout_s: float = 30.0) -> dict:
@@ -49,8 +49,8 @@ def test_small_analysis_answers_at_once(client, datasets) -> None:
     assert ring[0] == ring[-1] and len(ring) == 37  # a closed polygon
 
 
-def test_large_analysis_is_a_job(tmp_path: Path) -> None:
-    with make_client(tmp_path, sync_station_limit=2) as c:
+def test_large_analysis_is_a_job(app_client) -> None:
+    with app_client(sync_station_limit=2) as c:
         ids = {d["name"]: d["id"] for d in c.get("/v1/datasets").json()}
         r = c.post(
             "/v1/analyses",
@@ -137,8 +137,8 @@ def test_not_found(client) -> None:
     )
 
 
-def test_too_many_jobs_is_429(tmp_path: Path) -> None:
-    with make_client(tmp_path, max_queued_jobs=0) as c:
+def test_too_many_jobs_is_429(app_client) -> None:
+    with app_client(max_queued_jobs=0) as c:
         ids = {d["name"]: d["id"] for d in c.get("/v1/datasets").json()}
         body = {
             "reference": {"dataset": ids["istanbul_1997-10.csv"]},
@@ -147,10 +147,10 @@ def test_too_many_jobs_is_429(tmp_path: Path) -> None:
         assert_problem(c.post("/v1/batches", json=body), 429)
 
 
-def test_api_keys(tmp_path: Path) -> None:
+def test_api_keys(app_client, tmp_path: Path) -> None:
     keyfile = tmp_path / "keys"
     keyfile.write_text("second-key\n")
-    with make_client(tmp_path, api_keys="first-key", api_keys_file=keyfile) as c:
+    with app_client(api_keys="first-key", api_keys_file=keyfile) as c:
         assert c.get("/healthz").status_code == 200 and c.get("/readyz").status_code == 200
         r = assert_problem(c.get("/v1/datasets"), 401)
         assert r["title"] == "Unauthorized"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from app.db import Dataset
 from geodesy.io import read_stations
-from tests.app.conftest import DATA, assert_problem, make_client
+from tests.app.conftest import DATA, assert_problem
 
 
 def _upload(client, *paths: Path, **form):
@@ -73,8 +73,8 @@ def test_not_found_and_bad_requests(client) -> None:
     )
 
 
-def test_upload_over_the_limit_is_413_while_streaming(tmp_path: Path) -> None:
-    with make_client(tmp_path, max_upload_mb=0.01) as c:
+def test_upload_over_the_limit_is_413_while_streaming(app_client) -> None:
+    with app_client(max_upload_mb=0.01) as c:
         big = b"x" * 50_000
         assert_problem(c.post("/v1/datasets", files=[("files", ("big.csv", big))]), 413)
 

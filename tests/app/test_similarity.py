@@ -6,7 +6,7 @@ import numpy as np
 
 from geodesy import analyze_deformation, estimate_similarity
 from geodesy.io import read_stations
-from tests.app.conftest import DATA, assert_problem, epoch_json, make_client
+from tests.app.conftest import DATA, assert_problem, epoch_json
 
 E1, E2 = DATA / "istanbul_1997-10.csv", DATA / "istanbul_1998-03.csv"
 
@@ -102,14 +102,14 @@ def test_library_errors_name_the_station(client) -> None:
     assert_problem(client.post("/v1/similarity", json=few), 422, "only 2 stations are common")
 
 
-def test_request_and_station_limits(tmp_path) -> None:
-    with make_client(tmp_path, max_request_mb=0.001, max_stations=4) as c:
+def test_request_and_station_limits(app_client) -> None:
+    with app_client(max_request_mb=0.001, max_stations=4) as c:
         assert_problem(
             c.post("/v1/similarity", json={"source": epoch_json(E1), "target": epoch_json(E2)}),
             413,
             "exceeds the limit",
         )
-    with make_client(tmp_path / "b", max_stations=4) as c:
+    with app_client(max_stations=4) as c:
         assert_problem(
             c.post("/v1/similarity", json={"source": epoch_json(E1), "target": epoch_json(E2)}),
             422,
