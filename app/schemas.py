@@ -4,11 +4,24 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    create_model,
+    model_validator,
+)
 
-from geodesy.options import AnalysisOptions, EstimationOptions, option_fields
+from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
+from geodesy.options import AnalysisOptions, EstimationOptions, OptionField, option_fields
 
-Vector3 = tuple[float, float, float]
+# strict scalars: no numeric strings, no booleans as numbers (ints are fine as floats)
+Number = Annotated[float, Strict()]
+Integer = Annotated[int, Strict()]
+Flag = Annotated[bool, Strict()]
+Vector3 = tuple[Number, Number, Number]
 Matrix3 = tuple[Vector3, Vector3, Vector3]
 List3 = Annotated[list[float], Field(min_length=3, max_length=3)]  # output vectors (built in bulk)
 NullableList3 = Annotated[list[float | None], Field(min_length=3, max_length=3)]
@@ -17,6 +30,27 @@ List3x3 = Annotated[list[List3], Field(min_length=3, max_length=3)]
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", ser_json_inf_nan="null")
+
+
+def _valid_epoch(text: str) -> str:
+    parse_epoch(text)  # EpochError (a ValueError) names the problem
+    return text
+
+
+EpochText = Annotated[
+    str,
+    Field(
+        min_length=1,
+        max_length=40,
+        description=f"ISO date or decimal year, between {EPOCH_RANGE_YEARS[0]:g} and "
+        f"{EPOCH_RANGE_YEARS[1]:g}.",
+    ),
+    AfterValidator(_valid_epoch),
+]
+FrameName = Annotated[
+    str,
+    Field(min_length=1, max_length=32, pattern=r"^[\x21-\x7e]+$", description="e.g. ITRF2014."),
+]
 
 
 class Problem(BaseModel):
@@ -71,8 +105,17 @@ class StationIn(_Model):
 
 class EpochIn(_Model):
     stations: list[StationIn] = Field(min_length=1, description="The stations of this epoch.")
-    epoch: str | None = Field(None, description="Epoch: ISO date or decimal year.")
-    frame: str | None = Field(None, description="Reference frame, e.g. ITRF2014.")
+    epoch: EpochText | None = Field(None, description="Epoch: ISO date or decimal year.")
+    frame: FrameName | None = Field(None, description="Reference frame, e.g. ITRF2014.")
+
+
+def _strict(f: OptionField) -> Any:
+    """The option's type with strict scalars (bounds and choices kept)."""
+    if f.kind is tuple:
+        return Vector3 | None if f.nullable else Vector3
+    if f.kind in (bool, int, float):
+        return Annotated[f.annotation, Strict()]
+    return f.annotation
 
 
 def _options_model(cls: type, name: str, doc: str) -> type[_Model]:
@@ -82,7 +125,7 @@ def _options_model(cls: type, name: str, doc: str) -> type[_Model]:
     :mod:`geodesy.options`, so the service states no default of its own.
     """
     definitions: dict[str, Any] = {
-        f.name: (f.annotation, Field(f.default, description=f.doc)) for f in option_fields(cls)
+        f.name: (_strict(f), Field(f.default, description=f.doc)) for f in option_fields(cls)
     }
     return create_model(name, __base__=_Model, __doc__=doc, **definitions)
 
@@ -218,8 +261,10 @@ class DatasetOut(_Model):
 
 
 class DatasetRef(_Model):
-    dataset: str = Field(description="Dataset id.")
-    epoch: str | None = Field(
+    dataset: str = Field(
+        min_length=1, max_length=64, pattern=r"^[0-9A-Za-z_-]+$", description="Dataset id."
+    )
+    epoch: EpochText | None = Field(
         None, description="Epoch to read (ISO date or decimal year); required for time series."
     )
 
@@ -279,20 +324,20 @@ class CameraIn(_Model):
     centre: Vector3 = Field(
         description="t: lens centre in world coordinates (world units, e.g. m)."
     )
-    focal_px: float = Field(gt=0, description="Focal length (pixels).")
+    focal_px: Number = Field(gt=0, description="Focal length (pixels).")
 
 
 class CorrespondenceIn(_Model):
     id: str = Field(min_length=1, max_length=64)
-    p1: tuple[float, float] = Field(
+    p1: tuple[Number, Number] = Field(
         description="Image point in camera 1 (pixels from the principal point)."
     )
-    p2: tuple[float, float] = Field(description="Image point in camera 2 (pixels).")
+    p2: tuple[Number, Number] = Field(description="Image point in camera 2 (pixels).")
 
 
 class PlaneIn(_Model):
     normal: Vector3 = Field(description="Unit normal n of the plane (n, X) = d (world).")
-    distance: float = Field(description="d (world units).")
+    distance: Number = Field(description="d (world units).")
 
 
 class TriangulationRequest(_Model):
@@ -300,13 +345,13 @@ class TriangulationRequest(_Model):
     camera2: CameraIn
     points: list[CorrespondenceIn] = Field(min_length=1, max_length=100000)
     plane: PlaneIn | None = Field(None, description="Known plane: planar triangulation.")
-    estimate_plane: bool = Field(
+    estimate_plane: Flag = Field(
         False, description="Estimate the homography and triangulate on it."
     )
-    sigma_px: float = Field(
+    sigma_px: Number = Field(
         1.0, gt=0, description="Image noise per coordinate (pixels) for the covariances."
     )
-    plane_sigma: float | None = Field(
+    plane_sigma: Number | None = Field(
         None,
         gt=0,
         description=(
@@ -322,6 +367,11 @@ class TriangulationRequest(_Model):
             raise ValueError("give a plane or estimate_plane, not both")
         if self.plane_sigma is not None and self.plane is None and not self.estimate_plane:
             raise ValueError("plane_sigma needs a plane or estimate_plane")
+        seen: set[str] = set()
+        for p in self.points:
+            if p.id in seen:
+                raise ValueError(f"duplicate point id {p.id!r}")
+            seen.add(p.id)
         return self
 
 

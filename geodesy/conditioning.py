@@ -25,6 +25,10 @@ import numpy as np
 
 from geodesy._typing import FloatArray
 
+MAX_COORDINATE = 1e12
+"""Largest accepted coordinate magnitude (input units: 1e12 m is 150,000 Earth radii). Beyond
+it squares and products of coordinates lose the range the estimators need."""
+
 
 @dataclass(frozen=True)
 class ConditionedProblem:

@@ -8,7 +8,12 @@ distinguished (a 19 s offset is 6e-7 yr, far below any use here).
 from __future__ import annotations
 
 import datetime as dt
+import math
 
+from geodesy.exceptions import EpochError
+
+EPOCH_RANGE_YEARS = (1900.0, 2200.0)
+"""Epochs outside these decimal years are refused as input (no geodetic data lies there)."""
 EpochLike = float | int | str | dt.date | dt.datetime
 """What callers may pass: a decimal year, an ISO date/datetime string, or a date."""
 
@@ -40,16 +45,23 @@ def parse_epoch(value: EpochLike) -> float:
 
     Raises
     ------
-    ValueError
-        The text is neither a number nor an ISO date.
+    EpochError
+        The text is neither a number nor an ISO date, or the epoch is not finite or
+        outside :data:`EPOCH_RANGE_YEARS` (a ``ValueError``).
 
     Examples
     --------
     >>> parse_epoch("2020-07-02"), parse_epoch(2020.5)
     (2020.5, 2020.5)
     """
+    return _in_range(_parse(value), value)
+
+
+def _parse(value: EpochLike) -> float:
     if isinstance(value, dt.date):
         return decimal_year(value)
+    if isinstance(value, bool):
+        raise EpochError(f"expected an ISO date or a decimal year, got {value!r}")
     if isinstance(value, int | float):
         return float(value)
     text = str(value).strip()
@@ -60,7 +72,16 @@ def parse_epoch(value: EpochLike) -> float:
     try:
         return decimal_year(dt.datetime.fromisoformat(text))
     except ValueError:
-        raise ValueError(f"expected an ISO date or a decimal year, got {text!r}") from None
+        raise EpochError(f"expected an ISO date or a decimal year, got {text[:40]!r}") from None
+
+
+def _in_range(year: float, value: EpochLike) -> float:
+    low, high = EPOCH_RANGE_YEARS
+    if not (math.isfinite(year) and low <= year <= high):
+        raise EpochError(
+            f"epoch {str(value)[:40]!r} is not a decimal year between {low:g} and {high:g}"
+        )
+    return year
 
 
 def to_datetime(year: float) -> dt.datetime:

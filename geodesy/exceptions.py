@@ -59,5 +59,9 @@ class FrameError(GeodesyError, ValueError):
     """A reference frame is unknown, or a transformation between frames is not possible."""
 
 
+class EpochError(GeodesyError, ValueError):
+    """An epoch that is not a date or decimal year, not finite, or out of range."""
+
+
 class OptionError(GeodesyError, ValueError):
     """An option is outside its choices or bounds; the message names the option."""

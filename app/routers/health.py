@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import APIRouter, Request
-from sqlalchemy import text
 
 from app.errors import ProblemError
 
 router = APIRouter(tags=["health"])
+log = logging.getLogger("geodesy.app")
 
 
 @router.get("/healthz", summary="The process is alive")
@@ -18,10 +20,11 @@ def healthz() -> dict[str, str]:
 @router.get("/readyz", summary="The database and the data directory are usable")
 def readyz(request: Request) -> dict[str, str]:
     try:
-        with request.app.state.db.engine.connect() as conn:
-            conn.execute(text("SELECT 1"))
-    except Exception as err:
-        raise ProblemError(503, "Not ready", f"database: {err}") from None
+        request.app.state.db.ping()
+    except Exception:
+        # the reason (host, port, driver message) goes to the log, not to the client
+        log.exception("readiness: the database is not reachable")
+        raise ProblemError(503, "Not ready", "the database is not reachable") from None
     if not request.app.state.store.root.is_dir():
         raise ProblemError(503, "Not ready", "the data directory is missing")
     return {"status": "ready"}

@@ -191,9 +191,11 @@ class DatasetStore:
     def get(self, ds_id: str) -> DatasetOut:
         return _out(self.get_row(ds_id))
 
-    def list(self) -> list[DatasetOut]:
+    def list(self, *, offset: int = 0, limit: int | None = None) -> list[DatasetOut]:
+        """Datasets, oldest first (ties by id), from ``offset``, at most ``limit``."""
+        query = select(Dataset).order_by(Dataset.created, Dataset.id).offset(offset).limit(limit)
         with self.db.session() as s:
-            return [_out(r) for r in s.scalars(select(Dataset).order_by(Dataset.created)).all()]
+            return [_out(r) for r in s.scalars(query).all()]
 
     def stations(self, ds_id: str, epoch: EpochLike | None = None) -> StationSet:
         """The stations of a dataset (at ``epoch`` for a time series).

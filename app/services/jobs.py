@@ -113,15 +113,20 @@ class JobRunner:
             )
         return self.submit("analysis", req.model_dump(mode="json"))
 
-    def _analysis_epochs(self, req: AnalysisRequest) -> tuple[StationSet, StationSet]:
-        source = self.store.stations(req.source.dataset, req.source.epoch)
-        target = self.store.stations(req.target.dataset, req.target.epoch)
-        n = max(len(source), len(target))
-        if n > self.settings.max_stations:
+    def _stations(self, ref: DatasetRef) -> StationSet:
+        """A dataset's stations, within the station limit (422 otherwise)."""
+        sset = self.store.stations(ref.dataset, ref.epoch)
+        if len(sset) > self.settings.max_stations:
             raise ProblemError(
-                422, "Too many stations", f"{n} stations, the limit is {self.settings.max_stations}"
+                422,
+                "Too many stations",
+                f"dataset {ref.dataset}: {len(sset)} stations, the limit is "
+                f"{self.settings.max_stations}",
             )
-        return source, target
+        return sset
+
+    def _analysis_epochs(self, req: AnalysisRequest) -> tuple[StationSet, StationSet]:
+        return self._stations(req.source), self._stations(req.target)
 
     def _run_analysis(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
         req = AnalysisRequest.model_validate(payload)
@@ -147,7 +152,7 @@ class JobRunner:
     # --- batches --------------------------------------------------------------------------
 
     def batch(self, req: BatchRequest) -> JobOut:
-        self.store.stations(req.reference.dataset, req.reference.epoch)  # 404/422 now
+        self._stations(req.reference)  # 404/422 now rather than in the job
         for ref in req.epochs:
             self.store.get_row(ref.dataset)  # 404 now rather than in the job
         return self.submit("batch", req.model_dump(mode="json"))
@@ -155,7 +160,7 @@ class JobRunner:
     def _run_batch(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
         req = BatchRequest.model_validate(payload)
         try:
-            reference = self.store.stations(req.reference.dataset, req.reference.epoch)
+            reference = self._stations(req.reference)
         except ProblemError as err:
             raise JobFailedError(problem_fields(err)) from None
         options = EstimationOptions.from_mapping(req.model_dump())
@@ -170,7 +175,7 @@ class JobRunner:
         self, reference: StationSet, ref: DatasetRef, options: EstimationOptions
     ) -> BatchRow:
         try:
-            target = self.store.stations(ref.dataset, ref.epoch)
+            target = self._stations(ref)
             pair = pair_epochs(reference, target)
             s, t = pair.source, pair.target
             r = pair.estimate(options)

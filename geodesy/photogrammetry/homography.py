@@ -8,7 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.exceptions import ConvergenceError, DegenerateGeometryError
+from geodesy.conditioning import MAX_COORDINATE
+from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.photogrammetry.cameras import F0, Camera
 from geodesy.photogrammetry.triangulation import (
     _check,
@@ -28,9 +29,25 @@ def homography_from_plane(
     diag(1, 1, f1/F0)``, equal to the product form of eq. (2).
     """
     n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
+    length = float(np.linalg.norm(n)) if n.shape == (3,) and np.isfinite(n).all() else 0.0
+    if not length > 0:
+        raise InputShapeError(
+            f"homography_from_plane: the normal must be 3 finite numbers, "
+            f"not all zero, got {normal!r}."
+        )
+    if not (np.isfinite(distance) and abs(distance) <= MAX_COORDINATE):
+        raise InputShapeError(
+            f"homography_from_plane: the distance must be finite and at most "
+            f"{MAX_COORDINATE:g} in magnitude, got {distance!r}."
+        )
+    n = n / length
     t1, t2 = cam1.centre, cam2.centre
-    core = np.eye(3) + np.outer(t1 - t2, n) / (distance - n @ t1)
+    offset = distance - n @ t1
+    if offset == 0:
+        raise DegenerateGeometryError(
+            "homography_from_plane: the plane passes through the centre of camera 1."
+        )
+    core = np.eye(3) + np.outer(t1 - t2, n) / offset
     return (
         np.diag([1.0, 1.0, F0 / cam2.focal_px])
         @ cam2.rotation.T

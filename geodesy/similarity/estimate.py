@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
-from geodesy.conditioning import ConditionedProblem, condition
+from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, condition
 from geodesy.covariance import propagate, station_label, validate_covariances
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.options import (
@@ -257,6 +257,13 @@ def _validate_points(
             i = int(np.argmax(bad))
             raise InputShapeError(
                 f"{_CONTEXT}`{name}` of {station_label(i, ids)} holds NaN or inf."
+            )
+        huge = (np.abs(arr) > MAX_COORDINATE).any(axis=1)
+        if huge.any():
+            i = int(np.argmax(huge))
+            raise InputShapeError(
+                f"{_CONTEXT}`{name}` of {station_label(i, ids)} exceeds {MAX_COORDINATE:g} "
+                "in magnitude."
             )
     if src.shape[0] < 3:
         raise DegenerateGeometryError(
