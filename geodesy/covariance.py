@@ -8,11 +8,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import CovarianceError, InputShapeError
 
 SYMMETRY_RTOL = 1e-10
 """Allowed asymmetry ``|C - C^T|`` relative to the largest diagonal element."""
 PSD_RTOL = 1e-12
+MAX_VARIANCE = MAX_COORDINATE**2
+"""Largest accepted covariance element (input units squared)."""
 """Allowed negative eigenvalue relative to the largest one (rounding)."""
 
 
@@ -70,6 +73,12 @@ def validate_covariances(
     if bad.any():
         i = int(np.argmax(bad))
         raise InputShapeError(f"{context}`{name}` of {station_label(i, ids)} holds NaN or inf.")
+    huge = (np.abs(c) > MAX_VARIANCE).any(axis=(1, 2))
+    if huge.any():  # beyond it the symmetric part and the eigenvalues overflow
+        i = int(np.argmax(huge))
+        raise InputShapeError(
+            f"{context}`{name}` of {station_label(i, ids)} exceeds {MAX_VARIANCE:g} in magnitude."
+        )
     scale = np.abs(np.diagonal(c, axis1=1, axis2=2)).max(axis=1)
     asym = np.abs(c - np.swapaxes(c, 1, 2)).max(axis=(1, 2))
     bad = asym > SYMMETRY_RTOL * scale
