@@ -1,8 +1,32 @@
-"""``python -m app``: serve on GEODESY_HOST:GEODESY_PORT (127.0.0.1:8000 by default)."""
+"""``python -m app``: serve, or ``python -m app upgrade``: migrate the database and exit.
+
+Serving reads GEODESY_HOST, GEODESY_PORT (127.0.0.1:8000), GEODESY_WORKERS (processes),
+GEODESY_MAX_CONNECTIONS (per process, then 503) and GEODESY_KEEP_ALIVE_S; every other
+setting is read by each process (``app.config.Settings``).
+"""
+
+import sys
 
 import uvicorn
 
 from app.config import Settings
+from app.db import Database
 
 settings = Settings()
-uvicorn.run("app.main:create_app", factory=True, host=settings.host, port=settings.port)
+if sys.argv[1:] == ["upgrade"]:
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    db = Database(settings.resolved_database_url)
+    db.upgrade()
+    print(f"database at revision {db.revision()}")
+elif sys.argv[1:]:
+    sys.exit(f"usage: python -m app [upgrade]; got {' '.join(sys.argv[1:])}")
+else:
+    uvicorn.run(
+        "app.main:create_app",
+        factory=True,
+        host=settings.host,
+        port=settings.port,
+        workers=settings.workers,
+        limit_concurrency=settings.max_connections,
+        timeout_keep_alive=settings.keep_alive_s,
+    )

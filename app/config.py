@@ -58,6 +58,13 @@ class Settings(BaseSettings):
     metrics: bool = Field(
         True, description="Serve GET /metrics (Prometheus text; behind the API key when set)."
     )
+    workers: int = Field(1, ge=1, description="Server processes of `python -m app`.")
+    max_connections: int = Field(
+        1000, ge=1, description="Concurrent connections per process before 503 (`python -m app`)."
+    )
+    keep_alive_s: float = Field(
+        5.0, gt=0, description="Idle keep-alive connections are closed after this (s)."
+    )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")
 

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import datetime as dt
 import logging
+import math
 import os
 import socket
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +30,7 @@ from sqlalchemy.orm import Session
 from app.db import Database, Job, now
 
 log = logging.getLogger("geodesy.jobs")
+PROGRESS_EVERY_S = 0.5
 Progress = Callable[[float], None]
 JobFunction = Callable[[str, dict[str, Any], Progress], str]
 """``(job id, payload, progress) -> result id``; must be idempotent (it may run twice)."""
@@ -207,9 +210,7 @@ class Workers:
     def _run(self, job: Claimed) -> None:
         log.info("job %s running (%s, attempt %d) on %s", job.id, job.kind, job.attempts, self.id)
         try:
-            result_id = self.functions[job.kind](
-                job.id, job.payload, lambda f: self.queue.progress(job.id, self.id, f)
-            )
+            result_id = self.functions[job.kind](job.id, job.payload, self._reporter(job.id))
         except LeaseLostError:
             log.warning("job %s: lease lost, another worker has it", job.id)
         except JobFailedError as err:
@@ -223,6 +224,19 @@ class Workers:
             )
         else:
             self.queue.succeed(job.id, self.id, result_id)
+
+    def _reporter(self, job_id: str) -> Progress:
+        """Progress reports written at most every PROGRESS_EVERY_S (one row update each)."""
+        last = -math.inf
+
+        def report(fraction: float) -> None:
+            nonlocal last
+            t = time.monotonic()
+            if t - last >= PROGRESS_EVERY_S:
+                last = t
+                self.queue.progress(job_id, self.id, fraction)
+
+        return report
 
     def _beat(self) -> None:
         interval = self.queue.lease.total_seconds() / 3
