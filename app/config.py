@@ -62,8 +62,8 @@ class Settings(BaseSettings):
     max_connections: int = Field(
         1000, ge=1, description="Concurrent connections per process before 503 (`python -m app`)."
     )
-    keep_alive_s: float = Field(
-        5.0, gt=0, description="Idle keep-alive connections are closed after this (s)."
+    keep_alive_s: int = Field(
+        5, gt=0, description="Idle keep-alive connections are closed after this (s)."
     )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")
