@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -58,6 +59,18 @@ def problem_response(
 KeyGuard = Callable[[Request, str | None], "ProblemError | None"]
 
 
+def allowed_methods(app: FastAPI, path: str) -> list[str]:
+    """The methods the OpenAPI document gives for the path template matching ``path``."""
+    table = getattr(app.state, "allowed_methods", None)
+    if table is None:
+        table = [
+            (re.compile("^" + re.sub(r"\{[^}/]+\}", "[^/]+", template) + "$"), methods)
+            for template, methods in app.openapi()["paths"].items()
+        ]
+        app.state.allowed_methods = table
+    return sorted({m.upper() for regex, methods in table if regex.match(path) for m in methods})
+
+
 def install(app: FastAPI, *, guard: KeyGuard) -> None:
     """Register the handlers: library errors -> 422, validation -> 422, HTTP errors as problems.
 
@@ -89,6 +102,7 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         titles = {
+            400: "Bad request",
             401: "Unauthorized",
             403: "Forbidden",
             404: "Not found",
@@ -105,7 +119,9 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
         response = problem_response(
             request, exc.status_code, titles.get(exc.status_code, "Error"), str(exc.detail)
         )
-        response.headers.update(exc.headers or {})  # Allow on 405
+        response.headers.update(exc.headers or {})
+        if exc.status_code == 405:  # every method of the path (Starlette names one route's)
+            response.headers["Allow"] = ", ".join(allowed_methods(app, request.url.path))
         return response
 
     @app.exception_handler(Exception)

@@ -22,7 +22,7 @@ from app.observability import Metrics, RequestLog, configure_logging
 from app.routers import analyses, datasets, health, similarity, triangulation
 from app.routers import metrics as metrics_router
 from app.schemas import COMMON_ERRORS
-from app.security import api_key_problem, require_api_key
+from app.security import api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from geodesy.samples import SAMPLE_DATASETS, sample
@@ -83,8 +83,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         read_timeout_s=settings.body_timeout_s,
     )
     app.add_middleware(RequestLog, metrics=metrics)
-    app.include_router(health.router)
-    guarded = [Depends(require_api_key)]
+    app.include_router(health.router, dependencies=[Depends(known_query_only)])
+    guarded = [Depends(require_api_key), Depends(known_query_only)]
     if settings.metrics:
         app.include_router(metrics_router.router, dependencies=guarded)
     for module in (similarity, datasets, analyses, triangulation):

@@ -72,6 +72,7 @@ def _problem(description: str) -> dict[str, Any]:
 
 
 COMMON_ERRORS: dict[int | str, dict[str, Any]] = {
+    400: _problem("The body is not valid JSON or multipart form data."),
     401: _problem("No API key (the service has keys)."),
     403: _problem("The API key is not valid."),
     404: _problem("No such resource."),

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hmac
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, Request
 from fastapi.security import APIKeyHeader
@@ -34,3 +34,27 @@ def require_api_key(request: Request, key: Annotated[str | None, Depends(api_key
     problem = api_key_problem(request, key)
     if problem is not None:
         raise problem
+
+
+def known_query_only(request: Request) -> None:
+    """422 for a query parameter the route does not declare (a typo is not ignored)."""
+    route = request.scope.get("route")
+    dependant = getattr(route, "dependant", None)
+    if dependant is None:
+        return
+    declared = {p.alias for p in _query_params(dependant)}
+    unknown = sorted(set(request.query_params) - declared)
+    if unknown:
+        raise ProblemError(
+            422,
+            "Invalid request",
+            f"unknown query parameter {unknown[0]!r}; this endpoint takes {sorted(declared)}",
+            field=unknown[0],
+        )
+
+
+def _query_params(dependant: Any) -> list[Any]:
+    out = list(dependant.query_params)
+    for sub in dependant.dependencies:
+        out += _query_params(sub)
+    return out

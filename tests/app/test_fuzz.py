@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
+from schemathesis.checks import positive_data_acceptance
 
 from app.config import Settings
 from app.main import create_app
@@ -15,7 +16,10 @@ from app.main import create_app
 # schemathesis parametrises from the schema at collection, so the app is built here, on a
 # temporary data directory that the fixture below removes after the module.
 _DATA = tempfile.TemporaryDirectory(prefix="geodesy-fuzz-")
-APP = create_app(Settings(data_dir=Path(_DATA.name) / "var", load_samples=False, max_upload_mb=1.0))
+KEY = "fuzz-key"  # with a key configured, the authentication checks have something to check
+APP = create_app(
+    Settings(data_dir=Path(_DATA.name) / "var", load_samples=False, max_upload_mb=1.0, api_keys=KEY)
+)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 
@@ -29,10 +33,13 @@ def _cleanup():
 @schema.parametrize()
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 def test_api(case) -> None:
-    response = case.call()
-    assert response.status_code < 500, (
-        f"{case.method} {case.path}: {response.status_code} {response.text[:500]}"
-    )
+    """All of schemathesis' checks: no server error, only documented status codes, content
+    types and response shapes; every error a problem document."""
+    response = case.call(headers={"X-API-Key": KEY})
+    # A schema-valid request may still be invalid data (an epoch outside 1900-2200, a
+    # station with neither cov nor sigma): 422 is its documented answer, so the check
+    # that schema-valid data is accepted is the one left out.
+    case.validate_response(response, excluded_checks=[positive_data_acceptance])
     if response.status_code >= 400:
         content_type = response.headers["content-type"]
         content_type = content_type[0] if isinstance(content_type, list) else content_type
