@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -13,6 +12,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.observability import request_id_of
+from app.routes import allowed_methods
 from geodesy.exceptions import ConvergenceError, GeodesyError
 
 log = logging.getLogger("geodesy.errors")
@@ -57,18 +57,6 @@ def problem_response(
 
 
 KeyGuard = Callable[[Request, str | None], "ProblemError | None"]
-
-
-def allowed_methods(app: FastAPI, path: str) -> list[str]:
-    """The methods the OpenAPI document gives for the path template matching ``path``."""
-    table = getattr(app.state, "allowed_methods", None)
-    if table is None:
-        table = [
-            (re.compile("^" + re.sub(r"\{[^}/]+\}", "[^/]+", template) + "$"), methods)
-            for template, methods in app.openapi()["paths"].items()
-        ]
-        app.state.allowed_methods = table
-    return sorted({m.upper() for regex, methods in table if regex.match(path) for m in methods})
 
 
 def install(app: FastAPI, *, guard: KeyGuard) -> None:

@@ -19,6 +19,8 @@ from typing import Any
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from app.routes import template_of
+
 log = logging.getLogger("geodesy.requests")
 _REQUEST_ID = re.compile(r"[A-Za-z0-9._-]{1,64}")
 LOG_FIELDS = ("request_id", "method", "route", "status", "duration_ms", "job", "worker")
@@ -113,7 +115,7 @@ class RequestLog:
             await self.app(scope, receive, send_with_id)
         finally:
             elapsed = time.perf_counter() - start
-            route = getattr(scope.get("route"), "path", "unmatched")
+            route = template_of(scope["app"], scope["path"]) if "app" in scope else "unmatched"
             method = scope.get("method", "")
             self.metrics.requests.labels(method, route, str(status)).inc()
             self.metrics.latency.labels(method, route).observe(elapsed)

@@ -72,3 +72,21 @@ def epoch_json(path: Path) -> dict:
             for k, i in enumerate(s.ids)
         ]
     }
+
+
+@pytest.fixture
+def geodesy_log():
+    """The records of the ``geodesy`` loggers during the test (which do not propagate)."""
+    import logging
+
+    records: list[logging.LogRecord] = []
+
+    class Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            records.append(record)
+
+    handler = Collect(logging.DEBUG)
+    logger = logging.getLogger("geodesy")
+    logger.addHandler(handler)
+    yield records
+    logger.removeHandler(handler)

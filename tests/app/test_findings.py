@@ -4,7 +4,6 @@ databases. Multi-process and slow-client findings are in test_workers.py."""
 from __future__ import annotations
 
 import copy
-import logging
 from pathlib import Path
 
 import pytest
@@ -116,7 +115,7 @@ def test_a_nul_in_a_file_name_is_422_and_stores_nothing(client) -> None:
 # --- 5: leaks -----------------------------------------------------------------------------
 
 
-def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, caplog) -> None:
+def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, geodesy_log) -> None:
     import app.services.similarity as service
 
     def broken(*_args, **_kwargs):
@@ -125,12 +124,11 @@ def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, capl
     monkeypatch.setattr(service, "compute", broken)
     with app_client() as c:
         raw = TestClient(c.app, raise_server_exceptions=False)
-        with caplog.at_level(logging.ERROR, logger="geodesy"):
-            r = _similarity(raw, lambda body: None)
+        r = _similarity(raw, lambda body: None)
     body = assert_problem(r, 500, "internal error")
     assert "SELECT" not in r.text and "/srv" not in r.text and "RuntimeError" not in r.text
     assert r.headers["x-request-id"] == body["request_id"]
-    logged = [rec for rec in caplog.records if body["request_id"] in rec.getMessage()]
+    logged = [rec for rec in geodesy_log if body["request_id"] in rec.getMessage()]
     assert logged and "SELECT * FROM secrets" in (logged[0].exc_text or str(logged[0].exc_info))
 
 

@@ -1,0 +1,189 @@
+"""Migrations, the job queue's leases, logs and metrics (issue 11, finding 9), on both databases."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import logging
+import subprocess
+import sys
+from pathlib import Path
+
+from alembic import command
+from alembic.config import Config
+from sqlalchemy import inspect, text
+
+from app.db import MIGRATIONS, Database, Job, now
+from app.services.queue import JobQueue
+from tests.app.conftest import DATA
+from tests.app.server import ROOT
+
+
+def _url(tmp_path: Path, database_url: str | None) -> str:
+    return database_url or f"sqlite:///{tmp_path / 'geodesy.db'}"
+
+
+def test_a_database_of_the_first_migration_upgrades_with_its_data(
+    tmp_path: Path, database_url
+) -> None:
+    db = Database(_url(tmp_path, database_url))
+    with db.engine.connect() as conn:
+        cfg = Config()
+        cfg.set_main_option("script_location", str(MIGRATIONS))
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "0001")
+        conn.commit()
+    assert db.revision() == "0001"
+    with db.engine.begin() as conn:  # a job and a dataset as the first schema stored them
+        conn.execute(
+            text(
+                "INSERT INTO jobs (id, kind, state, progress, created, updated) "
+                "VALUES ('a', 'batch', 'succeeded', 1.0, :t, :t)"
+            ),
+            {"t": now()},
+        )
+        conn.execute(
+            text(
+                "INSERT INTO datasets (id, name, format, files, original_names, summary, created)"
+                " VALUES ('d', 'n', 'csv', '[\"file0.csv\"]', '[\"x.csv\"]', "
+                '\'{"ids": ["A"]}\', :t)'
+            ),
+            {"t": now()},
+        )
+    db.upgrade()
+    assert db.revision() == "0002"
+    columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
+    assert {"payload", "attempts", "worker", "lease_expires"} <= columns
+    with db.session() as s:
+        job = s.get(Job, "a")
+    assert job is not None and job.state == "succeeded" and job.attempts == 0
+    with db.engine.connect() as conn:
+        assert conn.execute(text("SELECT name FROM datasets")).scalar() == "n"
+    db.engine.dispose()
+
+
+def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
+    """Made by the old ``create_all``: stamped at 0001, then upgraded, nothing lost."""
+    db = Database(f"sqlite:///{tmp_path / 'old.db'}")
+    with db.engine.begin() as conn:
+        conn.execute(
+            text(
+                "CREATE TABLE datasets (id VARCHAR(32) PRIMARY KEY, name VARCHAR(200), "
+                "format VARCHAR(16), files JSON, original_names JSON, summary JSON, "
+                "created DATETIME)"
+            )
+        )
+        conn.execute(
+            text(
+                "CREATE TABLE analyses (id VARCHAR(32) PRIMARY KEY, kind VARCHAR(16), "
+                "request JSON, result TEXT, created DATETIME)"
+            )
+        )
+        conn.execute(
+            text(
+                "CREATE TABLE jobs (id VARCHAR(32) PRIMARY KEY, kind VARCHAR(16), "
+                "state VARCHAR(16), progress FLOAT, error JSON, result_id VARCHAR(32), "
+                "created DATETIME, updated DATETIME)"
+            )
+        )
+        conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
+    db.upgrade()
+    assert db.revision() == "0002"
+    with db.engine.connect() as conn:
+        assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
+    db.engine.dispose()
+
+
+def test_migrating_from_the_command_line(tmp_path: Path) -> None:
+    env = {"GEODESY_DATA_DIR": str(tmp_path / "var"), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "app", "upgrade"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "database at revision 0002" in proc.stdout
+
+
+def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:
+    db = Database(_url(tmp_path, database_url))
+    db.upgrade()
+    queue = JobQueue(db, lease_s=60.0, max_attempts=2)
+    job_id = queue.enqueue("batch", {"x": 1})
+    first = queue.claim("w1")
+    assert first is not None and first.id == job_id and first.attempts == 1
+    assert queue.claim("w2") is None  # held by a live lease
+    with db.session.begin() as s:  # w1 dies: its lease runs out
+        s.get(Job, job_id).lease_expires = now() - dt.timedelta(seconds=1)
+    second = queue.claim("w2")
+    assert second is not None and second.attempts == 2 and second.payload == {"x": 1}
+    queue.succeed(job_id, "w1", "late")  # the dead worker's late word is ignored
+    with db.session() as s:
+        assert s.get(Job, job_id).state == "running"
+    with db.session.begin() as s:
+        s.get(Job, job_id).lease_expires = now() - dt.timedelta(seconds=1)
+    assert queue.claim("w3") is None  # max_attempts reached: failed, not claimed
+    with db.session() as s:
+        job = s.get(Job, job_id)
+    assert job.state == "failed" and "stopped 2 times" in job.error["detail"]
+    db.engine.dispose()
+
+
+def test_one_log_line_per_request_and_json_logs(app_client, geodesy_log) -> None:
+    with app_client(log_format="json") as c:
+        r = c.get("/v1/datasets", headers={"X-Request-ID": "abc-123"})
+        assert r.headers["x-request-id"] == "abc-123"
+        records = [rec for rec in geodesy_log if getattr(rec, "request_id", None) == "abc-123"]
+        assert len(records) == 1
+        rec = records[0]
+        assert (rec.method, rec.route, rec.status) == ("GET", "/v1/datasets", 200)
+        assert rec.duration_ms >= 0
+        handler = next(h for h in logging.getLogger("geodesy").handlers if hasattr(h, "_geodesy"))
+        line = json.loads(handler.format(rec))
+        assert line["request_id"] == "abc-123" and line["route"] == "/v1/datasets"
+        odd = c.get("/v1/datasets", headers={"X-Request-ID": "bad id\twith tab"})
+        assert len(odd.headers["x-request-id"]) == 32  # a new id, not the client's
+
+
+def test_metrics(app_client) -> None:
+    with app_client(api_keys="k") as c:
+        assert c.get("/metrics").status_code == 401  # behind the key like /v1
+        key = {"X-API-Key": "k"}
+        c.get("/v1/datasets", headers=key)
+        path = DATA / "istanbul_1997-10.csv"
+        c.post("/v1/datasets", files=[("files", (path.name, path.read_bytes()))], headers=key)
+        r = c.get("/metrics", headers=key)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
+    body = r.text
+    assert 'geodesy_requests_total{method="GET",route="/v1/datasets",status="200"} 1.0' in body
+    assert 'geodesy_request_duration_seconds_bucket{le="0.005",method="GET"' in body
+    assert 'geodesy_jobs{state="queued"} 0.0' in body
+    assert "geodesy_datasets_ingested_total 6.0" in body  # 5 samples + 1 upload
+    with app_client(metrics=False) as c:
+        assert c.get("/metrics").status_code == 404
+
+
+def test_stale_staging_folders_go_live_ones_stay(app_client) -> None:
+    import os
+    import time
+
+    from app.services.datasets import _HOST
+
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # its pid belongs to no process now
+    with app_client() as c:
+        store = c.app.state.store
+        mine = store.tmp_root / f"tmp-{_HOST}-{os.getpid()}-{'a' * 32}"
+        dead = store.tmp_root / f"tmp-{_HOST}-{gone.pid}-{'b' * 32}"
+        other_host = store.tmp_root / f"tmp-elsewhere-1-{'c' * 32}"
+        old = store.tmp_root / f"tmp-elsewhere-2-{'d' * 32}"
+        for folder in (mine, dead, other_host, old):
+            folder.mkdir()
+        past = time.time() - 2 * store.stale_s
+        os.utime(old, (past, past))
+        store.cleanup()
+        assert mine.exists() and other_host.exists()  # live owner, or maybe live elsewhere
+        assert not dead.exists() and not old.exists()
