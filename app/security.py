@@ -29,14 +29,16 @@ def api_key_problem(request: Request, key: str | None) -> ProblemError | None:
     return None
 
 
-def require_api_key(request: Request, key: Annotated[str | None, Depends(api_key_header)]) -> None:
+async def require_api_key(
+    request: Request, key: Annotated[str | None, Depends(api_key_header)]
+) -> None:
     """The dependency of every guarded route."""
     problem = api_key_problem(request, key)
     if problem is not None:
         raise problem
 
 
-def known_query_only(request: Request) -> None:
+async def known_query_only(request: Request) -> None:
     """422 for a query parameter the route does not declare (a typo is not ignored)."""
     route = request.scope.get("route")
     dependant = getattr(route, "dependant", None)
