@@ -1,0 +1,185 @@
+"""Monitoring: the state of every station against warning and alarm levels, and its velocity.
+
+A monitoring network compares each new epoch with a reference epoch
+(:func:`geodesy.analyze_deformation`); this module turns the station records of such
+an analysis into the states a dashboard shows, and a station's displacement series
+into a velocity.
+
+State rules (displacements relative to the similarity of the stable set, in the
+reporting axes of the analysis: East/North/Up, or the input's x/y/z; "horizontal" is
+the length of the first two components, "vertical" the absolute third):
+
+* ``"ok"``: the station test is not significant at ``alpha``;
+* ``"moved"``: significant, below both warning levels;
+* ``"warning"``: significant, at or over a warning level (horizontal or vertical);
+* ``"alarm"``: significant, at or over an alarm level;
+* ``"no_data"``: the station is not in the epoch (set by the caller).
+
+A displacement over a level that the test does not find significant stays ``"ok"``:
+the levels classify motions the data can tell from noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, cast
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from geodesy._typing import FloatArray
+from geodesy.deformation import DeformationResult
+from geodesy.exceptions import InputShapeError, OptionError
+
+State = Literal["ok", "moved", "warning", "alarm", "no_data"]
+STATES: tuple[State, ...] = ("ok", "moved", "warning", "alarm", "no_data")
+MIN_TREND_EPOCHS = 3
+"""Fewest epochs a velocity is estimated from."""
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Warning and alarm levels of a displacement (mm), horizontal and vertical.
+
+    Examples
+    --------
+    >>> Thresholds(10.0, 20.0, 15.0, 30.0).horizontal_alarm_mm
+    20.0
+    """
+
+    horizontal_warning_mm: float
+    horizontal_alarm_mm: float
+    vertical_warning_mm: float
+    vertical_alarm_mm: float
+
+    def __post_init__(self) -> None:
+        for kind in ("horizontal", "vertical"):
+            warning = getattr(self, f"{kind}_warning_mm")
+            alarm = getattr(self, f"{kind}_alarm_mm")
+            if not (np.isfinite(warning) and np.isfinite(alarm) and 0 < warning <= alarm):
+                raise OptionError(
+                    f"Thresholds: {kind} levels need 0 < warning <= alarm (mm), got "
+                    f"warning {warning!r}, alarm {alarm!r}."
+                )
+
+    def classify(self, displacement_mm: ArrayLike, significant: ArrayLike) -> tuple[State, ...]:
+        """States of stations from their displacements (n, 3) mm and test results (n,) bool."""
+        d = np.atleast_2d(np.asarray(displacement_mm, dtype=float))
+        sig = np.atleast_1d(np.asarray(significant, dtype=bool))
+        if d.shape != (sig.shape[0], 3):
+            raise InputShapeError(
+                f"Thresholds.classify: expected displacements ({sig.shape[0]}, 3), got {d.shape}."
+            )
+        horizontal, vertical = np.hypot(d[:, 0], d[:, 1]), np.abs(d[:, 2])
+        alarm = (horizontal >= self.horizontal_alarm_mm) | (vertical >= self.vertical_alarm_mm)
+        warning = (horizontal >= self.horizontal_warning_mm) | (
+            vertical >= self.vertical_warning_mm
+        )
+        level = np.where(alarm, "alarm", np.where(warning, "warning", "moved"))
+        return tuple(cast(State, str(s)) if k else "ok" for s, k in zip(level, sig, strict=True))
+
+
+@dataclass(frozen=True)
+class StationState:
+    """What a dashboard shows of one station at one epoch.
+
+    Attributes
+    ----------
+    id : str
+    state : {"ok", "moved", "warning", "alarm"}
+    displacement_mm, sigma_mm : (3,) ndarray
+        Displacement relative to the reference epoch and its standard deviations (mm),
+        in the analysis's reporting axes (``axes``).
+    p_value : float
+        Of the station test.
+    """
+
+    id: str
+    state: State
+    displacement_mm: FloatArray
+    sigma_mm: FloatArray
+    p_value: float
+
+
+def station_states(result: DeformationResult, thresholds: Thresholds) -> tuple[StationState, ...]:
+    """The state of every station of an analysis (epoch against the reference epoch)."""
+    recs = result.stations
+    d_mm = 1e3 * np.array([r.displacement_enu_m for r in recs]).reshape(-1, 3)
+    s_mm = 1e3 * np.array([r.sigma_enu_m for r in recs]).reshape(-1, 3)
+    states = thresholds.classify(d_mm, [r.significant for r in recs])
+    return tuple(
+        StationState(r.id, state, d_mm[k], s_mm[k], r.p_value)
+        for k, (r, state) in enumerate(zip(recs, states, strict=True))
+    )
+
+
+@dataclass(frozen=True)
+class Trend:
+    """A linear trend of a displacement series, per component.
+
+    Attributes
+    ----------
+    velocity_mm_per_yr, sigma_mm_per_yr : (3,) ndarray
+        Slope and its standard deviation (mm/yr). The formal sigma from the given
+        sigmas is scaled by ``sqrt(chi2 / dof)`` when the scatter is larger than they
+        say (never scaled down).
+    epochs : int
+        Epochs used.
+    span_yr : float
+        First to last epoch (yr).
+    """
+
+    velocity_mm_per_yr: FloatArray
+    sigma_mm_per_yr: FloatArray
+    epochs: int
+    span_yr: float
+
+
+def linear_trend(epochs_yr: ArrayLike, values_mm: ArrayLike, sigmas_mm: ArrayLike) -> Trend:
+    """Weighted least-squares straight line through each component of a series.
+
+    Parameters
+    ----------
+    epochs_yr : (m,) array_like
+        Decimal years.
+    values_mm, sigmas_mm : (m, 3) array_like
+        Displacements and their standard deviations (mm), independent epochs assumed.
+
+    Raises
+    ------
+    InputShapeError
+        Fewer than :data:`MIN_TREND_EPOCHS` epochs, a zero span, or shapes that differ.
+
+    Examples
+    --------
+    >>> t = np.array([2020.0, 2020.5, 2021.0])
+    >>> tr = linear_trend(t, np.outer(t - 2020.0, [2.0, -1.0, 0.0]), np.ones((3, 3)))
+    >>> tr.velocity_mm_per_yr.round(12) + 0.0
+    array([ 2., -1.,  0.])
+    """
+    t = np.asarray(epochs_yr, dtype=float)
+    y = np.asarray(values_mm, dtype=float)
+    s = np.asarray(sigmas_mm, dtype=float)
+    if y.shape != (t.shape[0], 3) or s.shape != y.shape:
+        raise InputShapeError(
+            f"linear_trend: expected values and sigmas ({t.shape[0]}, 3), got {y.shape}, {s.shape}."
+        )
+    if t.shape[0] < MIN_TREND_EPOCHS or not np.ptp(t) > 0:
+        raise InputShapeError(
+            f"linear_trend: need {MIN_TREND_EPOCHS} epochs over a non-zero span, got {t.shape[0]}."
+        )
+    if not (np.isfinite(t).all() and np.isfinite(y).all() and (s > 0).all()):
+        raise InputShapeError("linear_trend: epochs, values and sigmas must be finite, sigmas > 0.")
+    dt = t - t.mean()  # centred: intercept and slope nearly uncorrelated
+    w = 1.0 / s**2  # (m, 3)
+    # normal equations of [1, dt] per component, all three at once
+    n00, n01, n11 = w.sum(axis=0), (w * dt[:, None]).sum(axis=0), (w * dt[:, None] ** 2).sum(axis=0)
+    b0, b1 = (w * y).sum(axis=0), (w * y * dt[:, None]).sum(axis=0)
+    det = n00 * n11 - n01**2
+    slope = (n00 * b1 - n01 * b0) / det
+    intercept = (n11 * b0 - n01 * b1) / det
+    residual = y - intercept - slope * dt[:, None]
+    dof = t.shape[0] - 2
+    factor = np.maximum(1.0, (w * residual**2).sum(axis=0) / dof) if dof > 0 else np.ones(3)
+    sigma = np.sqrt(factor * n00 / det)
+    return Trend(slope, sigma, int(t.shape[0]), float(np.ptp(t)))
