@@ -24,6 +24,7 @@ from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from sqlalchemy import (
     JSON,
+    BigInteger,
     DateTime,
     Float,
     Integer,
@@ -97,6 +98,65 @@ class Job(Base):
     lease_expires: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
     updated: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
+
+
+class Network(Base):
+    """A monitoring network: analysis options, levels, the reference epoch."""
+
+    __tablename__ = "networks"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    options: Mapped[dict[str, Any]] = mapped_column(JSON)
+    thresholds: Mapped[dict[str, Any]] = mapped_column(JSON)
+    reference_dataset: Mapped[str | None] = mapped_column(String(32), nullable=True)
+    reference_epoch: Mapped[float | None] = mapped_column(Float, nullable=True)
+    webhook_url: Mapped[str | None] = mapped_column(String(2000), nullable=True)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
+
+
+class NetworkEpoch(Base):
+    """One epoch of a network; ``epoch_key`` is the epoch in units of 1e-5 yr (5 min)."""
+
+    __tablename__ = "network_epochs"
+    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    epoch_key: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    epoch: Mapped[float] = mapped_column(Float)
+    dataset_id: Mapped[str] = mapped_column(String(32))
+    parameters: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    axes: Mapped[str | None] = mapped_column(String(8), nullable=True)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
+
+
+class StationEpoch(Base):
+    """A station at an epoch: displacement from the reference epoch (mm, reporting axes)."""
+
+    __tablename__ = "station_epochs"
+    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    station: Mapped[str] = mapped_column(String(64), primary_key=True)
+    epoch_key: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    epoch: Mapped[float] = mapped_column(Float)
+    state: Mapped[str] = mapped_column(String(16))
+    d1_mm: Mapped[float] = mapped_column(Float)
+    d2_mm: Mapped[float] = mapped_column(Float)
+    d3_mm: Mapped[float] = mapped_column(Float)
+    s1_mm: Mapped[float] = mapped_column(Float)
+    s2_mm: Mapped[float] = mapped_column(Float)
+    s3_mm: Mapped[float] = mapped_column(Float)
+    p_value: Mapped[float] = mapped_column(Float)
+
+
+class Alert(Base):
+    """A station's change of state at an epoch."""
+
+    __tablename__ = "alerts"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    network_id: Mapped[str] = mapped_column(String(32), index=True)
+    station: Mapped[str] = mapped_column(String(64))
+    epoch: Mapped[float] = mapped_column(Float)
+    state: Mapped[str] = mapped_column(String(16))
+    previous_state: Mapped[str] = mapped_column(String(16))
+    displacement_mm: Mapped[list[float]] = mapped_column(JSON)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class Database:

@@ -19,12 +19,13 @@ from app.db import Database
 from app.errors import ProblemError
 from app.limits import BodySizeLimit
 from app.observability import Metrics, RequestLog, configure_logging
-from app.routers import analyses, datasets, health, similarity, triangulation
+from app.routers import analyses, datasets, health, networks, similarity, triangulation
 from app.routers import metrics as metrics_router
 from app.schemas import COMMON_ERRORS
 from app.security import api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
+from app.services.networks import NetworkService
 from geodesy.samples import SAMPLE_DATASETS, sample
 
 log = logging.getLogger("geodesy.app")
@@ -72,6 +73,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings, app.state.db, app.state.store = settings, db, store
     app.state.jobs = JobRunner(db, settings, store)
+    app.state.networks = NetworkService(db, store, settings.max_stations)
     app.state.api_keys = settings.keys()
     app.state.metrics = metrics
     store.on_ingest = metrics.ingested.inc
@@ -87,7 +89,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     guarded = [Depends(require_api_key), Depends(known_query_only)]
     if settings.metrics:
         app.include_router(metrics_router.router, dependencies=guarded)
-    for module in (similarity, datasets, analyses, triangulation):
+    for module in (similarity, datasets, analyses, triangulation, networks):
         app.include_router(module.router, prefix="/v1", dependencies=guarded)
     return app
 

@@ -397,3 +397,128 @@ class TriangulationResponse(_Model):
     points: list[TriangulatedPoint] = Field(
         description="Usable as the stations of an epoch in /v1/similarity."
     )
+
+
+# --- monitoring networks ------------------------------------------------------------------
+
+
+class LevelsIn(_Model):
+    warning: Number = Field(gt=0, le=1e6, description="Warning level (mm).")
+    alarm: Number = Field(gt=0, le=1e6, description="Alarm level (mm), at least the warning.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> LevelsIn:
+        if self.alarm < self.warning:
+            raise ValueError("alarm must be at least warning")
+        return self
+
+
+class ThresholdsIn(_Model):
+    horizontal_mm: LevelsIn = Field(description="Of the horizontal displacement length (mm).")
+    vertical_mm: LevelsIn = Field(description="Of the absolute vertical displacement (mm).")
+
+
+class NetworkIn(_Model):
+    name: str = Field(min_length=1, max_length=200, description="Name of the network.")
+    options: AnalysisOptionsIn = Field(
+        default_factory=lambda: AnalysisOptionsIn(),
+        description="Analysis options of every epoch against the reference epoch.",
+    )
+    thresholds: ThresholdsIn
+    reference: DatasetRef | None = Field(
+        None, description="Reference epoch; without it the first epoch ingested is the reference."
+    )
+    webhook_url: str | None = Field(
+        None,
+        max_length=2000,
+        pattern=r"^https?://[^\s]+$",
+        description="Alerts are POSTed here as JSON.",
+    )
+
+
+class NetworkOut(_Model):
+    id: str
+    name: str
+    options: dict[str, Any] = Field(description="The analysis options (geodesy.AnalysisOptions).")
+    thresholds: ThresholdsIn
+    reference_dataset: str | None
+    reference_epoch: float | None = Field(description="Decimal year.")
+    webhook_url: str | None
+    epochs: int = Field(description="Epochs ingested, the reference included.")
+    created: str
+
+
+class AlertOut(_Model):
+    station: str
+    epoch: float = Field(description="Decimal year of the epoch that changed the state.")
+    state: str
+    previous_state: str
+    displacement_enu_mm: List3 = Field(description="At that epoch (mm; see the network's axes).")
+    created: str
+
+
+class EpochSummary(_Model):
+    """The analysis of an ingested epoch against the reference epoch."""
+
+    decided: bool
+    stable_ids: list[str]
+    moved_ids: list[str]
+    global_test: GlobalTestOut
+    parameters: list[float] = Field(description="tx, ty, tz (m), rx, ry, rz (mas), scale (ppb).")
+    sigmas: list[float] = Field(description="Their standard deviations (as `uncertainty` says).")
+
+
+class EpochIngestOut(_Model):
+    epoch: float = Field(description="Decimal year.")
+    dataset: str = Field(description="Dataset id of the stored epoch.")
+    analysis: EpochSummary | None = Field(description="null for the reference epoch.")
+    alerts: list[AlertOut]
+
+
+class StationStatusOut(_Model):
+    id: str
+    state: Literal["ok", "moved", "warning", "alarm", "no_data"]
+    epoch: float | None = Field(description="Epoch of the station's latest data (decimal year).")
+    displacement_enu_mm: NullableList3 = Field(
+        description="From the reference epoch (mm), E, N, U (x, y, z for local frames)."
+    )
+    sigma_enu_mm: NullableList3 = Field(description="Its standard deviations (mm).")
+    p_value: float | None
+    velocity_enu_mm_per_yr: NullableList3 | None = Field(
+        None, description="Linear trend of the series (mm/yr), from 3 epochs on."
+    )
+    velocity_sigma_enu_mm_per_yr: NullableList3 | None = None
+
+
+class StatusOut(_Model):
+    reference_epoch: float | None
+    latest_epoch: float | None
+    axes: Literal["enu", "xyz"] | None
+    stations: list[StationStatusOut]
+    parameters: dict[str, Any] | None = Field(description="Of the latest epoch.")
+
+
+class SeriesPoint(_Model):
+    epoch: float
+    displacement_enu_mm: List3
+    sigma_enu_mm: List3
+    state: str
+
+
+class SeriesOut(_Model):
+    station: str
+    axes: Literal["enu", "xyz"] | None
+    points: list[SeriesPoint]
+
+
+class ParametersPoint(_Model):
+    epoch: float
+    parameters: list[float]
+    sigmas: list[float]
+    centroid_displacement_m: List3
+    centroid_sigma_m: List3
+
+
+class ParametersOut(_Model):
+    parameter_names: list[str]
+    points: list[ParametersPoint]

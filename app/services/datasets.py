@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import datetime as dt
+import io
 import os
 import re
 import shutil
 import socket
+import tempfile
 import time
 import uuid
 from collections.abc import Callable
@@ -15,6 +17,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+from sqlalchemy import delete as sa_delete
 from sqlalchemy import select
 
 from app.db import Database, Dataset
@@ -29,6 +32,7 @@ from geodesy.io import (
     detect_format,
     read_stations,
     time_series_epochs,
+    write_station_csv,
 )
 from geodesy.stations import StationSet
 
@@ -180,6 +184,21 @@ class DatasetStore:
             raise
         self.on_ingest()
         return _out(row)
+
+    def add_stations(self, sset: StationSet, *, name: str) -> DatasetOut:
+        """Store an inline epoch as a station CSV dataset (what an upload of it would be)."""
+        buffer = io.BytesIO()
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "epoch.csv"
+            write_station_csv(sset, path)
+            buffer.write(path.read_bytes())
+        buffer.seek(0)
+        return self.add([(f"{name}.csv", buffer)], name=name, format="csv")
+
+    def delete(self, ds_id: str) -> None:
+        """Remove a dataset, its row first (a folder without a row is only clutter)."""
+        self.db.write(lambda s: s.execute(sa_delete(Dataset).where(Dataset.id == ds_id)))
+        shutil.rmtree(self.root / ds_id, ignore_errors=True)
 
     def get_row(self, ds_id: str) -> Dataset:
         with self.db.session() as s:

@@ -51,7 +51,7 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
             {"t": now()},
         )
     db.upgrade()
-    assert db.revision() == "0002"
+    assert db.revision() == "0003"
     columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
     assert {"payload", "attempts", "worker", "lease_expires"} <= columns
     with db.session() as s:
@@ -88,7 +88,7 @@ def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
         )
         conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
     db.upgrade()
-    assert db.revision() == "0002"
+    assert db.revision() == "0003"
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
     db.engine.dispose()
@@ -105,7 +105,7 @@ def test_migrating_from_the_command_line(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "database at revision 0002" in proc.stdout
+    assert "database at revision 0003" in proc.stdout
 
 
 def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:

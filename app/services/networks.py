@@ -1,0 +1,485 @@
+"""Monitoring networks: epochs arrive over time, each analysed against the reference epoch.
+
+Every epoch is stored as a dataset; its analysis (:func:`geodesy.analyze_deformation`
+with the network's options) gives one row per station in ``station_epochs`` (indexed
+by network, station and epoch, so a time series is one query) and the alerts of the
+stations whose state changed from their state at the nearest earlier epoch
+(:mod:`geodesy.monitoring` defines the states). An ingest that fails leaves nothing:
+its dataset is removed, and the epoch, station and alert rows are written in one
+transaction.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import uuid
+from collections.abc import Callable
+
+import numpy as np
+from sqlalchemy import delete as sa_delete
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, now
+from app.errors import ProblemError
+from app.schemas import (
+    AlertOut,
+    EpochIngestOut,
+    EpochSummary,
+    GlobalTestOut,
+    NetworkIn,
+    NetworkOut,
+    ParametersOut,
+    ParametersPoint,
+    SeriesOut,
+    SeriesPoint,
+    StationStatusOut,
+    StatusOut,
+)
+from app.services.datasets import DatasetStore, _utc
+from geodesy.deformation import DeformationResult
+from geodesy.epochs import parse_epoch
+from geodesy.exceptions import GeodesyError
+from geodesy.io import TIME_SERIES_FORMATS
+from geodesy.monitoring import MIN_TREND_EPOCHS, Thresholds, linear_trend, station_states
+from geodesy.options import AnalysisOptions
+from geodesy.pairing import pair_epochs
+from geodesy.similarity import PARAMETER_NAMES
+from geodesy.stations import StationSet
+
+EPOCH_KEY_PER_YEAR = 100_000
+"""Epochs closer than 1e-5 yr (5 minutes) are the same epoch."""
+
+
+def epoch_key(epoch: float) -> int:
+    return round(epoch * EPOCH_KEY_PER_YEAR)
+
+
+def _thresholds(net: Network) -> Thresholds:
+    t = net.thresholds
+    return Thresholds(
+        t["horizontal_mm"]["warning"],
+        t["horizontal_mm"]["alarm"],
+        t["vertical_mm"]["warning"],
+        t["vertical_mm"]["alarm"],
+    )
+
+
+class NetworkService:
+    """Networks, their epochs, states, series and alerts, in the service's database."""
+
+    def __init__(self, db: Database, store: DatasetStore, max_stations: int) -> None:
+        self.db, self.store, self.max_stations = db, store, max_stations
+
+    # --- networks -------------------------------------------------------------------------
+
+    def create(self, req: NetworkIn) -> NetworkOut:
+        options = AnalysisOptions.from_mapping(req.options.model_dump())
+        ref_dataset = ref_epoch = None
+        if req.reference is not None:
+            sset = self.store.stations(req.reference.dataset, req.reference.epoch)
+            ref_epoch = _epoch_of(sset, req.reference.epoch, "reference")
+            ref_dataset = req.reference.dataset
+        net = Network(
+            id=uuid.uuid4().hex,
+            name=req.name,
+            options=options.as_dict(),
+            thresholds=req.thresholds.model_dump(),
+            reference_dataset=ref_dataset,
+            reference_epoch=ref_epoch,
+            webhook_url=req.webhook_url,
+        )
+        self.db.write(lambda s: s.add(net))
+        return self.get(net.id)
+
+    def _row(self, s: Session, network_id: str) -> Network:
+        net = s.get(Network, network_id) if len(network_id) <= 32 else None
+        if net is None:
+            raise ProblemError(404, "Not found", f"no network {network_id!r}")
+        return net
+
+    def _out(self, s: Session, net: Network) -> NetworkOut:
+        count = s.scalar(
+            select(func.count()).select_from(NetworkEpoch).where(NetworkEpoch.network_id == net.id)
+        )
+        return NetworkOut(
+            id=net.id,
+            name=net.name,
+            options=net.options,
+            thresholds=net.thresholds,
+            reference_dataset=net.reference_dataset,
+            reference_epoch=net.reference_epoch,
+            webhook_url=net.webhook_url,
+            epochs=int(count or 0) + (0 if _reference_has_row(s, net) else 1),
+            created=_utc(net.created).isoformat(),
+        )
+
+    def get(self, network_id: str) -> NetworkOut:
+        with self.db.session() as s:
+            return self._out(s, self._row(s, network_id))
+
+    def all(self) -> list[NetworkOut]:
+        with self.db.session() as s:
+            nets = s.scalars(select(Network).order_by(Network.created, Network.id)).all()
+            return [self._out(s, n) for n in nets]
+
+    # --- ingest ---------------------------------------------------------------------------
+
+    def ingest(
+        self, network_id: str, add_dataset: Callable[[], str], epoch_text: str | None
+    ) -> EpochIngestOut:
+        """Store an epoch (``add_dataset`` stores it and returns its id) and analyse it.
+
+        Raises
+        ------
+        ProblemError
+            404 no network, 409 an epoch already there, 422 bad data (nothing is kept).
+        """
+        with self.db.session() as s:
+            net = self._row(s, network_id)
+        dataset = add_dataset()
+        try:
+            return self._ingest(net, dataset, epoch_text)
+        except BaseException:
+            self.store.delete(dataset)
+            raise
+
+    def _ingest(self, net: Network, dataset: str, epoch_text: str | None) -> EpochIngestOut:
+        sset = self.store.stations(dataset, epoch_text)
+        if len(sset) > self.max_stations:
+            raise ProblemError(
+                422, "Too many stations", f"{len(sset)} stations, the limit is {self.max_stations}"
+            )
+        epoch = _epoch_of(sset, epoch_text, "epoch")
+        key = epoch_key(epoch)
+        with self.db.session() as s:
+            taken = s.get(NetworkEpoch, (net.id, key)) is not None
+        if taken or (net.reference_epoch is not None and epoch_key(net.reference_epoch) == key):
+            raise ProblemError(
+                409, "Conflict", f"network {net.name!r} already has the epoch {epoch:.5f}"
+            )
+        if net.reference_dataset is None:  # the first epoch becomes the reference
+            self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
+            return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
+        result = self._analyze(net, sset)
+        states = station_states(result, _thresholds(net))
+        sim = result.similarity
+        parameters = {
+            "parameters": sim.parameters.tolist(),
+            "sigmas": sim.reported_sigmas.tolist(),
+            "centroid_displacement_m": sim.centroid_displacement.tolist(),
+            "centroid_sigma_m": (
+                sim.centroid_displacement_sigma * np.sqrt(sim.reported_factor)
+            ).tolist(),
+            "stable_ids": list(result.stable_ids),
+            "moved_ids": list(result.moved_ids),
+            "decided": result.decided,
+        }
+
+        def write(s: Session) -> list[Alert]:
+            previous = _states_before(s, net.id, key, [st.id for st in states])
+            s.add(
+                NetworkEpoch(
+                    network_id=net.id,
+                    epoch_key=key,
+                    epoch=epoch,
+                    dataset_id=dataset,
+                    parameters=parameters,
+                    axes=result.axes,
+                )
+            )
+            alerts = []
+            for st in states:
+                d, sd = st.displacement_mm, st.sigma_mm
+                s.add(
+                    StationEpoch(
+                        network_id=net.id,
+                        station=st.id,
+                        epoch_key=key,
+                        epoch=epoch,
+                        state=st.state,
+                        d1_mm=float(d[0]),
+                        d2_mm=float(d[1]),
+                        d3_mm=float(d[2]),
+                        s1_mm=float(sd[0]),
+                        s2_mm=float(sd[1]),
+                        s3_mm=float(sd[2]),
+                        p_value=st.p_value,
+                    )
+                )
+                before = previous.get(st.id, "ok")
+                if st.state != before:
+                    alerts.append(
+                        Alert(
+                            id=uuid.uuid4().hex,
+                            network_id=net.id,
+                            station=st.id,
+                            epoch=epoch,
+                            state=st.state,
+                            previous_state=before,
+                            displacement_mm=d.tolist(),
+                            created=now(),
+                        )
+                    )
+            s.add_all(alerts)
+            # a backfilled epoch is the new "previous" of the next later epoch: its alerts
+            # are decided again, so that the alerts are the transitions in epoch order
+            new_state = {st.id: st.state for st in states}
+            for later in _rows_after(s, net.id, key, list(new_state)):
+                s.execute(
+                    sa_delete(Alert).where(
+                        Alert.network_id == net.id,
+                        Alert.station == later.station,
+                        Alert.epoch == later.epoch,
+                    )
+                )
+                if later.state != new_state[later.station]:
+                    s.add(
+                        Alert(
+                            id=uuid.uuid4().hex,
+                            network_id=net.id,
+                            station=later.station,
+                            epoch=later.epoch,
+                            state=later.state,
+                            previous_state=new_state[later.station],
+                            displacement_mm=_d(later),
+                            created=now(),
+                        )
+                    )
+            return alerts
+
+        alerts = self.db.write(write)
+        summary = EpochSummary(
+            decided=result.decided,
+            stable_ids=list(result.stable_ids),
+            moved_ids=list(result.moved_ids),
+            global_test=GlobalTestOut(**vars(result.global_test)),
+            parameters=parameters["parameters"],
+            sigmas=parameters["sigmas"],
+        )
+        return EpochIngestOut(
+            epoch=epoch, dataset=dataset, analysis=summary, alerts=[_alert_out(a) for a in alerts]
+        )
+
+    def _set_reference(self, s: Session, network_id: str, dataset: str, epoch: float, key: int):
+        net = s.get(Network, network_id)
+        if net is None or net.reference_dataset is not None:  # another request was first
+            raise ProblemError(409, "Conflict", "the network's reference epoch was just set")
+        net.reference_dataset, net.reference_epoch = dataset, epoch
+        s.add(NetworkEpoch(network_id=network_id, epoch_key=key, epoch=epoch, dataset_id=dataset))
+
+    def _analyze(self, net: Network, sset: StationSet) -> DeformationResult:
+        row = self.store.get_row(net.reference_dataset or "")
+        ref_epoch = str(net.reference_epoch) if row.format in TIME_SERIES_FORMATS else None
+        reference = self.store.stations(row.id, ref_epoch)
+        try:
+            pair = pair_epochs(reference, sset)
+            return pair.analyze(AnalysisOptions.from_mapping(net.options))
+        except GeodesyError as err:
+            raise ProblemError(422, "Invalid data", str(err), error=type(err).__name__) from None
+
+    # --- queries --------------------------------------------------------------------------
+
+    def status(self, network_id: str) -> StatusOut:
+        with self.db.session() as s:
+            net = self._row(s, network_id)
+            latest = s.scalars(
+                select(NetworkEpoch)
+                .where(NetworkEpoch.network_id == net.id, NetworkEpoch.parameters.is_not(None))
+                .order_by(NetworkEpoch.epoch_key.desc())
+                .limit(1)
+            ).first()
+            rows = s.scalars(
+                select(StationEpoch)
+                .where(StationEpoch.network_id == net.id)
+                .order_by(StationEpoch.station, StationEpoch.epoch_key)
+            ).all()
+        by_station: dict[str, list[StationEpoch]] = {}
+        for r in rows:
+            by_station.setdefault(r.station, []).append(r)
+        stations = []
+        for sid, series in by_station.items():
+            last = series[-1]
+            here = latest is not None and last.epoch_key == latest.epoch_key
+            out = StationStatusOut(
+                id=sid,
+                state=last.state if here else "no_data",
+                epoch=last.epoch,
+                displacement_enu_mm=_d(last) if here else [None, None, None],
+                sigma_enu_mm=_s(last) if here else [None, None, None],
+                p_value=last.p_value if here else None,
+            )
+            if len(series) >= MIN_TREND_EPOCHS:
+                t = np.array([r.epoch for r in series])
+                if np.ptp(t) > 0:
+                    trend = linear_trend(
+                        t, np.array([_d(r) for r in series]), np.array([_s(r) for r in series])
+                    )
+                    out.velocity_enu_mm_per_yr = trend.velocity_mm_per_yr.tolist()
+                    out.velocity_sigma_enu_mm_per_yr = trend.sigma_mm_per_yr.tolist()
+            stations.append(out)
+        return StatusOut(
+            reference_epoch=net.reference_epoch,
+            latest_epoch=None if latest is None else latest.epoch,
+            axes=None if latest is None else latest.axes,
+            stations=stations,
+            parameters=None if latest is None else latest.parameters,
+        )
+
+    def timeseries(
+        self, network_id: str, station: str, start: float | None, end: float | None
+    ) -> SeriesOut:
+        with self.db.session() as s:
+            self._row(s, network_id)
+            query = select(StationEpoch).where(
+                StationEpoch.network_id == network_id, StationEpoch.station == station
+            )
+            if start is not None:
+                query = query.where(StationEpoch.epoch_key >= epoch_key(start))
+            if end is not None:
+                query = query.where(StationEpoch.epoch_key <= epoch_key(end))
+            rows = s.scalars(query.order_by(StationEpoch.epoch_key)).all()
+            axes = s.scalar(
+                select(NetworkEpoch.axes).where(
+                    NetworkEpoch.network_id == network_id, NetworkEpoch.axes.is_not(None)
+                )
+            )
+        if not rows and start is None and end is None:
+            raise ProblemError(404, "Not found", f"no station {station!r} in the network")
+        return SeriesOut(
+            station=station,
+            axes=axes,
+            points=[
+                SeriesPoint(
+                    epoch=r.epoch, displacement_enu_mm=_d(r), sigma_enu_mm=_s(r), state=r.state
+                )
+                for r in rows
+            ],
+        )
+
+    def parameters(self, network_id: str) -> ParametersOut:
+        with self.db.session() as s:
+            self._row(s, network_id)
+            rows = s.scalars(
+                select(NetworkEpoch)
+                .where(NetworkEpoch.network_id == network_id, NetworkEpoch.parameters.is_not(None))
+                .order_by(NetworkEpoch.epoch_key)
+            ).all()
+        return ParametersOut(
+            parameter_names=list(PARAMETER_NAMES),
+            points=[
+                ParametersPoint(
+                    epoch=r.epoch,
+                    parameters=r.parameters["parameters"],
+                    sigmas=r.parameters["sigmas"],
+                    centroid_displacement_m=r.parameters["centroid_displacement_m"],
+                    centroid_sigma_m=r.parameters["centroid_sigma_m"],
+                )
+                for r in rows
+                if r.parameters is not None
+            ],
+        )
+
+    def alerts(self, network_id: str) -> list[AlertOut]:
+        with self.db.session() as s:
+            self._row(s, network_id)
+            rows = s.scalars(
+                select(Alert)
+                .where(Alert.network_id == network_id)
+                .order_by(Alert.epoch, Alert.station)
+            ).all()
+        return [_alert_out(a) for a in rows]
+
+
+def series_csv(series: SeriesOut) -> str:
+    """A station's series as CSV: epoch, displacement and sigma (mm), state."""
+    names = ("e", "n", "u") if series.axes != "xyz" else ("x", "y", "z")
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(
+        ["epoch_year", *(f"d{c}_mm" for c in names), *(f"sigma_{c}_mm" for c in names), "state"]
+    )
+    for p in series.points:
+        w.writerow([p.epoch, *p.displacement_enu_mm, *p.sigma_enu_mm, p.state])
+    return buf.getvalue()
+
+
+def _reference_has_row(s: Session, net: Network) -> bool:
+    """True when the reference is an ingested epoch (or there is none yet): counted already."""
+    if net.reference_epoch is None:
+        return True
+    return s.get(NetworkEpoch, (net.id, epoch_key(net.reference_epoch))) is not None
+
+
+def _epoch_of(sset: StationSet, given: str | None, label: str) -> float:
+    if given is not None:
+        return parse_epoch(given)
+    epoch = sset.epoch
+    if epoch is None:
+        raise ProblemError(
+            422,
+            "Invalid request",
+            f"{label}: the file gives no epoch; send the form field or JSON member 'epoch'",
+            field="epoch",
+        )
+    return epoch
+
+
+def _states_before(s: Session, network_id: str, key: int, stations: list[str]) -> dict[str, str]:
+    """Each station's state at its latest epoch before ``key``."""
+    latest = (
+        select(StationEpoch.station, func.max(StationEpoch.epoch_key).label("k"))
+        .where(StationEpoch.network_id == network_id, StationEpoch.epoch_key < key)
+        .group_by(StationEpoch.station)
+        .subquery()
+    )
+    rows = s.execute(
+        select(StationEpoch.station, StationEpoch.state)
+        .join(
+            latest,
+            (StationEpoch.station == latest.c.station) & (StationEpoch.epoch_key == latest.c.k),
+        )
+        .where(StationEpoch.network_id == network_id)
+    ).all()
+    wanted = set(stations)
+    return {station: state for station, state in rows if station in wanted}
+
+
+def _rows_after(s: Session, network_id: str, key: int, stations: list[str]) -> list[StationEpoch]:
+    """Each station's row at its earliest epoch after ``key``."""
+    earliest = (
+        select(StationEpoch.station, func.min(StationEpoch.epoch_key).label("k"))
+        .where(StationEpoch.network_id == network_id, StationEpoch.epoch_key > key)
+        .group_by(StationEpoch.station)
+        .subquery()
+    )
+    rows = s.scalars(
+        select(StationEpoch)
+        .join(
+            earliest,
+            (StationEpoch.station == earliest.c.station) & (StationEpoch.epoch_key == earliest.c.k),
+        )
+        .where(StationEpoch.network_id == network_id)
+    ).all()
+    wanted = set(stations)
+    return [r for r in rows if r.station in wanted]
+
+
+def _d(r: StationEpoch) -> list[float]:
+    return [r.d1_mm, r.d2_mm, r.d3_mm]
+
+
+def _s(r: StationEpoch) -> list[float]:
+    return [r.s1_mm, r.s2_mm, r.s3_mm]
+
+
+def _alert_out(a: Alert) -> AlertOut:
+    return AlertOut(
+        station=a.station,
+        epoch=a.epoch,
+        state=a.state,
+        previous_state=a.previous_state,
+        displacement_enu_mm=list(a.displacement_mm),
+        created=_utc(a.created).isoformat(),
+    )

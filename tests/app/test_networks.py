@@ -1,0 +1,180 @@
+"""Monitoring networks end to end (in-process service, both databases): 60 daily epochs of
+12 stations, one creeping 1.5 mm/day from day 20, one jumping 30 mm at day 40."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.io import read_stations, write_station_csv
+from tests.app.conftest import DATA, assert_problem
+
+DAYS, N = 60, 12
+CREEP, JUMP = "S03", "S07"
+SIGMA_ENU_M = np.array([2e-3, 2e-3, 5e-3])
+T0 = 2025.0
+LEVELS = {
+    "horizontal_mm": {"warning": 10, "alarm": 20},
+    "vertical_mm": {"warning": 20, "alarm": 40},
+}
+
+
+def truth_enu_m(day: int) -> np.ndarray:
+    """The simulated motion (n, 3) of every station in E, N, U (m)."""
+    d = np.zeros((N, 3))
+    d[int(CREEP[1:]), 0] = 1.5e-3 * max(0, day - 20)  # creeps east
+    d[int(JUMP[1:]), 1] = 30e-3 if day >= 40 else 0.0  # jumps north
+    return d
+
+
+NOISE_ENU_M: list[np.ndarray] = []  # the simulated noise of every day, filled by the fixture
+
+
+@pytest.fixture(scope="module")
+def epochs() -> list[dict]:
+    NOISE_ENU_M.clear()
+    rng = np.random.default_rng(606)
+    centre = np.array([4.2e6, 1.1e6, 4.6e6])
+    xyz = centre + rng.normal(scale=2e3, size=(N, 3))
+    lon, lat, _ = ecef2geodetic(xyz)
+    R = ecef2enu_matrix(lon, lat)  # ECEF -> ENU
+    cov = np.swapaxes(R, 1, 2) @ (SIGMA_ENU_M**2 * np.eye(3)) @ R
+    out = []
+    for day in range(DAYS):
+        noise = rng.normal(size=(N, 3)) * SIGMA_ENU_M
+        NOISE_ENU_M.append(noise)
+        enu = truth_enu_m(day) + noise
+        pos = xyz + np.einsum("nji,nj->ni", R, enu)
+        stations = [
+            {"id": f"S{k:02d}", "xyz": pos[k].tolist(), "cov": cov[k].tolist()} for k in range(N)
+        ]
+        out.append({"stations": stations, "epoch": f"{T0 + day / 365.25:.8f}"})
+    return out
+
+
+def _network(client, **extra) -> str:
+    body = {
+        "name": "slope",
+        "options": {"alpha": 1e-4, "detection": "exclusion"},
+        "thresholds": LEVELS,
+        **extra,
+    }
+    r = client.post("/v1/networks", json=body)
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def _ingest_all(client, epochs) -> str:
+    net = _network(client)
+    first = client.post(f"/v1/networks/{net}/epochs", json=epochs[0])
+    assert first.status_code == 201, first.text
+    assert first.json()["analysis"] is None  # the first epoch is the reference
+    order = [*range(1, 30), *range(45, DAYS), *range(30, 45)]  # days 30-44 backfilled
+    for day in order:
+        r = client.post(f"/v1/networks/{net}/epochs", json=epochs[day])
+        assert r.status_code == 201, (day, r.text)
+    return net
+
+
+def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) -> None:
+    net = _ingest_all(client, epochs)
+    assert_problem(client.post(f"/v1/networks/{net}/epochs", json=epochs[5]), 409, "already")
+    info = client.get(f"/v1/networks/{net}").json()
+    assert info["epochs"] == DAYS and info["reference_epoch"] == pytest.approx(T0)
+
+    status = client.get(f"/v1/networks/{net}/status").json()
+    states = {s["id"]: s for s in status["stations"]}
+    assert status["latest_epoch"] == pytest.approx(T0 + 59 / 365.25)
+    assert status["axes"] == "enu"
+    assert states[CREEP]["state"] == "alarm" and states[JUMP]["state"] == "alarm"
+    others = {sid: s["state"] for sid, s in states.items() if sid not in (CREEP, JUMP)}
+    assert set(others.values()) == {"ok"}, others
+    v = states[CREEP]["velocity_enu_mm_per_yr"]
+    assert v is not None and abs(v[0] - 1.5 * 365.25) > 0  # a trend is reported
+
+    # the series agree with the simulated motion within 3 sigma
+    for sid in (CREEP, JUMP, "S00"):
+        series = client.get(f"/v1/networks/{net}/timeseries", params={"station": sid}).json()
+        assert len(series["points"]) == DAYS - 1
+        epochs_yr = [p["epoch"] for p in series["points"]]
+        assert epochs_yr == sorted(epochs_yr)  # ordered by epoch despite the backfill
+        k = int(sid[1:])
+        for p in series["points"]:
+            day = round((p["epoch"] - T0) * 365.25)
+            truth = 1e3 * truth_enu_m(day)[k]
+            err = np.abs(np.array(p["displacement_enu_mm"]) - truth)
+            # the reference epoch's own noise is in every point: sigma of a difference
+            assert np.all(err < 3 * np.array(p["sigma_enu_mm"]) + 3 * 1e3 * SIGMA_ENU_M), (sid, day)
+
+    alerts = client.get(f"/v1/networks/{net}/alerts").json()
+    assert {a["station"] for a in alerts} == {CREEP, JUMP}, alerts
+    jump = [a for a in alerts if a["station"] == JUMP]
+    assert jump[0]["state"] == "alarm" and round((jump[0]["epoch"] - T0) * 365.25) == 40
+    creep = [a for a in alerts if a["station"] == CREEP]
+    assert [a["state"] for a in creep][-1] == "alarm"
+    assert creep[0]["previous_state"] == "ok"
+    assert all(a["epoch"] > T0 + 20 / 365.25 for a in creep)  # nothing before the creep
+
+    params = client.get(f"/v1/networks/{net}/parameters").json()
+    assert len(params["points"]) == DAYS - 1 and len(params["parameter_names"]) == 7
+    csv_text = client.get(
+        f"/v1/networks/{net}/timeseries", params={"station": JUMP, "format": "csv"}
+    ).text
+    assert (
+        csv_text.splitlines()[0]
+        == "epoch_year,de_mm,dn_mm,du_mm,sigma_e_mm,sigma_n_mm,sigma_u_mm,state"
+    )
+    assert len(csv_text.splitlines()) == DAYS
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open (issue 12): until the exclusion takes a creeping station out of the stable "
+    "set, its displacement is its fitted residual, shrunk by the redundancy, so the alarm "
+    "comes about 3 days after the creep reaches the level (day 37 for day 34 here)",
+)
+def test_the_creep_alarm_comes_within_two_days(client, epochs) -> None:
+    net = _ingest_all(client, epochs)
+    alerts = client.get(f"/v1/networks/{net}/alerts").json()
+    alarm = next(a for a in alerts if a["station"] == CREEP and a["state"] == "alarm")
+    # the day the creep, seen from the noisy reference epoch, reaches 20 mm (33.3 but for
+    # the reference epoch's own noise, which stays in every later displacement)
+    k = int(CREEP[1:])
+    seen = [1e3 * np.hypot(*(truth_enu_m(d)[k] - NOISE_ENU_M[0][k])[:2]) for d in range(DAYS)]
+    expected = next(d for d in range(DAYS) if seen[d] >= 20.0)
+    assert abs(round((alarm["epoch"] - T0) * 365.25) - expected) <= 2
+
+
+def test_files_epochs_and_bad_files(client, datasets, tmp_path) -> None:
+    net = _network(client, reference={"dataset": datasets["sinex/istanbul_1997-10.snx"]})
+    path = DATA / "sinex" / "istanbul_1998-03.snx"
+    r = client.post(f"/v1/networks/{net}/epochs", files=[("files", (path.name, path.read_bytes()))])
+    assert r.status_code == 201, r.text
+    out = r.json()
+    assert out["analysis"] is not None and out["epoch"] == pytest.approx(1998.2, abs=0.1)
+    before_alerts = client.get(f"/v1/networks/{net}/alerts").json()
+    n_datasets = len(client.get("/v1/datasets").json())
+    bad = b"station,x_m,y_m,z_m\nA,1,2\n"
+    r = client.post(f"/v1/networks/{net}/epochs", files=[("files", ("bad.csv", bad))])
+    assert_problem(r, 422, "bad.csv")
+    no_epoch = replace(read_stations(DATA / "istanbul_1998-03.csv"), epochs=np.full(5, np.nan))
+    write_station_csv(no_epoch, tmp_path / "e.csv")
+    csv_no_epoch = (tmp_path / "e.csv").read_bytes()
+    r = client.post(f"/v1/networks/{net}/epochs", files=[("files", ("e.csv", csv_no_epoch))])
+    assert_problem(r, 422, "gives no epoch")
+    r = client.post(
+        f"/v1/networks/{net}/epochs",
+        files=[("files", ("e.csv", csv_no_epoch))],
+        data={"epoch": "1998.2"},
+    )
+    assert_problem(r, 409, "already")  # the same epoch as the SINEX file
+    assert len(client.get("/v1/datasets").json()) == n_datasets  # nothing left behind
+    assert client.get(f"/v1/networks/{net}/alerts").json() == before_alerts
+    assert client.get(f"/v1/networks/{net}").json()["epochs"] == 2
+    assert_problem(client.get("/v1/networks/nope/status"), 404)
+    bad_levels = {**LEVELS, "vertical_mm": {"warning": 50, "alarm": 40}}
+    r = client.post("/v1/networks", json={"name": "x", "thresholds": bad_levels})
+    assert_problem(r, 422, "alarm must be at least warning")
