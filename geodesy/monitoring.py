@@ -5,9 +5,11 @@ A monitoring network compares each new epoch with a reference epoch
 an analysis into the states a dashboard shows, and a station's displacement series
 into a velocity.
 
-State rules (displacements relative to the similarity of the stable set, in the
-reporting axes of the analysis: East/North/Up, or the input's x/y/z; "horizontal" is
-the length of the first two components, "vertical" the absolute third):
+State rules (on each station's motion relative to the similarity of the other stable
+stations, :attr:`geodesy.deformation.StationRecord.motion_enu_m`, in the reporting axes
+of the analysis: East/North/Up, or the input's x/y/z; "horizontal" is the length of the
+first two components, "vertical" the absolute third; significance is the station test
+of the analysis):
 
 * ``"ok"``: the station test is not significant at ``alpha``;
 * ``"moved"``: significant, below both warning levels;
@@ -88,8 +90,8 @@ class StationState:
     id : str
     state : {"ok", "moved", "warning", "alarm"}
     displacement_mm, sigma_mm : (3,) ndarray
-        Displacement relative to the reference epoch and its standard deviations (mm),
-        in the analysis's reporting axes (``axes``).
+        Motion since the reference epoch relative to the other stable stations, and its
+        standard deviations (mm), in the analysis's reporting axes.
     p_value : float
         Of the station test.
     """
@@ -104,8 +106,8 @@ class StationState:
 def station_states(result: DeformationResult, thresholds: Thresholds) -> tuple[StationState, ...]:
     """The state of every station of an analysis (epoch against the reference epoch)."""
     recs = result.stations
-    d_mm = 1e3 * np.array([r.displacement_enu_m for r in recs]).reshape(-1, 3)
-    s_mm = 1e3 * np.array([r.sigma_enu_m for r in recs]).reshape(-1, 3)
+    d_mm = 1e3 * np.array([r.motion_enu_m for r in recs]).reshape(-1, 3)
+    s_mm = 1e3 * np.array([r.motion_sigma_enu_m for r in recs]).reshape(-1, 3)
     states = thresholds.classify(d_mm, [r.significant for r in recs])
     return tuple(
         StationState(r.id, state, d_mm[k], s_mm[k], r.p_value)

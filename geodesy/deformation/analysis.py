@@ -92,6 +92,13 @@ class StationRecord:
         Redundancy numbers in E, N, U (NaN outside the fit).
     mdb_enu_m : (3,) ndarray
         Minimal detectable displacement in E, N, U (m).
+    motion_enu_m : (3,) ndarray
+        The station's motion relative to the similarity of the *other* stable stations
+        (m): ``displacement_enu_m`` outside the fit; inside it the deletion residual
+        ``V Q^+ e``, which the redundancy of the fit does not shrink. What monitoring
+        reports (:mod:`geodesy.monitoring`).
+    motion_covariance_enu_m2, motion_sigma_enu_m
+        Its covariance (m^2), ``V Q^+ V`` inside the fit, and standard deviations (m).
     """
 
     id: str
@@ -109,6 +116,9 @@ class StationRecord:
     w_enu: FloatArray
     redundancy_enu: FloatArray
     mdb_enu_m: FloatArray
+    motion_enu_m: FloatArray
+    motion_covariance_enu_m2: FloatArray
+    motion_sigma_enu_m: FloatArray
 
 
 @dataclass(frozen=True)
@@ -299,7 +309,8 @@ class _Context:
         )
 
     def station_tests(self, mask: BoolArray, fit: SimilarityResult):
-        """Displacements, covariances, weights and tests of all stations w.r.t. ``fit``."""
+        """Displacements, their covariances, the rotations to the reporting axes, the tests
+        and the combined covariances ``V`` of all stations w.r.t. ``fit``."""
         S = fit.scale * fit.rotation_matrix
         d = self.tgt - fit.transform(self.src)
         V = S @ self.cs @ S.T + self.ct
@@ -321,7 +332,7 @@ class _Context:
             power=self.options.power,
             variance_known=self.options.variance_known,
         )
-        return d, Q, enu, tests
+        return d, Q, enu, tests, V
 
     def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
@@ -336,9 +347,20 @@ class _Context:
     def result(self, stable: BoolArray, history: list[str], decided: bool) -> DeformationResult:
         fit = self.fit(stable)
         gt = self.test(fit)
-        d, Q, enu, t = self.station_tests(stable, fit)
+        d, Q, enu, t, V = self.station_tests(stable, fit)
         d_enu = np.einsum("nij,nj->ni", enu, d)
         q_enu = enu @ Q @ np.swapaxes(enu, 1, 2)
+        # motion: relative to the similarity of the other stable stations. Outside the fit
+        # it is the prediction displacement; inside, the deletion residual V Q^+ e with
+        # covariance V Q^+ V (exact for the linearised model), which the redundancy does
+        # not shrink as it shrinks the fitted residual e.
+        motion, motion_cov = d.copy(), Q.copy()
+        if stable.any():
+            G = V[stable] @ np.linalg.pinv(Q[stable], hermitian=True)
+            motion[stable] = np.einsum("nij,nj->ni", G, d[stable])
+            motion_cov[stable] = G @ V[stable]
+        m_enu = np.einsum("nij,nj->ni", enu, motion)
+        mq_enu = enu @ motion_cov @ np.swapaxes(enu, 1, 2)
         ellipses = horizontal_ellipses(q_enu)
         records = tuple(
             StationRecord(
@@ -357,6 +379,9 @@ class _Context:
                 w_enu=t.w_enu[a],
                 redundancy_enu=t.redundancy_enu[a],
                 mdb_enu_m=t.mdb_enu_m[a],
+                motion_enu_m=m_enu[a],
+                motion_covariance_enu_m2=mq_enu[a],
+                motion_sigma_enu_m=np.sqrt(np.clip(np.diag(mq_enu[a]), 0, None)),
             )
             for a, sid in enumerate(self.ids)
         )
@@ -392,7 +417,7 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
         history.append(_describe(gt, int(mask.sum())))
         if gt.passed:
             return mask, history, True
-        _, _, _, tests = ctx.station_tests(mask, fit)
+        tests = ctx.station_tests(mask, fit)[3]
         p = np.where(mask, tests.p_value, np.inf)
         worst = int(np.argmin(p))
         trial = mask.copy()
@@ -435,7 +460,7 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
         core = ~candidates
         if ctx.usable(core):
             fit = ctx.fit(core)
-            _, _, _, tests = ctx.station_tests(core, fit)
+            tests = ctx.station_tests(core, fit)[3]
             level = (
                 ctx.options.alpha / n
             )  # Bonferroni: every station is tested, keep the family rate

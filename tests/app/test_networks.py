@@ -117,6 +117,14 @@ def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) ->
     assert [a["state"] for a in creep][-1] == "alarm"
     assert creep[0]["previous_state"] == "ok"
     assert all(a["epoch"] > T0 + 20 / 365.25 for a in creep)  # nothing before the creep
+    # the days the creep, seen from the noisy reference epoch, reaches 10 and 20 mm (26.7
+    # and 33.3 but for the reference epoch's own noise, which stays in every displacement)
+    k = int(CREEP[1:])
+    seen = [1e3 * np.hypot(*(truth_enu_m(d)[k] - NOISE_ENU_M[0][k])[:2]) for d in range(DAYS)]
+    day_of = {a["state"]: round((a["epoch"] - T0) * 365.25) for a in creep}
+    assert abs(day_of["alarm"] - next(d for d in range(DAYS) if seen[d] >= 20.0)) <= 2, day_of
+    if "warning" in day_of:  # significance may come after the warning level is passed
+        assert day_of["warning"] >= next(d for d in range(DAYS) if seen[d] >= 10.0) - 2
 
     params = client.get(f"/v1/networks/{net}/parameters").json()
     assert len(params["points"]) == DAYS - 1 and len(params["parameter_names"]) == 7
@@ -128,24 +136,6 @@ def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) ->
         == "epoch_year,de_mm,dn_mm,du_mm,sigma_e_mm,sigma_n_mm,sigma_u_mm,state"
     )
     assert len(csv_text.splitlines()) == DAYS
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 12): until the exclusion takes a creeping station out of the stable "
-    "set, its displacement is its fitted residual, shrunk by the redundancy, so the alarm "
-    "comes about 3 days after the creep reaches the level (day 37 for day 34 here)",
-)
-def test_the_creep_alarm_comes_within_two_days(client, epochs) -> None:
-    net = _ingest_all(client, epochs)
-    alerts = client.get(f"/v1/networks/{net}/alerts").json()
-    alarm = next(a for a in alerts if a["station"] == CREEP and a["state"] == "alarm")
-    # the day the creep, seen from the noisy reference epoch, reaches 20 mm (33.3 but for
-    # the reference epoch's own noise, which stays in every later displacement)
-    k = int(CREEP[1:])
-    seen = [1e3 * np.hypot(*(truth_enu_m(d)[k] - NOISE_ENU_M[0][k])[:2]) for d in range(DAYS)]
-    expected = next(d for d in range(DAYS) if seen[d] >= 20.0)
-    assert abs(round((alarm["epoch"] - T0) * 365.25) - expected) <= 2
 
 
 def test_files_epochs_and_bad_files(client, datasets, tmp_path) -> None:

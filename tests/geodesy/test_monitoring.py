@@ -59,7 +59,7 @@ def test_states_of_an_analysis_name_the_moved_station() -> None:
     for rec in result.stations:  # the rule, station by station
         s = states[rec.id]
         assert (s.state == "ok") == (not rec.significant)
-        np.testing.assert_allclose(s.displacement_mm, 1e3 * rec.displacement_enu_m, rtol=1e-15)
+        np.testing.assert_allclose(s.displacement_mm, 1e3 * rec.motion_enu_m, rtol=1e-15)
 
 
 def test_trend_recovers_a_velocity_with_honest_sigma() -> None:
@@ -93,3 +93,32 @@ def test_trend_sigma_grows_with_unexplained_scatter() -> None:
         linear_trend(t[:2], y[:2], np.ones((2, 3)))
     with pytest.raises(InputShapeError, match="sigmas > 0"):
         linear_trend(t, y, np.zeros((50, 3)))
+
+
+def test_motion_of_a_stable_station_is_its_prediction_from_the_others() -> None:
+    """The deletion residual V Q^+ e equals the fit without the station, predicted."""
+    from geodesy import estimate_similarity
+    from geodesy.frames import local_axes
+
+    rng = np.random.default_rng(77)
+    net = make_network(rng, n=10, sigma_m=2e-3, anisotropy=3.0)
+    src = perturb(rng, net.source_true, net.source_cov)
+    tgt = perturb(rng, net.target_true, net.target_cov)
+    result = analyze_deformation(src, tgt, net.source_cov, net.target_cov, detection="none")
+    enu, _ = local_axes(src)
+    for k in (0, 4, 9):
+        others = np.arange(10) != k
+        fit = estimate_similarity(
+            src[others], tgt[others], net.source_cov[others], net.target_cov[others]
+        )
+        predicted = enu[k] @ (tgt[k] - fit.transform(src[k]))
+        rec = result.stations[k]
+        # the refit is nonlinear, the deletion residual its linearisation: they agree to
+        # second order (2 nm for these 5-15 mm motions)
+        np.testing.assert_allclose(rec.motion_enu_m, predicted, atol=1e-8)
+        S = fit.scale * fit.rotation_matrix
+        V = S @ net.source_cov[k] @ S.T + net.target_cov[k]
+        pred_cov = enu[k] @ (V + fit.transform_covariance(src[k : k + 1])[0]) @ enu[k].T
+        # compared in units of sigma_i sigma_j (the two fits' S differ at the 1e-6 level)
+        scale = np.sqrt(np.outer(np.diag(pred_cov), np.diag(pred_cov)))
+        assert np.abs(rec.motion_covariance_enu_m2 - pred_cov).max() < 1e-5 * scale.min()
