@@ -42,6 +42,12 @@ class Settings(BaseSettings):
         3, ge=1, description="Claims of one job before it is failed (a worker died every time)."
     )
     job_poll_s: float = Field(0.5, gt=0, description="How often an idle worker looks for jobs (s).")
+    webhook_attempts: int = Field(
+        5, ge=1, description="Tries to POST an alert to a network's webhook_url."
+    )
+    webhook_backoff_s: float = Field(
+        0.5, gt=0, description="Wait before the second try (s), doubled before each next one."
+    )
     stale_upload_s: float = Field(
         3600.0,
         gt=0,

@@ -157,6 +157,10 @@ class Alert(Base):
     previous_state: Mapped[str] = mapped_column(String(16))
     displacement_mm: Mapped[list[float]] = mapped_column(JSON)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
+    # webhook: "none" (no URL), "pending", "delivered" or "failed" after its attempts
+    delivery: Mapped[str] = mapped_column(String(16), default="none")
+    delivery_attempts: Mapped[int] = mapped_column(Integer, default=0)
+    delivery_error: Mapped[str | None] = mapped_column(String(300), nullable=True)
 
 
 class Database:

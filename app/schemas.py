@@ -455,6 +455,11 @@ class AlertOut(_Model):
     previous_state: str
     displacement_enu_mm: List3 = Field(description="At that epoch (mm; see the network's axes).")
     created: str
+    delivery: Literal["none", "pending", "delivered", "failed"] = Field(
+        description="The webhook POST of this alert: none (no webhook_url), pending, "
+        "delivered, or failed after its retries."
+    )
+    delivery_attempts: int = 0
 
 
 class EpochSummary(_Model):

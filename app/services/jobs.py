@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import csv
 import io
+import json
+import time
+import urllib.error
+import urllib.request
 import uuid
+from functools import partial
 from typing import Any, cast
 
 import numpy as np
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
 
 from app.config import Settings
-from app.db import Analysis, Database, Job
+from app.db import Alert, Analysis, Database, Job, Network
 from app.errors import ProblemError, library_problem, problem_fields
 from app.schemas import (
     AnalysisOut,
@@ -24,6 +31,7 @@ from app.schemas import (
     SimilarityResponse,
 )
 from app.services.datasets import NOT_GEOCENTRIC, DatasetStore
+from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
@@ -44,7 +52,11 @@ class JobRunner:
         )
         self.workers = Workers(
             self.queue,
-            {"analysis": self._run_analysis, "batch": self._run_batch},
+            {
+                "analysis": self._run_analysis,
+                "batch": self._run_batch,
+                "webhook": self._run_webhook,
+            },
             threads=settings.max_concurrent_jobs,
             poll_s=settings.job_poll_s,
         )
@@ -74,7 +86,7 @@ class JobRunner:
         if job is None:
             raise ProblemError(404, "Not found", f"no job {job_id!r}")
         url = None
-        if job.result_id:
+        if job.result_id and job.kind in ("analysis", "batch"):
             url = f"/v1/{'analyses' if job.kind == 'analysis' else 'batches'}/{job.result_id}"
         return JobOut(
             id=job.id,
@@ -85,6 +97,41 @@ class JobRunner:
             error=job.error,
             result_url=url,
         )
+
+    def notify(self, payload: dict[str, Any]) -> None:
+        """Queue the webhook delivery of new alerts (past the queue limit: never refused)."""
+        self.queue.enqueue("webhook", payload)
+        self.workers.wake()
+
+    def _run_webhook(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
+        """POST each pending alert, retrying with a doubling wait; the outcome is on the alert."""
+        with self.db.session() as s:
+            net = s.get(Network, payload["network"])
+            alerts = s.scalars(
+                select(Alert).where(Alert.id.in_(payload["alerts"]), Alert.delivery == "pending")
+            ).all()
+        if net is None or not net.webhook_url:
+            return job_id
+        for k, alert in enumerate(alerts):
+            body = {
+                "network": {"id": net.id, "name": net.name},
+                "alert": alert_out(alert).model_dump(mode="json"),
+            }
+            for attempt in range(1, self.settings.webhook_attempts + 1):
+                error = post_json(net.webhook_url, body)
+                final = error is None or attempt == self.settings.webhook_attempts
+                state = "delivered" if error is None else ("failed" if final else "pending")
+                record = (
+                    update(Alert)
+                    .where(Alert.id == alert.id)
+                    .values(delivery=state, delivery_attempts=attempt, delivery_error=error)
+                )
+                self.db.write(partial(Session.execute, statement=record))
+                if final:
+                    break
+                time.sleep(self.settings.webhook_backoff_s * 2 ** (attempt - 1))
+                progress(k / len(alerts))  # renews the lease while waiting
+        return job_id
 
     # --- results --------------------------------------------------------------------------
 
@@ -301,3 +348,21 @@ def displacement_features(result: SimilarityResponse, exaggeration: float) -> di
             }
         )
     return {"type": "FeatureCollection", "features": features}
+
+
+def post_json(url: str, body: dict[str, Any]) -> str | None:
+    """POST ``body`` as JSON; None on a 2xx answer, else what went wrong (for the alert)."""
+    request = urllib.request.Request(
+        url,
+        data=json.dumps(body).encode(),
+        headers={"Content-Type": "application/json", "User-Agent": "geodesy-webhook"},
+        method="POST",
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=5) as response:  # the schema allows http(s)
+            response.read()
+        return None
+    except urllib.error.HTTPError as err:
+        return f"HTTP {err.code}"
+    except (urllib.error.URLError, OSError) as err:
+        return f"{type(err).__name__}: {err}"[:300]

@@ -15,6 +15,7 @@ import csv
 import io
 import uuid
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
@@ -69,8 +70,15 @@ def _thresholds(net: Network) -> Thresholds:
 class NetworkService:
     """Networks, their epochs, states, series and alerts, in the service's database."""
 
-    def __init__(self, db: Database, store: DatasetStore, max_stations: int) -> None:
-        self.db, self.store, self.max_stations = db, store, max_stations
+    def __init__(
+        self,
+        db: Database,
+        store: DatasetStore,
+        max_stations: int,
+        notify: Callable[[dict[str, Any]], None],
+    ) -> None:
+        """``notify(payload)`` queues the webhook delivery of new alerts (never blocks)."""
+        self.db, self.store, self.max_stations, self.notify = db, store, max_stations, notify
 
     # --- networks -------------------------------------------------------------------------
 
@@ -178,6 +186,7 @@ class NetworkService:
         }
 
         def write(s: Session) -> list[Alert]:
+            redecided.clear()  # write() runs again if SQLite was locked
             previous = _states_before(s, net.id, key, [st.id for st in states])
             s.add(
                 NetworkEpoch(
@@ -210,18 +219,7 @@ class NetworkService:
                 )
                 before = previous.get(st.id, "ok")
                 if st.state != before:
-                    alerts.append(
-                        Alert(
-                            id=uuid.uuid4().hex,
-                            network_id=net.id,
-                            station=st.id,
-                            epoch=epoch,
-                            state=st.state,
-                            previous_state=before,
-                            displacement_mm=d.tolist(),
-                            created=now(),
-                        )
-                    )
+                    alerts.append(new_alert(st.id, epoch, st.state, before, d.tolist()))
             s.add_all(alerts)
             # a backfilled epoch is the new "previous" of the next later epoch: its alerts
             # are decided again, so that the alerts are the transitions in epoch order
@@ -235,21 +233,36 @@ class NetworkService:
                     )
                 )
                 if later.state != new_state[later.station]:
-                    s.add(
-                        Alert(
-                            id=uuid.uuid4().hex,
-                            network_id=net.id,
-                            station=later.station,
-                            epoch=later.epoch,
-                            state=later.state,
-                            previous_state=new_state[later.station],
-                            displacement_mm=_d(later),
-                            created=now(),
+                    redecided.append(
+                        new_alert(
+                            later.station,
+                            later.epoch,
+                            later.state,
+                            new_state[later.station],
+                            _d(later),
                         )
                     )
+            s.add_all(redecided)
             return alerts
 
+        def new_alert(station: str, at: float, state: str, before: str, d_mm: list[float]) -> Alert:
+            return Alert(
+                id=uuid.uuid4().hex,
+                network_id=net.id,
+                station=station,
+                epoch=at,
+                state=state,
+                previous_state=before,
+                displacement_mm=d_mm,
+                created=now(),
+                delivery="pending" if net.webhook_url else "none",
+                delivery_attempts=0,
+            )
+
+        redecided: list[Alert] = []
         alerts = self.db.write(write)
+        if net.webhook_url and (alerts or redecided):
+            self.notify({"network": net.id, "alerts": [a.id for a in (*alerts, *redecided)]})
         summary = EpochSummary(
             decided=result.decided,
             stable_ids=list(result.stable_ids),
@@ -259,7 +272,7 @@ class NetworkService:
             sigmas=parameters["sigmas"],
         )
         return EpochIngestOut(
-            epoch=epoch, dataset=dataset, analysis=summary, alerts=[_alert_out(a) for a in alerts]
+            epoch=epoch, dataset=dataset, analysis=summary, alerts=[alert_out(a) for a in alerts]
         )
 
     def _set_reference(self, s: Session, network_id: str, dataset: str, epoch: float, key: int):
@@ -389,7 +402,7 @@ class NetworkService:
                 .where(Alert.network_id == network_id)
                 .order_by(Alert.epoch, Alert.station)
             ).all()
-        return [_alert_out(a) for a in rows]
+        return [alert_out(a) for a in rows]
 
 
 def series_csv(series: SeriesOut) -> str:
@@ -474,7 +487,7 @@ def _s(r: StationEpoch) -> list[float]:
     return [r.s1_mm, r.s2_mm, r.s3_mm]
 
 
-def _alert_out(a: Alert) -> AlertOut:
+def alert_out(a: Alert) -> AlertOut:
     return AlertOut(
         station=a.station,
         epoch=a.epoch,
@@ -482,4 +495,6 @@ def _alert_out(a: Alert) -> AlertOut:
         previous_state=a.previous_state,
         displacement_enu_mm=list(a.displacement_mm),
         created=_utc(a.created).isoformat(),
+        delivery=a.delivery,
+        delivery_attempts=a.delivery_attempts,
     )

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -168,3 +170,72 @@ def test_files_epochs_and_bad_files(client, datasets, tmp_path) -> None:
     bad_levels = {**LEVELS, "vertical_mm": {"warning": 50, "alarm": 40}}
     r = client.post("/v1/networks", json={"name": "x", "thresholds": bad_levels})
     assert_problem(r, 422, "alarm must be at least warning")
+
+
+class Receiver:
+    """An HTTP server on loopback that records POSTed JSON; answers 500 to the first ``fail``."""
+
+    def __init__(self, fail: int) -> None:
+        import http.server
+        import threading
+
+        self.received: list[dict] = []
+        received, state = self.received, {"left": fail}
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_POST(self) -> None:
+                body = self.rfile.read(int(self.headers["Content-Length"]))
+                received.append(json.loads(body))
+                status = 500 if state["left"] > 0 else 200
+                state["left"] -= 1
+                self.send_response(status)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+
+            def log_message(self, *args) -> None:
+                pass
+
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/hook"
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def _wait_delivery(client, net: str, timeout_s: float = 30.0) -> list[dict]:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        alerts = client.get(f"/v1/networks/{net}/alerts").json()
+        if alerts and all(a["delivery"] in ("delivered", "failed") for a in alerts):
+            return alerts
+        assert time.monotonic() < deadline, alerts
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize(
+    ("fail", "delivery", "attempts"),
+    [(1, "delivered", {1, 2}), (99, "failed", {3})],  # the receiver fails its first `fail`
+)
+def test_alerts_go_to_the_webhook_with_retries(
+    app_client, epochs, fail: int, delivery: str, attempts: set[int]
+) -> None:
+    receiver = Receiver(fail)
+    try:
+        with app_client(webhook_attempts=3, webhook_backoff_s=0.05) as client:
+            net = _network(client, webhook_url=receiver.url)
+            client.post(f"/v1/networks/{net}/epochs", json=epochs[0])
+            started = time.monotonic()
+            r = client.post(f"/v1/networks/{net}/epochs", json=epochs[45])  # both moved
+            assert r.status_code == 201, r.text
+            assert time.monotonic() - started < 5  # the delivery does not hold the ingest
+            assert {a["delivery"] for a in r.json()["alerts"]} == {"pending"}
+            alerts = _wait_delivery(client, net)
+    finally:
+        receiver.close()
+    assert {a["station"] for a in alerts} == {CREEP, JUMP}
+    assert {a["delivery"] for a in alerts} == {delivery}
+    assert {a["delivery_attempts"] for a in alerts} == attempts
+    posted = {p["alert"]["station"] for p in receiver.received}
+    assert posted == {CREEP, JUMP} and all(p["network"]["id"] == net for p in receiver.received)

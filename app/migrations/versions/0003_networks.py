@@ -63,6 +63,9 @@ def upgrade() -> None:
         sa.Column("previous_state", sa.String(16), nullable=False),
         sa.Column("displacement_mm", sa.JSON(), nullable=False),
         sa.Column("created", sa.DateTime(timezone=True), nullable=False),
+        sa.Column("delivery", sa.String(16), nullable=False),
+        sa.Column("delivery_attempts", sa.Integer(), nullable=False),
+        sa.Column("delivery_error", sa.String(300), nullable=True),
     )
 
 
