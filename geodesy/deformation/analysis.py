@@ -95,8 +95,9 @@ class StationRecord:
     motion_enu_m : (3,) ndarray
         The station's motion relative to the similarity of the *other* stable stations
         (m): ``displacement_enu_m`` outside the fit; inside it the deletion residual
-        ``V Q^+ e``, which the redundancy of the fit does not shrink. What monitoring
-        reports (:mod:`geodesy.monitoring`).
+        ``V Q^+ e``, which the redundancy of the fit does not shrink (the fitted residual
+        when fewer than 3 other stable stations remain). What monitoring reports
+        (:mod:`geodesy.monitoring`).
     motion_covariance_enu_m2, motion_sigma_enu_m
         Its covariance (m^2), ``V Q^+ V`` inside the fit, and standard deviations (m).
     """
@@ -353,9 +354,10 @@ class _Context:
         # motion: relative to the similarity of the other stable stations. Outside the fit
         # it is the prediction displacement; inside, the deletion residual V Q^+ e with
         # covariance V Q^+ V (exact for the linearised model), which the redundancy does
-        # not shrink as it shrinks the fitted residual e.
+        # not shrink as it shrinks the fitted residual e. When the others are too few to
+        # determine the similarity, the fitted residual is all there is.
         motion, motion_cov = d.copy(), Q.copy()
-        if stable.any():
+        if stable.sum() - 1 >= MIN_STATIONS:
             G = V[stable] @ np.linalg.pinv(Q[stable], hermitian=True)
             motion[stable] = np.einsum("nij,nj->ni", G, d[stable])
             motion_cov[stable] = G @ V[stable]

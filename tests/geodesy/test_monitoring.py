@@ -122,3 +122,14 @@ def test_motion_of_a_stable_station_is_its_prediction_from_the_others() -> None:
         # compared in units of sigma_i sigma_j (the two fits' S differ at the 1e-6 level)
         scale = np.sqrt(np.outer(np.diag(pred_cov), np.diag(pred_cov)))
         assert np.abs(rec.motion_covariance_enu_m2 - pred_cov).max() < 1e-5 * scale.min()
+
+
+def test_motion_is_the_residual_when_the_others_cannot_fit(istanbul) -> None:
+    """Istanbul's stable set has 3 stations: without one, 2 cannot determine a similarity."""
+    src, tgt = istanbul
+    result = analyze_deformation(src.xyz, tgt.xyz, src.cov, tgt.cov, ids=src.ids)
+    assert len(result.stable_ids) == 3
+    for rec in result.stations:
+        if rec.stable:
+            np.testing.assert_array_equal(rec.motion_enu_m, rec.displacement_enu_m)
+            np.testing.assert_array_equal(rec.motion_covariance_enu_m2, rec.covariance_enu_m2)
