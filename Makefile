@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	GEODESY_LOAD_SAMPLES=1 $(BIN)/uvicorn --factory app.main:create_app --host 127.0.0.1 --port 8000
+	GEODESY_LOAD_SAMPLES=1 GEODESY_SAMPLE_NETWORK_DAYS=300 $(BIN)/python -m app
 
 demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv

@@ -57,6 +57,13 @@ class Settings(BaseSettings):
     api_keys: str = Field("", description="Comma-separated API keys; empty: no authentication.")
     api_keys_file: Path | None = Field(None, description="File with one API key per line.")
     load_samples: bool = Field(False, description="Load the sample data as datasets at start.")
+    sample_network_days: int = Field(
+        0,
+        ge=0,
+        le=3650,
+        description="With load_samples: days of the synthetic monitoring network to load "
+        "(geodesy.samples.synthetic_monitoring_epochs); 0: none.",
+    )
     log_level: str = Field("INFO", description="Level of the geodesy loggers (DEBUG ... ERROR).")
     log_format: Literal["text", "json"] = Field(
         "text", description="text or json (one object per line)."

@@ -9,9 +9,11 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from functools import partial
 from typing import BinaryIO, cast
 
 from fastapi import Depends, FastAPI
+from fastapi.staticfiles import StaticFiles
 
 from app import errors
 from app.config import Settings
@@ -19,14 +21,29 @@ from app.db import Database
 from app.errors import ProblemError
 from app.limits import BodySizeLimit
 from app.observability import Metrics, RequestLog, configure_logging
-from app.routers import analyses, datasets, health, networks, similarity, triangulation
+from app.routers import (
+    analyses,
+    dashboard,
+    datasets,
+    health,
+    networks,
+    similarity,
+    triangulation,
+)
 from app.routers import metrics as metrics_router
-from app.schemas import COMMON_ERRORS
+from app.routers.dashboard import STATIC
+from app.schemas import COMMON_ERRORS, LevelsIn, NetworkIn, ThresholdsIn
 from app.security import api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
-from geodesy.samples import SAMPLE_DATASETS, sample
+from geodesy.samples import (
+    SAMPLE_DATASETS,
+    SYNTHETIC_NETWORK,
+    sample,
+    synthetic_monitoring_epochs,
+)
+from geodesy.stations import StationSet
 
 log = logging.getLogger("geodesy.app")
 
@@ -54,6 +71,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             store.cleanup()
             if settings.load_samples:
                 _load_samples(store)
+                _load_sample_network(app.state.networks, store, settings.sample_network_days)
         app.state.jobs.start()
         yield
         app.state.jobs.shutdown()
@@ -88,6 +106,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router, dependencies=[Depends(known_query_only)])
+    app.include_router(dashboard.router)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
     guarded = [Depends(require_api_key), Depends(known_query_only)]
     if settings.metrics:
         app.include_router(metrics_router.router, dependencies=guarded)
@@ -105,3 +125,28 @@ def _load_samples(store: DatasetStore) -> None:
                     store.add([(resource.name, cast(BinaryIO, fh))], name=rel, format=None)
                 except ProblemError as err:  # e.g. over GEODESY_MAX_STATIONS
                     log.warning("sample %s not loaded: %s", rel, err.detail)
+
+
+def _load_sample_network(networks: NetworkService, store: DatasetStore, days: int) -> None:
+    """The synthetic monitoring network (``days`` daily epochs), once."""
+    if days == 0 or any(n.name == SYNTHETIC_NETWORK for n in networks.all()):
+        return
+    net = networks.create(
+        NetworkIn(
+            name=SYNTHETIC_NETWORK,
+            options={"alpha": 0.001},
+            thresholds=ThresholdsIn(
+                horizontal_mm=LevelsIn(warning=10.0, alarm=20.0),
+                vertical_mm=LevelsIn(warning=30.0, alarm=60.0),
+            ),
+        )
+    )
+    for day, sset in enumerate(synthetic_monitoring_epochs(days)):
+        name = f"synthetic-day-{day:03d}"
+        networks.ingest(net.id, partial(_add_stations, store, sset, name), None)
+        if (day + 1) % 50 == 0:
+            log.info("sample network: %d of %d epochs", day + 1, days)
+
+
+def _add_stations(store: DatasetStore, sset: StationSet, name: str) -> str:
+    return store.add_stations(sset, name=name).id

@@ -41,19 +41,20 @@ def chromium() -> str:
     raise SystemExit("chromium not found: apt-get install chromium")
 
 
-def render(html: Path, png: Path, *, width: int = 1100, height: int = 3900) -> str:
-    """Screenshot ``html`` into ``png``; returns the page's data-check value."""
+def render(page: Path | str, png: Path, *, width: int = 1100, height: int = 3900) -> str:
+    """Screenshot ``page`` (a file or a URL) into ``png``; returns the page's data-check."""
+    url = page.as_uri() if isinstance(page, Path) else page
     with tempfile.TemporaryDirectory() as profile:
         base = [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--window-size={width},{height}"]
         dom = subprocess.run(
-            [*base, "--virtual-time-budget=5000", "--dump-dom", html.as_uri()],
+            [*base, "--virtual-time-budget=5000", "--dump-dom", url],
             capture_output=True,
             text=True,
             timeout=120,
             check=True,
         ).stdout
         subprocess.run(
-            [*base, f"--screenshot={png}", html.as_uri()],
+            [*base, "--virtual-time-budget=5000", f"--screenshot={png}", url],
             capture_output=True,
             timeout=120,
             check=True,
