@@ -172,16 +172,45 @@ def linear_trend(epochs_yr: ArrayLike, values_mm: ArrayLike, sigmas_mm: ArrayLik
         )
     if not (np.isfinite(t).all() and np.isfinite(y).all() and (s > 0).all()):
         raise InputShapeError("linear_trend: epochs, values and sigmas must be finite, sigmas > 0.")
-    dt = t - t.mean()  # centred: intercept and slope nearly uncorrelated
+    dt = (t - t.mean())[:, None]  # centred: intercept and slope nearly uncorrelated
     w = 1.0 / s**2  # (m, 3)
-    # normal equations of [1, dt] per component, all three at once
-    n00, n01, n11 = w.sum(axis=0), (w * dt[:, None]).sum(axis=0), (w * dt[:, None] ** 2).sum(axis=0)
-    b0, b1 = (w * y).sum(axis=0), (w * y * dt[:, None]).sum(axis=0)
+    return trend_from_sums(
+        t.shape[0] * np.ones(3),
+        w.sum(axis=0),
+        (w * dt).sum(axis=0),
+        (w * dt**2).sum(axis=0),
+        (w * y).sum(axis=0),
+        (w * y * dt).sum(axis=0),
+        (w * y**2).sum(axis=0),
+        float(np.ptp(t)),
+    )
+
+
+def trend_from_sums(
+    count: ArrayLike,
+    sw: ArrayLike,
+    swt: ArrayLike,
+    swtt: ArrayLike,
+    swy: ArrayLike,
+    swyt: ArrayLike,
+    swyy: ArrayLike,
+    span_yr: float,
+) -> Trend:
+    """:func:`linear_trend` from the weighted sums of a series (so a database can add them up).
+
+    Each argument is (3,), one value per component: the number of epochs, and the sums
+    of ``w``, ``w t``, ``w t^2``, ``w y``, ``w y t``, ``w y^2`` with ``w = 1 / sigma^2``
+    (mm^-2), ``y`` in mm and ``t`` in years from an origin near the data (the
+    reference epoch, say: far from it the sums lose digits).
+    """
+    n = np.asarray(count, dtype=float)
+    n00, n01, n11 = (np.asarray(v, dtype=float) for v in (sw, swt, swtt))
+    b0, b1, yy = (np.asarray(v, dtype=float) for v in (swy, swyt, swyy))
     det = n00 * n11 - n01**2
     slope = (n00 * b1 - n01 * b0) / det
     intercept = (n11 * b0 - n01 * b1) / det
-    residual = y - intercept - slope * dt[:, None]
-    dof = t.shape[0] - 2
-    factor = np.maximum(1.0, (w * residual**2).sum(axis=0) / dof) if dof > 0 else np.ones(3)
+    chi2 = np.maximum(yy - intercept * b0 - slope * b1, 0.0)  # sum of w r^2 at the optimum
+    dof = n - 2
+    factor = np.where(dof > 0, np.maximum(1.0, chi2 / np.maximum(dof, 1)), 1.0)
     sigma = np.sqrt(factor * n00 / det)
-    return Trend(slope, sigma, int(t.shape[0]), float(np.ptp(t)))
+    return Trend(slope, sigma, int(n.max()), float(span_yr))

@@ -96,6 +96,8 @@ def synthetic_monitoring_epochs(
         pos = xyz + np.einsum("nji,nj->ni", R, enu)
         epoch = 2025.0 + day / 365.25
         out.append(
-            StationSet(ids, pos, cov, np.full(stations, epoch), frame="ITRF2014", source="synthetic")
+            StationSet(
+                ids, pos, cov, np.full(stations, epoch), frame="ITRF2014", source="synthetic"
+            )
         )
     return out

@@ -43,7 +43,7 @@ from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.io import TIME_SERIES_FORMATS
-from geodesy.monitoring import MIN_TREND_EPOCHS, Thresholds, linear_trend, station_states
+from geodesy.monitoring import MIN_TREND_EPOCHS, Thresholds, station_states, trend_from_sums
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
 from geodesy.similarity import PARAMETER_NAMES
@@ -295,6 +295,7 @@ class NetworkService:
     # --- queries --------------------------------------------------------------------------
 
     def status(self, network_id: str) -> StatusOut:
+        """The latest state of every station, and its velocity (from SQL sums, no rows)."""
         with self.db.session() as s:
             net = self._row(s, network_id)
             latest = s.scalars(
@@ -303,34 +304,41 @@ class NetworkService:
                 .order_by(NetworkEpoch.epoch_key.desc())
                 .limit(1)
             ).first()
-            rows = s.scalars(
-                select(StationEpoch)
+            newest = (
+                select(StationEpoch.station, func.max(StationEpoch.epoch_key).label("k"))
                 .where(StationEpoch.network_id == net.id)
-                .order_by(StationEpoch.station, StationEpoch.epoch_key)
+                .group_by(StationEpoch.station)
+                .subquery()
+            )
+            lasts = s.scalars(
+                select(StationEpoch)
+                .join(
+                    newest,
+                    (StationEpoch.station == newest.c.station)
+                    & (StationEpoch.epoch_key == newest.c.k),
+                )
+                .where(StationEpoch.network_id == net.id)
+                .order_by(StationEpoch.station)
             ).all()
-        by_station: dict[str, list[StationEpoch]] = {}
-        for r in rows:
-            by_station.setdefault(r.station, []).append(r)
+            sums = _trend_sums(s, net.id, net.reference_epoch or 0.0)
         stations = []
-        for sid, series in by_station.items():
-            last = series[-1]
+        for last in lasts:
             here = latest is not None and last.epoch_key == latest.epoch_key
             out = StationStatusOut(
-                id=sid,
+                id=last.station,
                 state=last.state if here else "no_data",
                 epoch=last.epoch,
                 displacement_enu_mm=_d(last) if here else [None, None, None],
                 sigma_enu_mm=_s(last) if here else [None, None, None],
                 p_value=last.p_value if here else None,
             )
-            if len(series) >= MIN_TREND_EPOCHS:
-                t = np.array([r.epoch for r in series])
-                if np.ptp(t) > 0:
-                    trend = linear_trend(
-                        t, np.array([_d(r) for r in series]), np.array([_s(r) for r in series])
-                    )
-                    out.velocity_enu_mm_per_yr = trend.velocity_mm_per_yr.tolist()
-                    out.velocity_sigma_enu_mm_per_yr = trend.sigma_mm_per_yr.tolist()
+            row = sums.get(last.station)
+            if row is not None and row[0] >= MIN_TREND_EPOCHS and row[1] > 0:
+                count, span, *comps = row
+                sw, swt, swtt, swy, swyt, swyy = np.array(comps).reshape(6, 3)
+                trend = trend_from_sums(np.full(3, count), sw, swt, swtt, swy, swyt, swyy, span)
+                out.velocity_enu_mm_per_yr = trend.velocity_mm_per_yr.tolist()
+                out.velocity_sigma_enu_mm_per_yr = trend.sigma_mm_per_yr.tolist()
             stations.append(out)
         return StatusOut(
             reference_epoch=net.reference_epoch,
@@ -477,6 +485,33 @@ def _rows_after(s: Session, network_id: str, key: int, stations: list[str]) -> l
     ).all()
     wanted = set(stations)
     return [r for r in rows if r.station in wanted]
+
+
+def _trend_sums(s: Session, network_id: str, origin: float) -> dict[str, list[float]]:
+    """Per station: epochs, span (yr) and the weighted sums of :func:`trend_from_sums`,
+    ordered sw, swt, swtt, swy, swyt, swyy with the three components inside each."""
+    t = StationEpoch.epoch - origin
+    d = (StationEpoch.d1_mm, StationEpoch.d2_mm, StationEpoch.d3_mm)
+    w = [
+        1.0 / func.nullif(sd * sd, 0.0)
+        for sd in (StationEpoch.s1_mm, StationEpoch.s2_mm, StationEpoch.s3_mm)
+    ]
+    columns = [
+        func.count(),
+        func.max(StationEpoch.epoch) - func.min(StationEpoch.epoch),
+        *(func.sum(wk) for wk in w),
+        *(func.sum(wk * t) for wk in w),
+        *(func.sum(wk * t * t) for wk in w),
+        *(func.sum(wk * dk) for wk, dk in zip(w, d, strict=True)),
+        *(func.sum(wk * dk * t) for wk, dk in zip(w, d, strict=True)),
+        *(func.sum(wk * dk * dk) for wk, dk in zip(w, d, strict=True)),
+    ]
+    rows = s.execute(
+        select(StationEpoch.station, *columns)
+        .where(StationEpoch.network_id == network_id)
+        .group_by(StationEpoch.station)
+    ).all()
+    return {str(r[0]): [float(v or 0.0) for v in tuple(r)[1:]] for r in rows}
 
 
 def _d(r: StationEpoch) -> list[float]:

@@ -12,6 +12,7 @@ import pytest
 
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io import read_stations, write_station_csv
+from geodesy.monitoring import linear_trend
 from tests.app.conftest import DATA, assert_problem
 
 DAYS, N = 60, 12
@@ -94,8 +95,20 @@ def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) ->
     assert states[CREEP]["state"] == "alarm" and states[JUMP]["state"] == "alarm"
     others = {sid: s["state"] for sid, s in states.items() if sid not in (CREEP, JUMP)}
     assert set(others.values()) == {"ok"}, others
-    v = states[CREEP]["velocity_enu_mm_per_yr"]
-    assert v is not None and abs(v[0] - 1.5 * 365.25) > 0  # a trend is reported
+    # the velocity (from sums in SQL) equals a straight line fitted to the served series
+    for sid in (CREEP, "S00"):
+        pts = client.get(f"/v1/networks/{net}/timeseries", params={"station": sid}).json()
+        trend = linear_trend(
+            [p["epoch"] for p in pts["points"]],
+            [p["displacement_enu_mm"] for p in pts["points"]],
+            [p["sigma_enu_mm"] for p in pts["points"]],
+        )
+        np.testing.assert_allclose(
+            states[sid]["velocity_enu_mm_per_yr"], trend.velocity_mm_per_yr, rtol=1e-9, atol=1e-9
+        )
+        np.testing.assert_allclose(
+            states[sid]["velocity_sigma_enu_mm_per_yr"], trend.sigma_mm_per_yr, rtol=1e-9
+        )
 
     # the series agree with the simulated motion within 3 sigma
     for sid in (CREEP, JUMP, "S00"):
