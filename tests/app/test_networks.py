@@ -252,3 +252,42 @@ def test_alerts_go_to_the_webhook_with_retries(
     assert {a["delivery_attempts"] for a in alerts} == attempts
     posted = {p["alert"]["station"] for p in receiver.received}
     assert posted == {CREEP, JUMP} and all(p["network"]["id"] == net for p in receiver.received)
+
+
+@pytest.mark.slow
+def test_a_network_survives_a_restart_of_a_real_server(tmp_path, epochs) -> None:
+    import httpx
+
+    from tests.app.server import Server
+
+    data_dir = tmp_path / "var"
+    server = Server(data_dir)
+    try:
+        with httpx.Client(base_url=server.url, timeout=60) as c:
+            net = _network(c)
+            for day in range(12):
+                assert c.post(f"/v1/networks/{net}/epochs", json=epochs[day]).status_code == 201
+            before = {
+                "status": c.get(f"/v1/networks/{net}/status").json(),
+                "series": c.get(f"/v1/networks/{net}/timeseries", params={"station": CREEP}).json(),
+                "alerts": c.get(f"/v1/networks/{net}/alerts").json(),
+                "parameters": c.get(f"/v1/networks/{net}/parameters").json(),
+            }
+    finally:
+        server.stop()
+    server = Server(data_dir)
+    try:
+        with httpx.Client(base_url=server.url, timeout=60) as c:
+            after = {
+                "status": c.get(f"/v1/networks/{net}/status").json(),
+                "series": c.get(f"/v1/networks/{net}/timeseries", params={"station": CREEP}).json(),
+                "alerts": c.get(f"/v1/networks/{net}/alerts").json(),
+                "parameters": c.get(f"/v1/networks/{net}/parameters").json(),
+            }
+            broken = c.post(f"/v1/networks/{net}/epochs", files=[("files", ("x.csv", b"nope\n"))])
+            unchanged = c.get(f"/v1/networks/{net}/status").json()
+    finally:
+        server.stop()
+    assert after == before
+    assert broken.status_code == 422 and "x.csv" in broken.json()["detail"]
+    assert unchanged == before["status"]

@@ -1,0 +1,113 @@
+"""Monitoring benchmark: ingest cost against series length, time series and status latency.
+
+Run: ``.venv/bin/python benchmarks/bench_monitoring.py [--days 3650 --stations 50]``.
+Starts ``python -m app`` (SQLite) on a free loopback port with a temporary data
+directory, creates a network and ingests ``--days`` daily epochs of the synthetic
+network (``geodesy.samples.synthetic_monitoring_epochs``) as JSON, one request each;
+prints the median ingest time of epochs 2-21 against that of the last 20 (the ratio says
+whether the cost grows with the series), then p50/p99 of ``GET .../timeseries`` of one
+station over the whole series and of ``GET .../status`` (30 requests each, keep-alive).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+from geodesy.samples import synthetic_monitoring_epochs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def start(data_dir: Path) -> tuple[subprocess.Popen, str]:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {
+        **os.environ,
+        "GEODESY_DATA_DIR": str(data_dir),
+        "GEODESY_PORT": str(port),
+        "GEODESY_LOG_LEVEL": "WARNING",
+    }
+    proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env)
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(300):
+        try:
+            if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("server did not start")
+
+
+def timed(client: httpx.Client, path: str, count: int = 30) -> np.ndarray:
+    out = []
+    for _ in range(count):
+        t0 = time.perf_counter()
+        client.get(path).raise_for_status()
+        out.append(time.perf_counter() - t0)
+    return 1e3 * np.array(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--days", type=int, default=3650)
+    parser.add_argument("--stations", type=int, default=50)
+    opts = parser.parse_args()
+    epochs = synthetic_monitoring_epochs(opts.days, opts.stations)
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, url = start(Path(tmp) / "var")
+        try:
+            with httpx.Client(base_url=url, timeout=120) as client:
+                levels = {"warning": 10, "alarm": 20}
+                net = client.post(
+                    "/v1/networks",
+                    json={
+                        "name": "bench",
+                        "options": {"alpha": 0.001},
+                        "thresholds": {"horizontal_mm": levels, "vertical_mm": levels},
+                    },
+                ).json()["id"]
+                ingest = []
+                for sset in epochs:
+                    body = {
+                        "stations": [
+                            {"id": i, "xyz": sset.xyz[k].tolist(), "cov": sset.cov[k].tolist()}
+                            for k, i in enumerate(sset.ids)
+                        ],
+                        "epoch": repr(float(sset.epochs[0])),
+                    }
+                    t0 = time.perf_counter()
+                    client.post(f"/v1/networks/{net}/epochs", json=body).raise_for_status()
+                    ingest.append(time.perf_counter() - t0)
+                ingest_ms = 1e3 * np.array(ingest)
+                early, late = np.median(ingest_ms[1:21]), np.median(ingest_ms[-20:])
+                print(f"python -m app, SQLite; {opts.stations} stations, {opts.days} daily epochs")
+                print(f"ingest, epochs 2-21:    median {early:7.1f} ms")
+                print(f"ingest, last 20 epochs: median {late:7.1f} ms  (ratio {late / early:.2f})")
+                print(f"ingest, all:            {ingest_ms.sum() / 1e3:7.1f} s in total")
+                series = timed(client, f"/v1/networks/{net}/timeseries?station=S03")
+                status = timed(client, f"/v1/networks/{net}/status")
+                n_points = len(
+                    client.get(f"/v1/networks/{net}/timeseries?station=S03").json()["points"]
+                )
+                for label, lat in ((f"timeseries ({n_points} points)", series), ("status", status)):
+                    p50, p99 = np.percentile(lat, [50, 99])
+                    print(f"{label:<28} p50 {p50:7.1f} ms   p99 {p99:7.1f} ms")
+        finally:
+            proc.terminate()
+            proc.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main()
