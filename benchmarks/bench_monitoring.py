@@ -12,42 +12,15 @@ station over the whole series and of ``GET .../status`` (30 requests each, keep-
 from __future__ import annotations
 
 import argparse
-import os
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import httpx
 import numpy as np
+from bench_service import start_server  # the sibling script: python -m app on loopback
 
 from geodesy.samples import synthetic_monitoring_epochs
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def start(data_dir: Path) -> tuple[subprocess.Popen, str]:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = {
-        **os.environ,
-        "GEODESY_DATA_DIR": str(data_dir),
-        "GEODESY_PORT": str(port),
-        "GEODESY_LOG_LEVEL": "WARNING",
-    }
-    proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env)
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(300):
-        try:
-            if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    proc.kill()
-    raise RuntimeError("server did not start")
 
 
 def timed(client: httpx.Client, path: str, count: int = 30) -> np.ndarray:
@@ -66,7 +39,7 @@ def main() -> None:
     opts = parser.parse_args()
     epochs = synthetic_monitoring_epochs(opts.days, opts.stations)
     with tempfile.TemporaryDirectory() as tmp:
-        proc, url = start(Path(tmp) / "var")
+        proc, url = start_server(Path(tmp) / "var", workers=1)
         try:
             with httpx.Client(base_url=url, timeout=120) as client:
                 levels = {"warning": 10, "alarm": 20}

@@ -187,7 +187,8 @@ class NetworkService:
 
         def write(s: Session) -> list[Alert]:
             redecided.clear()  # write() runs again if SQLite was locked
-            previous = _states_before(s, net.id, key, [st.id for st in states])
+            ids = [st.id for st in states]
+            previous = {r.station: r.state for r in _neighbours(s, net.id, key, ids, later=False)}
             s.add(
                 NetworkEpoch(
                     network_id=net.id,
@@ -224,7 +225,7 @@ class NetworkService:
             # a backfilled epoch is the new "previous" of the next later epoch: its alerts
             # are decided again, so that the alerts are the transitions in epoch order
             new_state = {st.id: st.state for st in states}
-            for later in _rows_after(s, net.id, key, list(new_state)):
+            for later in _neighbours(s, net.id, key, ids, later=True):
                 s.execute(
                     sa_delete(Alert).where(
                         Alert.network_id == net.id,
@@ -447,39 +448,23 @@ def _epoch_of(sset: StationSet, given: str | None, label: str) -> float:
     return epoch
 
 
-def _states_before(s: Session, network_id: str, key: int, stations: list[str]) -> dict[str, str]:
-    """Each station's state at its latest epoch before ``key``."""
-    latest = (
-        select(StationEpoch.station, func.max(StationEpoch.epoch_key).label("k"))
-        .where(StationEpoch.network_id == network_id, StationEpoch.epoch_key < key)
-        .group_by(StationEpoch.station)
-        .subquery()
-    )
-    rows = s.execute(
-        select(StationEpoch.station, StationEpoch.state)
-        .join(
-            latest,
-            (StationEpoch.station == latest.c.station) & (StationEpoch.epoch_key == latest.c.k),
-        )
-        .where(StationEpoch.network_id == network_id)
-    ).all()
-    wanted = set(stations)
-    return {station: state for station, state in rows if station in wanted}
-
-
-def _rows_after(s: Session, network_id: str, key: int, stations: list[str]) -> list[StationEpoch]:
-    """Each station's row at its earliest epoch after ``key``."""
-    earliest = (
-        select(StationEpoch.station, func.min(StationEpoch.epoch_key).label("k"))
-        .where(StationEpoch.network_id == network_id, StationEpoch.epoch_key > key)
+def _neighbours(
+    s: Session, network_id: str, key: int, stations: list[str], *, later: bool
+) -> list[StationEpoch]:
+    """Each station's row at its nearest epoch before ``key`` (or after, ``later``)."""
+    nearest = func.min(StationEpoch.epoch_key) if later else func.max(StationEpoch.epoch_key)
+    side = StationEpoch.epoch_key > key if later else StationEpoch.epoch_key < key
+    picked = (
+        select(StationEpoch.station, nearest.label("k"))
+        .where(StationEpoch.network_id == network_id, side)
         .group_by(StationEpoch.station)
         .subquery()
     )
     rows = s.scalars(
         select(StationEpoch)
         .join(
-            earliest,
-            (StationEpoch.station == earliest.c.station) & (StationEpoch.epoch_key == earliest.c.k),
+            picked,
+            (StationEpoch.station == picked.c.station) & (StationEpoch.epoch_key == picked.c.k),
         )
         .where(StationEpoch.network_id == network_id)
     ).all()
