@@ -145,6 +145,22 @@ class StationEpoch(Base):
     p_value: Mapped[float] = mapped_column(Float)
 
 
+class StationSummary(Base):
+    """What status needs of a station without reading its series: the latest epoch and the
+    weighted sums of the velocity fit (``geodesy.monitoring.trend_from_sums``), in the
+    order sw, swt, swtt, swy, swyt, swyy, three components each; ``t`` in years from the
+    network's reference epoch."""
+
+    __tablename__ = "station_summaries"
+    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    station: Mapped[str] = mapped_column(String(64), primary_key=True)
+    latest_key: Mapped[int] = mapped_column(BigInteger)
+    count: Mapped[int] = mapped_column(Integer)
+    t_min: Mapped[float] = mapped_column(Float)
+    t_max: Mapped[float] = mapped_column(Float)
+    sums: Mapped[list[float]] = mapped_column(JSON)
+
+
 class Alert(Base):
     """A station's change of state at an epoch."""
 

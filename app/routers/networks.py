@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import PlainTextResponse
 from pydantic import ValidationError
@@ -135,7 +135,7 @@ def get_timeseries(
     series = networks.timeseries(network_id, station, start, end)
     if format == "csv":
         return PlainTextResponse(series_csv(series), media_type="text/csv")
-    return series
+    return Response(series.model_dump_json(), media_type="application/json")
 
 
 @router.get(

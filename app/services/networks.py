@@ -15,14 +15,14 @@ import csv
 import io
 import uuid
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, now
+from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, StationSummary, now
 from app.errors import ProblemError
 from app.schemas import (
     AlertOut,
@@ -42,6 +42,7 @@ from app.services.datasets import DatasetStore, _utc
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
+from geodesy.frames import LocalAxes
 from geodesy.io import TIME_SERIES_FORMATS
 from geodesy.monitoring import MIN_TREND_EPOCHS, Thresholds, station_states, trend_from_sums
 from geodesy.options import AnalysisOptions
@@ -188,7 +189,20 @@ class NetworkService:
         def write(s: Session) -> list[Alert]:
             redecided.clear()  # write() runs again if SQLite was locked
             ids = [st.id for st in states]
-            previous = {r.station: r.state for r in _neighbours(s, net.id, key, ids, later=False)}
+            summaries = {
+                x.station: x
+                for x in s.scalars(
+                    select(StationSummary).where(
+                        StationSummary.network_id == net.id, StationSummary.station.in_(ids)
+                    )
+                )
+            }
+            backfill = any(x.latest_key > key for x in summaries.values())
+            if backfill:  # the nearest earlier epoch is somewhere in the series
+                earlier = _neighbours(s, net.id, key, ids, later=False)
+                previous = {r.station: r.state for r in earlier}
+            else:  # in order: each station's latest epoch, one row each
+                previous = {str(r[0]): str(r[1]) for r in s.execute(_latest_states(net.id))}
             s.add(
                 NetworkEpoch(
                     network_id=net.id,
@@ -221,7 +235,10 @@ class NetworkService:
                 before = previous.get(st.id, "ok")
                 if st.state != before:
                     alerts.append(new_alert(st.id, epoch, st.state, before, d.tolist()))
+                _accumulate(summaries, s, net, st.id, key, epoch - origin, d, sd)
             s.add_all(alerts)
+            if not backfill:
+                return alerts
             # a backfilled epoch is the new "previous" of the next later epoch: its alerts
             # are decided again, so that the alerts are the transitions in epoch order
             new_state = {st.id: st.state for st in states}
@@ -261,6 +278,7 @@ class NetworkService:
             )
 
         redecided: list[Alert] = []
+        origin = net.reference_epoch or epoch
         alerts = self.db.write(write)
         if net.webhook_url and (alerts or redecided):
             self.notify({"network": net.id, "alerts": [a.id for a in (*alerts, *redecided)]})
@@ -296,7 +314,7 @@ class NetworkService:
     # --- queries --------------------------------------------------------------------------
 
     def status(self, network_id: str) -> StatusOut:
-        """The latest state of every station, and its velocity (from SQL sums, no rows)."""
+        """The latest state of every station, and its velocity (from the summaries: no series)."""
         with self.db.session() as s:
             net = self._row(s, network_id)
             latest = s.scalars(
@@ -305,25 +323,19 @@ class NetworkService:
                 .order_by(NetworkEpoch.epoch_key.desc())
                 .limit(1)
             ).first()
-            newest = (
-                select(StationEpoch.station, func.max(StationEpoch.epoch_key).label("k"))
-                .where(StationEpoch.network_id == net.id)
-                .group_by(StationEpoch.station)
-                .subquery()
-            )
-            lasts = s.scalars(
-                select(StationEpoch)
+            lasts = s.execute(
+                select(StationEpoch, StationSummary)
                 .join(
-                    newest,
-                    (StationEpoch.station == newest.c.station)
-                    & (StationEpoch.epoch_key == newest.c.k),
+                    StationSummary,
+                    (StationSummary.network_id == StationEpoch.network_id)
+                    & (StationSummary.station == StationEpoch.station)
+                    & (StationSummary.latest_key == StationEpoch.epoch_key),
                 )
                 .where(StationEpoch.network_id == net.id)
                 .order_by(StationEpoch.station)
             ).all()
-            sums = _trend_sums(s, net.id, net.reference_epoch or 0.0)
         stations = []
-        for last in lasts:
+        for last, summary in lasts:
             here = latest is not None and last.epoch_key == latest.epoch_key
             out = StationStatusOut(
                 id=last.station,
@@ -333,11 +345,11 @@ class NetworkService:
                 sigma_enu_mm=_s(last) if here else [None, None, None],
                 p_value=last.p_value if here else None,
             )
-            row = sums.get(last.station)
-            if row is not None and row[0] >= MIN_TREND_EPOCHS and row[1] > 0:
-                count, span, *comps = row
-                sw, swt, swtt, swy, swyt, swyy = np.array(comps).reshape(6, 3)
-                trend = trend_from_sums(np.full(3, count), sw, swt, swtt, swy, swyt, swyy, span)
+            span = summary.t_max - summary.t_min
+            if summary.count >= MIN_TREND_EPOCHS and span > 0:
+                sw, swt, swtt, swy, swyt, swyy = np.array(summary.sums).reshape(6, 3)
+                count = np.full(3, summary.count)
+                trend = trend_from_sums(count, sw, swt, swtt, swy, swyt, swyy, span)
                 out.velocity_enu_mm_per_yr = trend.velocity_mm_per_yr.tolist()
                 out.velocity_sigma_enu_mm_per_yr = trend.sigma_mm_per_yr.tolist()
             stations.append(out)
@@ -354,14 +366,16 @@ class NetworkService:
     ) -> SeriesOut:
         with self.db.session() as s:
             self._row(s, network_id)
-            query = select(StationEpoch).where(
-                StationEpoch.network_id == network_id, StationEpoch.station == station
-            )
+            c = StationEpoch
+            query = select(
+                c.epoch, c.d1_mm, c.d2_mm, c.d3_mm, c.s1_mm, c.s2_mm, c.s3_mm, c.state
+            ).where(c.network_id == network_id, c.station == station)
             if start is not None:
-                query = query.where(StationEpoch.epoch_key >= epoch_key(start))
+                query = query.where(c.epoch_key >= epoch_key(start))
             if end is not None:
-                query = query.where(StationEpoch.epoch_key <= epoch_key(end))
-            rows = s.scalars(query.order_by(StationEpoch.epoch_key)).all()
+                query = query.where(c.epoch_key <= epoch_key(end))
+            # plain rows, not ORM objects: a decade of daily epochs is 3,650 of them
+            rows = s.execute(query.order_by(c.epoch_key)).all()
             axes = s.scalar(
                 select(NetworkEpoch.axes).where(
                     NetworkEpoch.network_id == network_id, NetworkEpoch.axes.is_not(None)
@@ -369,12 +383,16 @@ class NetworkService:
             )
         if not rows and start is None and end is None:
             raise ProblemError(404, "Not found", f"no station {station!r} in the network")
-        return SeriesOut(
+        # the values come from our own table: built without re-validation
+        return SeriesOut.model_construct(
             station=station,
-            axes=axes,
+            axes=cast(LocalAxes | None, axes),  # written from an analysis: enu or xyz
             points=[
-                SeriesPoint(
-                    epoch=r.epoch, displacement_enu_mm=_d(r), sigma_enu_mm=_s(r), state=r.state
+                SeriesPoint.model_construct(
+                    epoch=r[0],
+                    displacement_enu_mm=[r[1], r[2], r[3]],
+                    sigma_enu_mm=[r[4], r[5], r[6]],
+                    state=r[7],
                 )
                 for r in rows
             ],
@@ -472,31 +490,50 @@ def _neighbours(
     return [r for r in rows if r.station in wanted]
 
 
-def _trend_sums(s: Session, network_id: str, origin: float) -> dict[str, list[float]]:
-    """Per station: epochs, span (yr) and the weighted sums of :func:`trend_from_sums`,
-    ordered sw, swt, swtt, swy, swyt, swyy with the three components inside each."""
-    t = StationEpoch.epoch - origin
-    d = (StationEpoch.d1_mm, StationEpoch.d2_mm, StationEpoch.d3_mm)
-    w = [
-        1.0 / func.nullif(sd * sd, 0.0)
-        for sd in (StationEpoch.s1_mm, StationEpoch.s2_mm, StationEpoch.s3_mm)
-    ]
-    columns = [
-        func.count(),
-        func.max(StationEpoch.epoch) - func.min(StationEpoch.epoch),
-        *(func.sum(wk) for wk in w),
-        *(func.sum(wk * t) for wk in w),
-        *(func.sum(wk * t * t) for wk in w),
-        *(func.sum(wk * dk) for wk, dk in zip(w, d, strict=True)),
-        *(func.sum(wk * dk * t) for wk, dk in zip(w, d, strict=True)),
-        *(func.sum(wk * dk * dk) for wk, dk in zip(w, d, strict=True)),
-    ]
-    rows = s.execute(
-        select(StationEpoch.station, *columns)
+def _latest_states(network_id: str) -> Any:
+    """(station, state) at each station's latest epoch."""
+    return (
+        select(StationEpoch.station, StationEpoch.state)
+        .join(
+            StationSummary,
+            (StationSummary.network_id == StationEpoch.network_id)
+            & (StationSummary.station == StationEpoch.station)
+            & (StationSummary.latest_key == StationEpoch.epoch_key),
+        )
         .where(StationEpoch.network_id == network_id)
-        .group_by(StationEpoch.station)
-    ).all()
-    return {str(r[0]): [float(v or 0.0) for v in tuple(r)[1:]] for r in rows}
+    )
+
+
+def _accumulate(
+    summaries: dict[str, StationSummary],
+    s: Session,
+    net: Network,
+    station: str,
+    key: int,
+    t: float,
+    d: np.ndarray,
+    sd: np.ndarray,
+) -> None:
+    """Add one epoch (``t`` yr from the reference, d and sd in mm) to a station's summary."""
+    w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0) ** 2, 0.0)  # no weight for sigma 0
+    add = np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d])
+    x = summaries.get(station)
+    if x is None:
+        x = StationSummary(
+            network_id=net.id,
+            station=station,
+            latest_key=key,
+            count=0,
+            t_min=t,
+            t_max=t,
+            sums=[0.0] * 18,
+        )
+        s.add(x)
+        summaries[station] = x
+    x.sums = (np.asarray(x.sums) + add).tolist()
+    x.count += 1
+    x.t_min, x.t_max = min(x.t_min, t), max(x.t_max, t)
+    x.latest_key = max(x.latest_key, key)
 
 
 def _d(r: StationEpoch) -> list[float]:

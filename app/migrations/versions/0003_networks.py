@@ -54,6 +54,16 @@ def upgrade() -> None:
     )
     op.create_index("ix_station_epochs_epoch", "station_epochs", ["network_id", "epoch_key"])
     op.create_table(
+        "station_summaries",
+        sa.Column("network_id", sa.String(32), primary_key=True),
+        sa.Column("station", sa.String(64), primary_key=True),
+        sa.Column("latest_key", sa.BigInteger(), nullable=False),
+        sa.Column("count", sa.Integer(), nullable=False),
+        sa.Column("t_min", sa.Float(), nullable=False),
+        sa.Column("t_max", sa.Float(), nullable=False),
+        sa.Column("sums", sa.JSON(), nullable=False),
+    )
+    op.create_table(
         "alerts",
         sa.Column("id", sa.String(32), primary_key=True),
         sa.Column("network_id", sa.String(32), nullable=False, index=True),
@@ -71,6 +81,7 @@ def upgrade() -> None:
 
 def downgrade() -> None:
     op.drop_table("alerts")
+    op.drop_table("station_summaries")
     op.drop_index("ix_station_epochs_epoch", "station_epochs")
     op.drop_table("station_epochs")
     op.drop_table("network_epochs")
