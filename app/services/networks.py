@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, cast
 
 import numpy as np
@@ -202,7 +202,8 @@ class NetworkService:
                 earlier = _neighbours(s, net.id, key, ids, later=False)
                 previous = {r.station: r.state for r in earlier}
             else:  # in order: each station's latest epoch, one row each
-                previous = {str(r[0]): str(r[1]) for r in s.execute(_latest_states(net.id))}
+                latest_rows = _latest_rows(s, net.id, summaries.values())
+                previous = {r.station: r.state for r in latest_rows}
             s.add(
                 NetworkEpoch(
                     network_id=net.id,
@@ -323,17 +324,13 @@ class NetworkService:
                 .order_by(NetworkEpoch.epoch_key.desc())
                 .limit(1)
             ).first()
-            lasts = s.execute(
-                select(StationEpoch, StationSummary)
-                .join(
-                    StationSummary,
-                    (StationSummary.network_id == StationEpoch.network_id)
-                    & (StationSummary.station == StationEpoch.station)
-                    & (StationSummary.latest_key == StationEpoch.epoch_key),
-                )
-                .where(StationEpoch.network_id == net.id)
-                .order_by(StationEpoch.station)
+            summaries = s.scalars(
+                select(StationSummary)
+                .where(StationSummary.network_id == net.id)
+                .order_by(StationSummary.station)
             ).all()
+            rows = {r.station: r for r in _latest_rows(s, net.id, summaries)}
+            lasts = [(rows[x.station], x) for x in summaries]
         stations = []
         for last, summary in lasts:
             here = latest is not None and last.epoch_key == latest.epoch_key
@@ -490,18 +487,17 @@ def _neighbours(
     return [r for r in rows if r.station in wanted]
 
 
-def _latest_states(network_id: str) -> Any:
-    """(station, state) at each station's latest epoch."""
-    return (
-        select(StationEpoch.station, StationEpoch.state)
-        .join(
-            StationSummary,
-            (StationSummary.network_id == StationEpoch.network_id)
-            & (StationSummary.station == StationEpoch.station)
-            & (StationSummary.latest_key == StationEpoch.epoch_key),
-        )
-        .where(StationEpoch.network_id == network_id)
-    )
+def _latest_rows(
+    s: Session, network_id: str, summaries: Iterable[StationSummary]
+) -> list[StationEpoch]:
+    """The rows of the stations' latest epochs, by primary key (no scan of the series)."""
+    keys = [(x.station, x.latest_key) for x in summaries]
+    if not keys:
+        return []
+    # a lookup by primary key each: the planners scanned the network's rows for a join,
+    # a row-value IN or an OR of the same keys (measured on SQLite at 900 epochs)
+    found = (s.get(StationEpoch, (network_id, station, key)) for station, key in keys)
+    return [r for r in found if r is not None]
 
 
 def _accumulate(
