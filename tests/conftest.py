@@ -36,9 +36,7 @@ def postgres_server():
         return
     bindir = find_bindir()
     if bindir is None:
-        if os.environ.get("CI"):
-            pytest.fail("PostgreSQL is not installed (.ci/run installs Debian's postgresql)")
-        pytest.skip("PostgreSQL is not installed (apt-get install postgresql)")
+        missing("PostgreSQL", "postgresql")
     cluster = Cluster(bindir)
     try:
         yield cluster.url
@@ -56,3 +54,22 @@ def database_url(request):
 
     with fresh_database(request.getfixturevalue("postgres_server")) as url:
         yield url
+
+
+def missing(what: str, package: str) -> None:
+    """Skip a test whose real component is not installed here; on CI (which installs it,
+    .ci/run) that is a failure, never a silent skip."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{what} is missing on CI (.ci/run installs Debian's {package})")
+    pytest.skip(f"{what} is not installed (apt-get install {package})")
+
+
+@pytest.fixture
+def chromium() -> str:
+    """The path of Debian's chromium (tests that render pages in it)."""
+    import shutil
+
+    path = shutil.which("chromium")
+    if path is None:
+        missing("chromium", "chromium")
+    return str(path)

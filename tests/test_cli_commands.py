@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -158,12 +157,8 @@ def test_serve_starts_the_service(tmp_path: Path) -> None:
         proc.wait(timeout=15)
 
 
-def test_html_report_in_headless_chromium(tmp_path: Path) -> None:
+def test_html_report_in_headless_chromium(tmp_path: Path, chromium: str) -> None:
     """Debian's chromium renders the report: images decode, no script error, non-blank screenshot."""
-    if shutil.which("chromium") is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is missing on CI (.ci/run installs it)")
-        pytest.skip("chromium not installed (apt-get install chromium)")
     png = tmp_path / "report.png"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "tools" / "screenshot_report.py"), "--out", str(png)],

@@ -3,8 +3,6 @@ synthetic sample network: every chart drawn, no script error, a non-blank screen
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,11 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
-def test_the_dashboard_draws_the_sample_network(tmp_path: Path) -> None:
-    if shutil.which("chromium") is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is missing on CI (.ci/run installs it)")
-        pytest.skip("chromium not installed (apt-get install chromium)")
+def test_the_dashboard_draws_the_sample_network(tmp_path: Path, chromium: str) -> None:
     png = tmp_path / "dashboard.png"
     proc = subprocess.run(
         [
