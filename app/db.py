@@ -262,11 +262,18 @@ class Database:
                 conn.commit()
 
 
+SQLITE_CACHE_KIB = 16384
+
+
 def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor = dbapi_connection.cursor()
     cursor.execute("PRAGMA journal_mode=WAL")
     cursor.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
     cursor.execute("PRAGMA synchronous=NORMAL")
+    # a page cache of 16 MiB (default 2 MiB) per connection, filled as pages are read: a
+    # decade of daily epochs of 50 stations is 50 MB, and the station rows of a series
+    # are spread over it (3,650 rows: 10 -> 7 ms)
+    cursor.execute(f"PRAGMA cache_size=-{SQLITE_CACHE_KIB}")
     cursor.close()
 
 

@@ -6,6 +6,7 @@ threads are made by :func:`create_app`, once per application.
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -73,6 +74,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 _load_samples(store)
                 _load_sample_network(app.state.networks, store, settings.sample_network_days)
         app.state.jobs.start()
+        # what is alive now (modules, the app) lives as long as the process: keep it out of
+        # the collector's full passes, which otherwise walk it during large responses (a
+        # 3,650-point series: p50 58 -> 4x ms over HTTP, bench_monitoring.py)
+        gc.freeze()
         yield
         app.state.jobs.shutdown()
 

@@ -4,8 +4,12 @@ Run: ``.venv/bin/python benchmarks/bench_monitoring.py [--days 3650 --stations 5
 Starts ``python -m app`` (SQLite) on a free loopback port with a temporary data
 directory, creates a network and ingests ``--days`` daily epochs of the synthetic
 network (``geodesy.samples.synthetic_monitoring_epochs``) as JSON, one request each;
-prints the median ingest time of epochs 2-21 against that of the last 20 (the ratio says
-whether the cost grows with the series), then p50/p99 of ``GET .../timeseries`` of one
+prints the median ingest time of epochs 2-21 against that of the same 20 epochs sent again
+after the last one, at new dates (the same analysis work: the ratio says whether the cost
+grows with the series), and against the same epochs ingested into a new network of the
+same database (which separates the length of the series from the size of the database);
+the last 20 epochs of the series cost more for another reason, their moved stations take
+more detection rounds. Then p50/p99 of ``GET .../timeseries`` of one
 station over the whole series and of ``GET .../status`` (30 requests each, keep-alive).
 """
 
@@ -43,32 +47,59 @@ def main() -> None:
         try:
             with httpx.Client(base_url=url, timeout=120) as client:
                 levels = {"warning": 10, "alarm": 20}
-                net = client.post(
-                    "/v1/networks",
-                    json={
-                        "name": "bench",
-                        "options": {"alpha": 0.001},
-                        "thresholds": {"horizontal_mm": levels, "vertical_mm": levels},
-                    },
-                ).json()["id"]
-                ingest = []
-                for sset in epochs:
+                network = {
+                    "name": "bench",
+                    "options": {"alpha": 0.001},
+                    "thresholds": {"horizontal_mm": levels, "vertical_mm": levels},
+                }
+                net = client.post("/v1/networks", json=network).json()["id"]
+
+                def post(sset, epoch: float, network_id: str = net) -> float:
                     body = {
                         "stations": [
                             {"id": i, "xyz": sset.xyz[k].tolist(), "cov": sset.cov[k].tolist()}
                             for k, i in enumerate(sset.ids)
                         ],
-                        "epoch": repr(float(sset.epochs[0])),
+                        "epoch": repr(epoch),
                     }
                     t0 = time.perf_counter()
-                    client.post(f"/v1/networks/{net}/epochs", json=body).raise_for_status()
-                    ingest.append(time.perf_counter() - t0)
-                ingest_ms = 1e3 * np.array(ingest)
+                    path = f"/v1/networks/{network_id}/epochs"
+                    client.post(path, json=body).raise_for_status()
+                    return 1e3 * (time.perf_counter() - t0)
+
+                ingest_ms = np.array([post(e, float(e.epochs[0])) for e in epochs])
+                # the same work at the end of the series: epochs 2-21 again, at new dates
+                end = 2025.0 + opts.days / 365.25
+                replay_ms = np.array(
+                    [post(e, end + k / 365.25) for k, e in enumerate(epochs[1:21])]
+                )
+                # and into a new network in the same database: series length 1 to 21
+                fresh = client.post("/v1/networks", json={**network, "name": "fresh"}).json()["id"]
+                fresh_ms = np.array([post(e, float(e.epochs[0]), fresh) for e in epochs[:21]])
                 early, late = np.median(ingest_ms[1:21]), np.median(ingest_ms[-20:])
+                replay, new = np.median(replay_ms), np.median(fresh_ms[1:])
                 print(f"python -m app, SQLite; {opts.stations} stations, {opts.days} daily epochs")
-                print(f"ingest, epochs 2-21:    median {early:7.1f} ms")
-                print(f"ingest, last 20 epochs: median {late:7.1f} ms  (ratio {late / early:.2f})")
-                print(f"ingest, all:            {ingest_ms.sum() / 1e3:7.1f} s in total")
+                rows = [
+                    ("epochs 2-21 of the series", early, ""),
+                    (
+                        f"the same 20 after epoch {opts.days}",
+                        replay,
+                        f"x{replay / early:.2f} of the first",
+                    ),
+                    (
+                        "the same 20 into a new network",
+                        new,
+                        f"x{replay / new:.2f}: long series / short, same database",
+                    ),
+                    (
+                        "the last 20 epochs",
+                        late,
+                        f"x{late / early:.2f}: moved stations, more detection rounds",
+                    ),
+                ]
+                for label, value, note in rows:
+                    print(f"ingest, {label:<34} median {value:7.1f} ms  {note}")
+                print(f"ingest, all:  {ingest_ms.sum() / 1e3:7.1f} s in total")
                 series = timed(client, f"/v1/networks/{net}/timeseries?station=S03")
                 status = timed(client, f"/v1/networks/{net}/status")
                 n_points = len(

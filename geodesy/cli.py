@@ -3,7 +3,9 @@
 Commands: ``estimate`` (the similarity), ``analyze`` (deformation analysis),
 ``report`` (HTML/Markdown/text report), ``batch`` (many epochs against a reference),
 ``triangulate`` (3-D points from two calibrated images),
-``serve`` (the REST service) and ``demo`` (the report of the sample data).
+``serve`` (the REST service), ``demo`` (the report of the sample data), ``options``
+(the options table), and the commands installed packages add (:data:`PLUGIN_GROUP`:
+``monitor``, monitoring networks on the service's store, from ``app.cli``).
 
 Exit codes: 0 success, 2 usage error, 3 invalid input file, 4 failed convergence or
 an undecidable analysis. Messages go to stderr, results to stdout.
@@ -16,6 +18,7 @@ import csv
 import json
 import sys
 from collections.abc import Sequence
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +40,10 @@ from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4
+PLUGIN_GROUP = "geodesy.commands"
+"""Entry-point group of the commands other packages add: ``geodesy NAME ARGS...`` calls the
+entry point ``NAME`` (a function ``(args: list[str]) -> int``, the exit code) with ARGS.
+The service adds ``monitor``, so the library never imports the service."""
 CONVENTIONS = (
     "Model: target = scale * R @ source + t, position-vector convention; ECEF metres, "
     "covariances m^2, rotations mas, scale change ppb. FROM is epoch 1, TO epoch 2; TO is "
@@ -74,7 +81,7 @@ def _two_files() -> argparse.ArgumentParser:
     return p
 
 
-def _option_flags(cls: type, title: str, skip: type | None = None) -> argparse.ArgumentParser:
+def option_flags(cls: type, title: str, skip: type | None = None) -> argparse.ArgumentParser:
     """One flag per field of the options class ``cls`` (less those of ``skip``).
 
     Flags, choices, defaults and help all come from :mod:`geodesy.options`:
@@ -119,11 +126,11 @@ def _options(args: argparse.Namespace, cls: type[OptionsT]) -> OptionsT:
     return cls.from_mapping(vars(args))
 
 
-_ESTIMATION = _option_flags(EstimationOptions, "estimation options")
-_ANALYSIS = _option_flags(AnalysisOptions, "analysis options", skip=EstimationOptions)
+_ESTIMATION = option_flags(EstimationOptions, "estimation options")
+_ANALYSIS = option_flags(AnalysisOptions, "analysis options", skip=EstimationOptions)
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(plugins: dict[str, EntryPoint]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="geodesy", description="Geodetic deformation analysis. " + CONVENTIONS
     )
@@ -209,6 +216,8 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "-o", "--output", default="geodesy-demo-report.html", help="where to write it"
     )
+    for name, ep in sorted(plugins.items()):  # listed here; main() hands them their arguments
+        sub.add_parser(name, help=f"commands of {ep.module} (geodesy {name} --help)")
     return parser
 
 
@@ -328,12 +337,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _progress(total: int):
-    """A tqdm bar on a terminal, plain lines otherwise."""
+def progress(total: int, label: str):
+    """Progress over ``total`` epochs: a tqdm bar on a terminal, plain lines otherwise
+    (``geodesy: LABEL k/total``, for logs)."""
     if sys.stderr.isatty():
         from tqdm import tqdm
 
-        return tqdm(total=total, unit="epoch", file=sys.stderr)
+        return tqdm(total=total, unit="epoch", file=sys.stderr, desc=label)
 
     class _Lines:
         def __init__(self) -> None:
@@ -341,7 +351,7 @@ def _progress(total: int):
 
         def update(self, n: int = 1) -> None:
             self.done += n
-            print(f"geodesy: batch {self.done}/{total}", file=sys.stderr, flush=True)
+            print(f"geodesy: {label} {self.done}/{total}", file=sys.stderr, flush=True)
 
         def close(self) -> None:
             pass
@@ -354,7 +364,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     options = _options(args, EstimationOptions)
     names = list(PARAMETER_NAMES)
     rows, epochs, params, sigmas = [], [], [], []
-    bar = _progress(len(args.files))
+    bar = progress(len(args.files), "batch")
     try:
         for path in args.files:
             try:
@@ -497,10 +507,19 @@ COMMANDS = {
 }
 
 
+def _plugins() -> dict[str, EntryPoint]:
+    """Commands other installed packages add (entry-point group :data:`PLUGIN_GROUP`)."""
+    return {ep.name: ep for ep in entry_points(group=PLUGIN_GROUP)}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    args = _parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    plugins = _plugins()
     try:
+        if argv and argv[0] in plugins:
+            return int(plugins[argv[0]].load()(argv[1:]))
+        args = _parser(plugins).parse_args(argv)
         return COMMANDS[args.command](args)
     except OptionError as err:
         print(f"geodesy: {err}", file=sys.stderr)

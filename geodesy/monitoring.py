@@ -116,6 +116,42 @@ def station_states(result: DeformationResult, thresholds: Thresholds) -> tuple[S
 
 
 @dataclass(frozen=True)
+class StationSeries:
+    """One station's displacements from the reference epoch, in epoch order.
+
+    Attributes
+    ----------
+    station : str
+    epochs_yr : (m,) ndarray
+        Decimal years, increasing.
+    displacement_mm, sigma_mm : (m, 3) ndarray
+        As :attr:`StationState.displacement_mm` and ``sigma_mm``, per epoch (mm).
+    states : (m,) tuple of str
+        The state at each epoch.
+    """
+
+    station: str
+    epochs_yr: FloatArray
+    displacement_mm: FloatArray
+    sigma_mm: FloatArray
+    states: tuple[State, ...]
+
+    def __post_init__(self) -> None:
+        m = self.epochs_yr.shape[0]
+        if (
+            self.epochs_yr.shape != (m,)
+            or self.displacement_mm.shape != (m, 3)
+            or self.sigma_mm.shape != (m, 3)
+            or len(self.states) != m
+        ):
+            raise InputShapeError(
+                f"StationSeries {self.station!r}: expected epochs (m,), displacements and "
+                f"sigmas (m, 3) and m states, got {self.epochs_yr.shape}, "
+                f"{self.displacement_mm.shape}, {self.sigma_mm.shape}, {len(self.states)}."
+            )
+
+
+@dataclass(frozen=True)
 class Trend:
     """A linear trend of a displacement series, per component.
 

@@ -214,7 +214,7 @@ def test_cli_rejects_an_option_out_of_bounds(capsys) -> None:
 
 
 def _subcommand(name: str):
-    sub = next(a for a in _parser()._actions if a.dest == "command")
+    sub = next(a for a in _parser({})._actions if a.dest == "command")
     return sub.choices[name]
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import uuid
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -23,7 +23,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, StationSummary, now
-from app.errors import ProblemError
+from app.errors import ProblemError, library_problem
 from app.schemas import (
     AlertOut,
     EpochIngestOut,
@@ -39,14 +39,23 @@ from app.schemas import (
     StatusOut,
 )
 from app.services.datasets import DatasetStore, _utc
+from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
-from geodesy.frames import LocalAxes
+from geodesy.frames import AXES_LABELS, LocalAxes
 from geodesy.io import TIME_SERIES_FORMATS
-from geodesy.monitoring import MIN_TREND_EPOCHS, Thresholds, station_states, trend_from_sums
+from geodesy.monitoring import (
+    MIN_TREND_EPOCHS,
+    State,
+    StationSeries,
+    Thresholds,
+    station_states,
+    trend_from_sums,
+)
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
+from geodesy.report.monitoring import AlertRecord, MonitoringReport, StationStatus
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
@@ -58,8 +67,8 @@ def epoch_key(epoch: float) -> int:
     return round(epoch * EPOCH_KEY_PER_YEAR)
 
 
-def _thresholds(net: Network) -> Thresholds:
-    t = net.thresholds
+def _thresholds(t: dict[str, Any]) -> Thresholds:
+    """The library's levels from a network's ``thresholds`` (as stored, mm)."""
     return Thresholds(
         t["horizontal_mm"]["warning"],
         t["horizontal_mm"]["alarm"],
@@ -128,6 +137,25 @@ class NetworkService:
         with self.db.session() as s:
             return self._out(s, self._row(s, network_id))
 
+    def by_name(self, name: str) -> NetworkOut:
+        """The one network called ``name`` (the command line names networks).
+
+        Raises
+        ------
+        ProblemError
+            404 none, 409 several networks of that name (the service allows it).
+        """
+        with self.db.session() as s:
+            nets = s.scalars(select(Network).where(Network.name == name)).all()
+            if len(nets) > 1:
+                ids = ", ".join(n.id for n in nets)
+                raise ProblemError(
+                    409, "Conflict", f"{len(nets)} networks are named {name!r} (ids {ids})"
+                )
+            if not nets:
+                raise ProblemError(404, "Not found", f"no network named {name!r}")
+            return self._out(s, nets[0])
+
     def all(self) -> list[NetworkOut]:
         with self.db.session() as s:
             nets = s.scalars(select(Network).order_by(Network.created, Network.id)).all()
@@ -172,7 +200,7 @@ class NetworkService:
             self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
             return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
         result = self._analyze(net, sset)
-        states = station_states(result, _thresholds(net))
+        states = station_states(result, _thresholds(net.thresholds))
         sim = result.similarity
         parameters = {
             "parameters": sim.parameters.tolist(),
@@ -310,7 +338,7 @@ class NetworkService:
             pair = pair_epochs(reference, sset)
             return pair.analyze(AnalysisOptions.from_mapping(net.options))
         except GeodesyError as err:
-            raise ProblemError(422, "Invalid data", str(err), error=type(err).__name__) from None
+            raise ProblemError(**library_problem(err)) from None
 
     # --- queries --------------------------------------------------------------------------
 
@@ -427,6 +455,65 @@ class NetworkService:
                 .order_by(Alert.epoch, Alert.station)
             ).all()
         return [alert_out(a) for a in rows]
+
+    def report(self, network_id: str) -> MonitoringReport:
+        """What :func:`geodesy.report.monitoring.render_monitoring_html` draws of a network."""
+        net = self.get(network_id)
+        status = self.status(network_id)
+        params = self.parameters(network_id)
+        series = [self.timeseries(network_id, st.id, None, None) for st in status.stations]
+        return MonitoringReport(
+            name=net.name,
+            axes=AXES_LABELS[status.axes or "enu"],
+            thresholds=_thresholds(net.thresholds.model_dump()),
+            reference_epoch_yr=status.reference_epoch,
+            latest_epoch_yr=status.latest_epoch,
+            stations=[
+                StationStatus(
+                    id=st.id,
+                    state=st.state,
+                    epoch_yr=st.epoch,
+                    displacement_mm=_vector(st.displacement_enu_mm),
+                    sigma_mm=_vector(st.sigma_enu_mm),
+                    p_value=st.p_value,
+                    velocity_mm_per_yr=_vector(st.velocity_enu_mm_per_yr),
+                    velocity_sigma_mm_per_yr=_vector(st.velocity_sigma_enu_mm_per_yr),
+                )
+                for st in status.stations
+            ],
+            series=[
+                StationSeries(
+                    station=x.station,
+                    epochs_yr=np.array([p.epoch for p in x.points]),
+                    displacement_mm=np.array([p.displacement_enu_mm for p in x.points]).reshape(
+                        -1, 3
+                    ),
+                    sigma_mm=np.array([p.sigma_enu_mm for p in x.points]).reshape(-1, 3),
+                    states=tuple(cast(State, p.state) for p in x.points),
+                )
+                for x in series
+            ],
+            parameter_epochs_yr=np.array([p.epoch for p in params.points]),
+            parameters=np.array([p.parameters for p in params.points]).reshape(-1, 7),
+            parameter_sigmas=np.array([p.sigmas for p in params.points]).reshape(-1, 7),
+            alerts=[
+                AlertRecord(
+                    station=a.station,
+                    epoch_yr=a.epoch,
+                    previous_state=cast(State, a.previous_state),
+                    state=cast(State, a.state),
+                    displacement_mm=np.array(a.displacement_enu_mm),
+                )
+                for a in self.alerts(network_id)
+            ],
+        )
+
+
+def _vector(v: Sequence[float | None] | None) -> FloatArray | None:
+    """A (3,) array, or None for a missing vector (no data at the latest epoch)."""
+    if v is None or any(x is None for x in v):
+        return None
+    return np.array(v, dtype=float)
 
 
 def series_csv(series: SeriesOut) -> str:

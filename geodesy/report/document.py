@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import html
 from dataclasses import dataclass, replace
 
@@ -12,7 +11,7 @@ from geodesy.deformation import DeformationResult
 from geodesy.exceptions import ConvergenceError
 from geodesy.options import AnalysisOptions, EstimationOptions, Method
 from geodesy.pairing import EpochPair
-from geodesy.report import figures
+from geodesy.report import figures, page
 from geodesy.report.text import LABELS, format_deformation_report
 from geodesy.similarity import PARAMETER_NAMES
 
@@ -98,19 +97,6 @@ def _model_sentence(a: DeformationResult) -> str:
     )
 
 
-def _img(png: bytes, alt: str) -> str:
-    data = base64.b64encode(png).decode()
-    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
-
-
-def _table(head: list[str], rows: list[list[str]]) -> str:
-    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows
-    )
-    return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
-
-
 def _station_head(a: DeformationResult) -> list[str]:
     comps = a.axes_labels.report_components
     return [
@@ -189,23 +175,6 @@ def _summary_rows(a: DeformationResult) -> list[list[str]]:
     ]
 
 
-_CHECK_SCRIPT = """<script>
-window.__errors = [];
-window.addEventListener("error", e => window.__errors.push(String(e.message || e)), true);
-window.addEventListener("load", () => {
-  const imgs = Array.from(document.images);
-  const bad = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).length;
-  document.body.dataset.check = (bad || window.__errors.length)
-    ? `error: ${bad} broken images; ${window.__errors.join("; ")}` : `ok: ${imgs.length} images`;
-});
-</script>"""
-
-_CSS = """body{font-family:sans-serif;margin:2em auto;max-width:980px;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #ccc;
-padding:0.25em 0.6em;text-align:right}th{background:#eee}td:first-child{text-align:left}
-img{max-width:100%;display:block;margin:1em 0}code{font-size:0.85em}"""
-
-
 def render_html(c: ReportContent) -> str:
     """One self-contained HTML page (figures embedded as PNG data URIs).
 
@@ -215,38 +184,31 @@ def render_html(c: ReportContent) -> str:
     a = c.analysis
     plan_png, exaggeration = figures.plan(a, c.source_xyz)
     parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        f"<title>{html.escape(c.title)}</title>",
-        f"<style>{_CSS}</style></head><body>",
-        f"<h1>{html.escape(c.title)}</h1>",
         f"<p>{html.escape(_model_sentence(a))}</p>",
         "<h2>Tests and decision</h2>",
-        _table(["", ""], _summary_rows(a)),
+        page.table(["", ""], _summary_rows(a)),
         "<h2>Plan</h2>",
-        _img(plan_png, f"station plan, arrows x{exaggeration:g}"),
+        page.img(plan_png, f"station plan, arrows x{exaggeration:g}"),
         "<h2>Vertical</h2>",
-        _img(figures.vertical(a), "vertical displacements"),
+        page.img(figures.vertical(a), "vertical displacements"),
         "<h2>Stations</h2>",
-        _table(_station_head(a), _station_rows(a)),
+        page.table(_station_head(a), _station_rows(a)),
         "<h2>Parameters</h2>",
-        _table(PARAMETER_HEAD, _parameter_rows(a)),
+        page.table(PARAMETER_HEAD, _parameter_rows(a)),
         "<h2>Convergence</h2>",
-        _img(figures.convergence(c.traces), "convergence of every method"),
+        page.img(figures.convergence(c.traces), "convergence of every method"),
         "<h2>Cancellation</h2>",
         "<p>J per iteration from the identity, computed in conditioned coordinates (centred, "
         "scaled, displacement form) and on raw ECEF coordinates as in seed 001, Table 3.</p>",
-        _img(
+        page.img(
             figures.cancellation(c.traces.get("gauss_newton", c.raw_trace), c.raw_trace),
             "cancellation",
         ),
-        "<h2>History</h2><ol>" + "".join(f"<li>{html.escape(h)}</li>" for h in a.history) + "</ol>",
+        "<h2>History</h2>" + page.items("ol", a.history),
     ]
     if c.notes:
-        parts.append(
-            "<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in c.notes) + "</ul>"
-        )
-    parts += [_CHECK_SCRIPT, "</body></html>"]
-    return "\n".join(parts)
+        parts.append("<h2>Notes</h2>" + page.items("ul", c.notes))
+    return page.document(c.title, parts)
 
 
 def _md_table(head: list[str], rows: list[list[str]]) -> str:

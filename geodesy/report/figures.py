@@ -15,7 +15,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse as EllipsePatch
 
 from geodesy.deformation import DeformationResult
-from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.frames import AxesLabels, ecef2enu_matrix, ecef2geodetic
+from geodesy.monitoring import StationSeries, Thresholds
 from geodesy.similarity import PARAMETER_NAMES
 
 DPI = 110
@@ -147,5 +148,46 @@ def time_series(epochs: np.ndarray, parameters: np.ndarray, sigmas: np.ndarray) 
         ax.set_ylabel(name, fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("epoch [decimal year]")
+    axes[-1].ticklabel_format(axis="x", useOffset=False, style="plain")
     axes[0].set_title("Transformation parameters per epoch (1-sigma bands)")
+    return _png(fig)
+
+
+STATE_COLOURS = {
+    "ok": "#22aa77",
+    "moved": "#3377cc",
+    "warning": "#ee9900",
+    "alarm": "#dd3333",
+    "no_data": "#999999",
+}
+"""Colour of each monitoring state (as on the dashboard)."""
+
+
+def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabels) -> bytes:
+    """A station's displacement series, one panel per component, 1-sigma band, points
+    coloured by state, and the warning/alarm levels (horizontal levels on the first two
+    components, vertical on the third)."""
+    t, d, s = series.epochs_yr, series.displacement_mm, series.sigma_mm
+    colours = [STATE_COLOURS[state] for state in series.states]
+    fig = Figure(figsize=(7, 4.8))
+    panels = fig.subplots(3, 1, sharex=True)
+    for k, ax in enumerate(panels):
+        horizontal = k < 2
+        warning = thresholds.horizontal_warning_mm if horizontal else thresholds.vertical_warning_mm
+        alarm = thresholds.horizontal_alarm_mm if horizontal else thresholds.vertical_alarm_mm
+        ax.fill_between(t, d[:, k] - s[:, k], d[:, k] + s[:, k], color="#99bbdd", alpha=0.5)
+        ax.plot(t, d[:, k], "-", color="#557799", lw=0.6)
+        ax.scatter(t, d[:, k], c=colours, s=6, zorder=3)
+        for level, colour in ((warning, STATE_COLOURS["warning"]), (alarm, STATE_COLOURS["alarm"])):
+            for sign in (-1, 1):
+                ax.axhline(sign * level, color=colour, lw=0.8, ls="--")
+        ax.set_ylabel(f"{axes.names[k]} [mm]", fontsize=8)
+        ax.grid(alpha=0.3)
+    panels[-1].set_xlabel("epoch [decimal year]")
+    panels[-1].ticklabel_format(axis="x", useOffset=False, style="plain")
+    panels[0].set_title(
+        f"{series.station}: displacement from the reference epoch (1-sigma band; "
+        "dashed: warning and alarm levels)",
+        fontsize=9,
+    )
     return _png(fig)

@@ -45,6 +45,14 @@ def client(app_client):
         yield c
 
 
+@pytest.fixture(scope="module")
+def epochs() -> list[dict]:
+    """The simulated slope (tests/app/slope.py) as JSON epochs."""
+    from tests.app.slope import slope_epochs
+
+    return slope_epochs()
+
+
 @pytest.fixture
 def datasets(client) -> dict[str, str]:
     """Sample dataset ids by name."""

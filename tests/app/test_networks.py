@@ -10,52 +10,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io import read_stations, write_station_csv
 from geodesy.monitoring import linear_trend
 from tests.app.conftest import DATA, assert_problem
-
-DAYS, N = 60, 12
-CREEP, JUMP = "S03", "S07"
-SIGMA_ENU_M = np.array([2e-3, 2e-3, 5e-3])
-T0 = 2025.0
-LEVELS = {
-    "horizontal_mm": {"warning": 10, "alarm": 20},
-    "vertical_mm": {"warning": 20, "alarm": 40},
-}
-
-
-def truth_enu_m(day: int) -> np.ndarray:
-    """The simulated motion (n, 3) of every station in E, N, U (m)."""
-    d = np.zeros((N, 3))
-    d[int(CREEP[1:]), 0] = 1.5e-3 * max(0, day - 20)  # creeps east
-    d[int(JUMP[1:]), 1] = 30e-3 if day >= 40 else 0.0  # jumps north
-    return d
-
-
-NOISE_ENU_M: list[np.ndarray] = []  # the simulated noise of every day, filled by the fixture
-
-
-@pytest.fixture(scope="module")
-def epochs() -> list[dict]:
-    NOISE_ENU_M.clear()
-    rng = np.random.default_rng(606)
-    centre = np.array([4.2e6, 1.1e6, 4.6e6])
-    xyz = centre + rng.normal(scale=2e3, size=(N, 3))
-    lon, lat, _ = ecef2geodetic(xyz)
-    R = ecef2enu_matrix(lon, lat)  # ECEF -> ENU
-    cov = np.swapaxes(R, 1, 2) @ (SIGMA_ENU_M**2 * np.eye(3)) @ R
-    out = []
-    for day in range(DAYS):
-        noise = rng.normal(size=(N, 3)) * SIGMA_ENU_M
-        NOISE_ENU_M.append(noise)
-        enu = truth_enu_m(day) + noise
-        pos = xyz + np.einsum("nji,nj->ni", R, enu)
-        stations = [
-            {"id": f"S{k:02d}", "xyz": pos[k].tolist(), "cov": cov[k].tolist()} for k in range(N)
-        ]
-        out.append({"stations": stations, "epoch": f"{T0 + day / 365.25:.8f}"})
-    return out
+from tests.app.slope import CREEP, DAYS, JUMP, LEVELS, NOISE_ENU_M, SIGMA_ENU_M, T0, truth_enu_m
 
 
 def _network(client, **extra) -> str:

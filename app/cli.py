@@ -1,0 +1,265 @@
+"""``geodesy monitor``: monitoring networks from the command line, on the service's store.
+
+The commands use the service layer (:class:`app.services.networks.NetworkService`) on the
+same data directory and database as the service (``GEODESY_DATA_DIR``,
+``GEODESY_DATABASE_URL``, or ``--data-dir`` / ``--database-url``), so a network created
+here is the one the dashboard shows, and the other way round. The package registers
+this module's :func:`monitor` under the ``geodesy`` command (entry-point group
+``geodesy.commands``). Webhook deliveries of the alerts an ingest raises are queued in
+the database; the service's workers send them.
+
+Exit codes as for ``geodesy``: 0 success, 2 usage (no such network, a name taken),
+3 invalid input (every file is still tried; the bad ones are listed), 4 an analysis
+that did not converge.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from functools import partial
+from pathlib import Path
+from typing import BinaryIO
+
+from app.config import Settings
+from app.db import Database
+from app.errors import ProblemError
+from app.schemas import DatasetRef, LevelsIn, NetworkIn, StatusOut, ThresholdsIn
+from app.services.datasets import DatasetStore
+from app.services.jobs import JobRunner
+from app.services.networks import NetworkService
+from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_OK, EXIT_USAGE, option_flags, progress
+from geodesy.exceptions import GeodesyError
+from geodesy.io import FORMATS
+from geodesy.options import AnalysisOptions
+from geodesy.report.monitoring import render_monitoring_html
+
+DEFAULT_WARNING_MM = (10.0, 30.0)
+DEFAULT_ALARM_MM = (20.0, 60.0)
+
+
+def _levels(text: str) -> tuple[float, float]:
+    """argparse type: ``H,V`` in mm, both positive."""
+    try:
+        h, v = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected H,V (two numbers, mm), got {text!r}") from None
+    if not (h > 0 and v > 0):
+        raise argparse.ArgumentTypeError(f"levels must be positive, got {text!r}")
+    return h, v
+
+
+def parser() -> argparse.ArgumentParser:
+    store = argparse.ArgumentParser(add_help=False)
+    group = store.add_argument_group("store (default: the service's settings)")
+    group.add_argument("--data-dir", type=Path, help="GEODESY_DATA_DIR (default: var)")
+    group.add_argument(
+        "--database-url", help="GEODESY_DATABASE_URL (default: SQLite geodesy.db in the data dir)"
+    )
+    p = argparse.ArgumentParser(
+        prog="geodesy monitor",
+        description="Monitoring networks: every epoch analysed against the reference epoch, "
+        "each station's state, series and alerts, on the service's store.",
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    init = sub.add_parser(
+        "init",
+        parents=[store, option_flags(AnalysisOptions, "analysis options of every epoch")],
+        help="create a network",
+    )
+    init.add_argument("name", metavar="NAME")
+    init.add_argument(
+        "--reference", metavar="FILE", help="reference epoch (default: the first ingested)"
+    )
+    init.add_argument("--reference-epoch", help="epoch of FILE if it gives none, or its record")
+    init.add_argument(
+        "--warning-mm",
+        type=_levels,
+        default=DEFAULT_WARNING_MM,
+        metavar="H,V",
+        help="warning levels, horizontal and vertical (mm; default: %(default)s)",
+    )
+    init.add_argument(
+        "--alarm-mm",
+        type=_levels,
+        default=DEFAULT_ALARM_MM,
+        metavar="H,V",
+        help="alarm levels (mm; default: %(default)s)",
+    )
+    init.add_argument("--webhook-url", help="alerts are POSTed here as JSON (by the service)")
+    ingest = sub.add_parser(
+        "ingest", parents=[store], help="ingest epoch files (one epoch each) and analyse them"
+    )
+    ingest.add_argument("name", metavar="NAME")
+    ingest.add_argument("files", metavar="FILE", nargs="+")
+    ingest.add_argument("--format", choices=FORMATS, help="default: detected from the content")
+    ingest.add_argument("--epoch", help="epoch of a file that gives none (one FILE only)")
+    status = sub.add_parser("status", parents=[store], help="the latest state of every station")
+    status.add_argument("name", metavar="NAME")
+    status.add_argument("--json", action="store_true", help="the service's status document")
+    report = sub.add_parser(
+        "report", parents=[store], help="an HTML report with every station's time series"
+    )
+    report.add_argument("name", metavar="NAME")
+    report.add_argument("-o", "--output", required=True, help="report.html")
+    return p
+
+
+def _service(args: argparse.Namespace) -> tuple[NetworkService, DatasetStore]:
+    overrides = {
+        k: v for k, v in (("data_dir", args.data_dir), ("database_url", args.database_url)) if v
+    }
+    settings = Settings(**overrides)
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    db = Database(settings.resolved_database_url)
+    db.upgrade()
+    store = DatasetStore(
+        db, settings.data_dir, stale_s=settings.stale_upload_s, max_stations=settings.max_stations
+    )
+    jobs = JobRunner(db, settings, store)  # notify() only queues; the service delivers
+    return NetworkService(db, store, settings.max_stations, notify=jobs.notify), store
+
+
+def _add_file(store: DatasetStore, path: str, fmt: str | None) -> str:
+    with open(path, "rb") as fh:
+        upload: BinaryIO = fh
+        return store.add([(Path(path).name, upload)], name=Path(path).name, format=fmt).id
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    networks, store = _service(args)
+    if any(n.name == args.name for n in networks.all()):
+        raise ProblemError(409, "Conflict", f"a network named {args.name!r} exists")
+    options = AnalysisOptions.from_mapping(vars(args))
+    (hw, vw), (ha, va) = args.warning_mm, args.alarm_mm
+    request = NetworkIn(
+        name=args.name,
+        options=options.as_dict(),
+        thresholds=ThresholdsIn(
+            horizontal_mm=LevelsIn(warning=hw, alarm=ha),
+            vertical_mm=LevelsIn(warning=vw, alarm=va),
+        ),
+        webhook_url=args.webhook_url,
+    )
+    if args.reference:
+        try:
+            dataset = _add_file(store, args.reference, None)
+        except OSError as err:
+            raise ProblemError(422, "Invalid file", f"{args.reference}: {err}") from None
+        request.reference = DatasetRef(dataset=dataset, epoch=args.reference_epoch)
+        try:
+            net = networks.create(request)
+        except BaseException:
+            store.delete(dataset)  # a reference that cannot be read leaves nothing behind
+            raise
+    else:
+        net = networks.create(request)
+    where = "first epoch ingested" if net.reference_epoch is None else f"{net.reference_epoch:.5f}"
+    print(f"network {net.name!r} ({net.id}), reference epoch: {where}")
+    return EXIT_OK
+
+
+def _cmd_ingest(args: argparse.Namespace) -> int:
+    if args.epoch and len(args.files) > 1:
+        raise ProblemError(422, "Invalid request", "--epoch needs exactly one FILE")
+    networks, store = _service(args)
+    net = networks.by_name(args.name)
+    failed = skipped = 0
+    bar = progress(len(args.files), "ingest")
+    try:
+        for path in args.files:
+            try:
+                out = networks.ingest(
+                    net.id, partial(_add_file, store, path, args.format), args.epoch
+                )
+            except (OSError, GeodesyError) as err:
+                failed += 1
+                print(f"geodesy monitor: {path}: {err}", file=sys.stderr)
+            except ProblemError as err:
+                if err.status == 409:  # a re-run over the same files skips what is there
+                    skipped += 1
+                    print(f"geodesy monitor: {path}: skipped: {err.detail}", file=sys.stderr)
+                else:
+                    failed += 1
+                    print(f"geodesy monitor: {path}: {err.detail}", file=sys.stderr)
+            else:
+                for a in out.alerts:
+                    print(
+                        f"{out.epoch:.5f} {a.station}: {a.previous_state} -> {a.state}",
+                        file=sys.stderr,
+                    )
+            bar.update(1)
+    finally:
+        bar.close()
+    done = len(args.files) - failed - skipped
+    print(
+        f"geodesy monitor: {done} epochs ingested, {skipped} already there, {failed} failed",
+        file=sys.stderr,
+    )
+    return EXIT_INPUT if failed else EXIT_OK
+
+
+def _fmt(values: Sequence[float | None] | None, width: int = 7) -> str:
+    if values is None or any(v is None for v in values):
+        return " ".join("-".rjust(width) for _ in range(3))
+    return " ".join(f"{v:{width}.1f}" for v in values if v is not None)
+
+
+def format_status(name: str, status: StatusOut) -> str:
+    """The status as a table for a terminal (mm, mm/yr)."""
+    comps = "e n u" if status.axes != "xyz" else "x y z"
+    c = comps.split()
+    head = (
+        f"{'station':<10} {'state':<8} {'epoch':>10} "
+        + " ".join(f"{'d' + k + '_mm':>7}" for k in c)
+        + " "
+        + " ".join(f"{'s' + k + '_mm':>7}" for k in c)
+        + f" {'p':>9} "
+        + " ".join(f"{'v' + k + '_mm/yr':>10}" for k in c)
+    )
+    ref = "-" if status.reference_epoch is None else f"{status.reference_epoch:.5f}"
+    latest = "-" if status.latest_epoch is None else f"{status.latest_epoch:.5f}"
+    lines = [f"network {name}: reference epoch {ref}, latest epoch {latest}", head]
+    for s in status.stations:
+        epoch = "-" if s.epoch is None else f"{s.epoch:.4f}"
+        p = "-" if s.p_value is None else f"{s.p_value:.3g}"
+        lines.append(
+            f"{s.id:<10} {s.state:<8} {epoch:>10} {_fmt(s.displacement_enu_mm)} "
+            f"{_fmt(s.sigma_enu_mm)} {p:>9} {_fmt(s.velocity_enu_mm_per_yr, 10)}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _cmd_status(args: argparse.Namespace) -> int:
+    networks, _ = _service(args)
+    net = networks.by_name(args.name)
+    status = networks.status(net.id)
+    if args.json:
+        print(status.model_dump_json(indent=2))
+    else:
+        sys.stdout.write(format_status(net.name, status))
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    networks, _ = _service(args)
+    net = networks.by_name(args.name)
+    Path(args.output).write_text(render_monitoring_html(networks.report(net.id)))
+    print(Path(args.output).resolve())
+    return EXIT_OK
+
+
+COMMANDS = {"init": _cmd_init, "ingest": _cmd_ingest, "status": _cmd_status, "report": _cmd_report}
+
+
+def monitor(argv: Sequence[str]) -> int:
+    """``geodesy monitor ARGS``: returns the exit code."""
+    args = parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ProblemError as err:
+        print(f"geodesy monitor: {err.detail}", file=sys.stderr)
+        if err.status == 422:
+            return EXIT_CONVERGENCE if err.title == "Did not converge" else EXIT_INPUT
+        return EXIT_USAGE

@@ -1,0 +1,125 @@
+"""``geodesy monitor`` (app/cli.py) end to end, on both databases: the simulated slope
+(tests/app/slope.py) as CSV files, through the console entry point, on the store the service
+reads."""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import parser
+from geodesy.cli import main
+from geodesy.io import read_stations, write_station_csv
+from geodesy.options import AnalysisOptions, option_fields
+from geodesy.stations import StationSet
+from tests.app.conftest import DATA, make_client
+from tests.app.slope import CREEP, DAYS, JUMP, T0
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _write_files(epochs: list[dict], folder: Path) -> list[Path]:
+    folder.mkdir()
+    paths = []
+    for day, e in enumerate(epochs):
+        n = len(e["stations"])
+        sset = StationSet(
+            ids=tuple(s["id"] for s in e["stations"]),
+            xyz=np.array([s["xyz"] for s in e["stations"]]),
+            cov=np.array([s["cov"] for s in e["stations"]]),
+            epochs=np.full(n, float(e["epoch"])),
+        )
+        paths.append(folder / f"day{day:03d}.csv")
+        write_station_csv(sset, paths[-1])
+    return paths
+
+
+def test_monitor_commands_on_the_service_store(
+    tmp_path: Path, database_url: str | None, epochs, capsys, chromium: str
+) -> None:
+    var = tmp_path / "var"
+    store = ["--data-dir", str(var), *(["--database-url", database_url] if database_url else [])]
+    levels = ["--warning-mm", "10,20", "--alarm-mm", "20,40"]
+    init = ["monitor", "init", "slope", "--alpha", "1e-4", *levels, *store]
+    assert main(init) == 0
+    assert "reference epoch: first epoch ingested" in capsys.readouterr().out
+    assert main(init) == 2
+    assert "a network named 'slope' exists" in capsys.readouterr().err
+
+    files = [str(p) for p in _write_files(epochs, tmp_path / "epochs")]
+    bad = tmp_path / "epochs" / "bad.csv"
+    bad.write_text("station,x_m,y_m,z_m\nA,1,2\n")
+    assert main(["monitor", "ingest", "slope", *files[:30], str(bad), *files[30:], *store]) == 3
+    err = capsys.readouterr().err
+    assert re.search(r"bad\.csv: bad\.csv, line 1: missing column", err), err
+    assert f"{DAYS} epochs ingested, 0 already there, 1 failed" in err
+    assert f"{CREEP}: ok -> " in err and f"{JUMP}: ok -> alarm" in err  # the alerts
+    assert main(["monitor", "ingest", "slope", *files[:3], *store]) == 0  # a re-run skips
+    assert "0 epochs ingested, 3 already there, 0 failed" in capsys.readouterr().err
+
+    assert main(["monitor", "status", "slope", "--json", *store]) == 0
+    status = json.loads(capsys.readouterr().out)
+    states = {s["id"]: s["state"] for s in status["stations"]}
+    assert states.pop(CREEP) == "alarm" and states.pop(JUMP) == "alarm"
+    assert set(states.values()) == {"ok"}
+    assert main(["monitor", "status", "slope", *store]) == 0
+    table = capsys.readouterr().out
+    assert re.search(rf"^{JUMP} +alarm +{T0 + (DAYS - 1) / 365.25:.4f}", table, re.M), table
+
+    # the service reads the same store: the same network and the same status document
+    with make_client(tmp_path, database_url=database_url, load_samples=False) as client:
+        (net,) = client.get("/v1/networks").json()
+        assert net["name"] == "slope" and net["epochs"] == DAYS
+        assert net["options"]["alpha"] == 1e-4
+        assert net["thresholds"]["vertical_mm"] == {"warning": 20.0, "alarm": 40.0}
+        assert client.get(f"/v1/networks/{net['id']}/status").json() == status
+        n_datasets = len(client.get("/v1/datasets").json())
+        assert n_datasets == DAYS  # the bad file left none
+
+        # a reference that cannot be used leaves no dataset and no network
+        no_epoch = replace(read_stations(DATA / "istanbul_1998-03.csv"), epochs=np.full(5, np.nan))
+        write_station_csv(no_epoch, tmp_path / "e.csv")
+        ref = ["monitor", "init", "other", "--reference", str(tmp_path / "e.csv"), *store]
+        assert main(ref) == 3
+        assert "gives no epoch" in capsys.readouterr().err
+        assert len(client.get("/v1/datasets").json()) == n_datasets
+        assert len(client.get("/v1/networks").json()) == 1
+
+    assert main(["monitor", "status", "nope", *store]) == 2
+    assert "no network named 'nope'" in capsys.readouterr().err
+
+    report = tmp_path / "report.html"
+    assert main(["monitor", "report", "slope", "-o", str(report), *store]) == 0
+    page = report.read_text()
+    assert page.count("<img") == 12 + 1  # every station's series, the parameters
+    assert re.search(rf"<td>{JUMP}</td><td>alarm</td>", page)
+    assert re.search(rf"<td>{JUMP}</td><td>2025\.\d+</td><td>ok</td><td>alarm</td>", page)
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from screenshot_report import blank, render
+    finally:
+        sys.path.pop(0)
+    png = tmp_path / "report.png"
+    assert render(report, png, height=1600) == "ok: 13 images"
+    assert not blank(png)
+
+
+def test_monitor_init_has_every_analysis_option() -> None:
+    sub = next(a for a in parser()._actions if a.dest == "command")
+    actions = {a.dest: a for a in sub.choices["init"]._actions}
+    for f in option_fields(AnalysisOptions):
+        assert actions[f.name].default == f.default, f.name
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["init", "--help"]])
+def test_monitor_help(argv: list[str], capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["monitor", *argv])
+    assert exit_.value.code == 0
+    assert "geodesy monitor" in capsys.readouterr().out
