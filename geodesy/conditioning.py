@@ -20,10 +20,14 @@ is dimensionless and unchanged by the scaling.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from geodesy._typing import FloatArray
+
+if TYPE_CHECKING:  # the estimators attach it; conditioning itself never builds one
+    from geodesy.similarity._weights import FullCovariance
 
 MAX_COORDINATE = 1e12
 """Largest accepted coordinate magnitude (input units: 1e12 m is 150,000 Earth radii). Beyond
@@ -55,6 +59,10 @@ class ConditionedProblem:
     model : str
         Parameters estimated: ``"similarity"`` (7), ``"rigid"`` (6) or
         ``"translation"`` (3); see :mod:`geodesy.similarity._parameters`.
+    full : FullCovariance or None
+        The full (3n, 3n) covariances and cross covariance, when the estimate uses
+        them (their scale is ``1 / L^2``); ``source_cov`` and ``target_cov`` are then
+        their diagonal blocks.
     """
 
     source: FloatArray
@@ -66,6 +74,7 @@ class ConditionedProblem:
     length: float
     exact: bool
     model: str = "similarity"
+    full: FullCovariance | None = None
 
     @property
     def n(self) -> int:

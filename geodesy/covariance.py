@@ -1,10 +1,12 @@
-"""Validation and propagation of stacked 3x3 covariance blocks (m^2)."""
+"""Validation and propagation of covariances (m^2): stacked 3x3 station blocks, and full
+(3n, 3n) matrices in station order (x, y, z of station 0, then of station 1, ...)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
@@ -14,9 +16,11 @@ from geodesy.exceptions import CovarianceError, InputShapeError
 SYMMETRY_RTOL = 1e-10
 """Allowed asymmetry ``|C - C^T|`` relative to the largest diagonal element."""
 PSD_RTOL = 1e-12
+"""Allowed negative eigenvalue relative to the largest one (rounding)."""
 MAX_VARIANCE = MAX_COORDINATE**2
 """Largest accepted covariance element (input units squared)."""
-"""Allowed negative eigenvalue relative to the largest one (rounding)."""
+SYMMETRY_TILE = 768
+"""Rows and columns per tile of the symmetry check of a full matrix (cache-sized)."""
 
 
 def station_label(index: int, ids: Sequence[str] | None) -> str:
@@ -183,3 +187,91 @@ def blocks_of(full_cov: FloatArray) -> FloatArray:
     n = full_cov.shape[0] // 3
     idx = np.arange(n)
     return full_cov.reshape(n, 3, n, 3)[idx, :, idx, :]
+
+
+def block_diagonal(blocks: FloatArray) -> FloatArray:
+    """The (3n, 3n) matrix with the (n, 3, 3) ``blocks`` on its diagonal."""
+    n = blocks.shape[0]
+    out = np.zeros((n, 3, n, 3))
+    idx = np.arange(n)
+    out[idx, :, idx, :] = blocks
+    return out.reshape(3 * n, 3 * n)
+
+
+def cholesky_failure(err: np.linalg.LinAlgError, ids: Sequence[str] | None) -> str:
+    """Where a Cholesky factorisation of a (3n, 3n) matrix stopped: row and station."""
+    digits = "".join(c if c.isdigit() else " " for c in str(err)).split()
+    if not digits:
+        return str(err)
+    row = int(digits[0]) - 1  # LAPACK names the leading minor of order row + 1
+    return f"the leading minor ends at row {row} of 3n, {station_label(row // 3, ids)}"
+
+
+def validate_full_covariance(
+    cov: ArrayLike,
+    n: int,
+    *,
+    name: str,
+    ids: Sequence[str] | None = None,
+    context: str = "",
+    symmetric: bool = True,
+) -> FloatArray:
+    """Check a (3n, 3n) covariance in station order and return it as float64.
+
+    Finite, within :data:`MAX_VARIANCE`, every 3x3 diagonal block as
+    :func:`validate_covariances` requires, symmetric, and positive definite (a
+    Cholesky factorisation; an all-zero matrix, error-free coordinates, is allowed).
+    With ``symmetric=False`` (a cross covariance between two epochs) only the shape,
+    the finiteness and the magnitude are checked.
+
+    Raises
+    ------
+    InputShapeError
+        Wrong shape, NaN or inf (naming the station of the first bad row).
+    CovarianceError
+        An asymmetric or indefinite matrix or block, naming the station.
+
+    Examples
+    --------
+    >>> validate_full_covariance(np.eye(6) * 1e-6, 2, name="cov").shape
+    (6, 6)
+    """
+    c = np.asarray(cov, dtype=float)
+    if c.shape != (3 * n, 3 * n):
+        raise InputShapeError(
+            f"{context}Expected `{name}` to have shape ({3 * n}, {3 * n}) for {n} stations, "
+            f"got {c.shape}."
+        )
+    for bad, what in (
+        (~np.isfinite(c).all(axis=1), "holds NaN or inf"),
+        ((np.abs(c) > MAX_VARIANCE).any(axis=1), f"exceeds {MAX_VARIANCE:g} in magnitude"),
+    ):
+        if bad.any():
+            row = int(np.argmax(bad))
+            raise InputShapeError(
+                f"{context}`{name}` row {row} ({station_label(row // 3, ids)}) {what}."
+            )
+    if not symmetric:
+        return c
+    validate_covariances(blocks_of(c), n, name=name, ids=ids, context=context)
+    scale = float(np.abs(np.diagonal(c)).max()) if n else 0.0
+    for i in range(0, 3 * n, SYMMETRY_TILE):  # tiles: a transposed pass over 3n^2 is slow
+        for j in range(i, 3 * n, SYMMETRY_TILE):
+            gap = np.abs(
+                c[i : i + SYMMETRY_TILE, j : j + SYMMETRY_TILE]
+                - c[j : j + SYMMETRY_TILE, i : i + SYMMETRY_TILE].T
+            )
+            if gap.max(initial=0.0) > SYMMETRY_RTOL * scale:
+                row = i + int(np.argmax(gap.max(axis=1)))
+                raise CovarianceError(
+                    f"{context}`{name}` is not symmetric in row {row} "
+                    f"({station_label(row // 3, ids)}): max |C - C^T| = {gap.max():.3g} m^2."
+                )
+    if scale > 0:
+        try:
+            scipy.linalg.cholesky(c, lower=True, check_finite=False)
+        except np.linalg.LinAlgError as err:
+            raise CovarianceError(
+                f"{context}`{name}` is not positive definite: {cholesky_failure(err, ids)}."
+            ) from None
+    return c

@@ -16,7 +16,7 @@ Examples
 >>> opts = AnalysisOptions(method="gauss_newton", alpha=0.01)
 >>> opts.estimation
 EstimationOptions(method='gauss_newton', model='similarity', initial='isotropic', tol=1e-12, \
-max_iter=100, conditioning=True, centre=None, uncertainty='apriori')
+max_iter=100, conditioning=True, centre=None, uncertainty='apriori', covariance='full')
 >>> AnalysisOptions(alpha=2.0)
 Traceback (most recent call last):
 ...
@@ -61,6 +61,8 @@ Detection = Literal["exclusion", "robust", "combinatorial", "none"]
 DETECTIONS: tuple[Detection, ...] = get_args(Detection)
 Uncertainty = Literal["apriori", "aposteriori"]
 UNCERTAINTIES: tuple[Uncertainty, ...] = get_args(Uncertainty)
+Covariance = Literal["full", "blocks"]
+COVARIANCES: tuple[Covariance, ...] = get_args(Covariance)
 
 Vector3 = tuple[float, float, float]
 OptionsT = TypeVar("OptionsT", bound="_Options")
@@ -284,6 +286,14 @@ class EstimationOptions(_Options):
         metadata=_doc(
             "Which covariance the results report: the input covariances taken as absolute "
             "(apriori) or scaled by the variance factor 2J/dof (aposteriori).",
+        ),
+    )
+    covariance: Covariance = field(
+        default="full",
+        metadata=_doc(
+            "Correlations: full uses the full (3n, 3n) covariances and the cross covariance "
+            "where given (SINEX files carry them); blocks keeps each station's 3x3 block "
+            "only, as older tools do. With blocks given, both are the same.",
         ),
     )
 

@@ -1,7 +1,9 @@
 """The eliminated-nuisance model of seed 001: residuals, weights and cost (eqs. 8-9).
 
 The unknowns are ``theta = (dq, tau)``: the quaternion increment
-``dq = q - (1, 0, 0, 0)`` (4) and the conditioned translation ``tau`` (3).
+``dq = q - (1, 0, 0, 0)`` (4) and the conditioned translation ``tau`` (3). The
+combined covariance of the residuals is per-station blocks or full
+(:mod:`geodesy.similarity._weights`); everything here is written for both.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
-from geodesy.covariance import inverse_spd
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
     quaternion_derivative_matrices,
@@ -21,6 +22,7 @@ from geodesy.rotation import (
     scale_rotation_matrix,
     scale_rotation_minus_identity,
 )
+from geodesy.similarity._weights import BlockWeights, FullWeights, Weights
 
 
 @dataclass(frozen=True)
@@ -37,24 +39,27 @@ class ModelState:
         ``S - I``.
     residuals : (n, 3) ndarray
         ``e_a = r'_a - S r_a - t`` (eq. 8), conditioned units.
-    combined_cov : (n, 3, 3) ndarray
-        ``V_a = S V[r_a] S^T + V[r'_a]`` (eq. 12).
-    weights : (n, 3, 3) ndarray
-        ``W_a = V_a^{-1}`` (eq. 8).
+    weights : BlockWeights or FullWeights
+        The combined covariance ``V = Cov(e)`` (blocks ``S V[r_a] S^T + V[r'_a]``,
+        eq. 12, or full) and solves with it.
     weighted_residuals : (n, 3) ndarray
-        ``W_a e_a``.
+        ``V^-1 e``.
     cost : float
-        ``J = 1/2 sum e_a^T W_a e_a`` (eq. 9), dimensionless.
+        ``J = 1/2 e^T V^-1 e`` (eq. 9), dimensionless.
     """
 
     theta: FloatArray
     q: FloatArray
     s_minus_i: FloatArray
     residuals: FloatArray
-    combined_cov: FloatArray
-    weights: FloatArray
+    weights: Weights
     weighted_residuals: FloatArray
     cost: float
+
+    @property
+    def combined_cov(self) -> FloatArray:
+        """The (n, 3, 3) diagonal blocks of ``V``."""
+        return self.weights.blocks
 
     @property
     def S(self) -> FloatArray:
@@ -83,25 +88,29 @@ def evaluate(
         S = scale_rotation_matrix(q)
         s_minus_i = S - np.eye(3)
         e = problem.target - problem.source @ S.T - tau
-    V = S @ problem.source_cov @ S.T + problem.target_cov
-    W = inverse_spd(V, ids=ids, context="estimate_similarity: ")
-    u = np.einsum("nij,nj->ni", W, e)
+    W: Weights
+    if problem.full is None:
+        W = BlockWeights.at(problem.source_cov, problem.target_cov, S, ids)
+    else:
+        W = FullWeights.at(problem.full, S)
+    u = W.solve(e)
     cost = 0.5 * float(np.einsum("ni,ni->", e, u))
-    return ModelState(theta, q, s_minus_i, e, V, W, u, cost)
+    return ModelState(theta, q, s_minus_i, e, W, u, cost)
 
 
 def true_source(problem: ConditionedProblem, state: ModelState) -> FloatArray:
     """ML estimate of the true source positions at the current ``(q, t)`` (eqs. 39, 42).
 
-    ``r0_a = r_a + V[r_a] S^T W_a e_a``, conditioned units, (n, 3).
+    ``r0 = r + (Sigma S~^T - C) V^-1 e`` (blocks: ``r0_a = r_a + V[r_a] S^T W_a e_a``),
+    conditioned units, (n, 3).
     """
-    y = np.einsum("nij,nj->ni", problem.source_cov @ state.S.T, state.weighted_residuals)
-    return problem.source + y
+    return problem.source + state.weights.source_gain(state.weighted_residuals)
 
 
 def true_target(problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """ML estimate of the true target positions, ``r'_a - V[r'_a] W_a e_a`` (eq. 6), (n, 3)."""
-    return problem.target - np.einsum("nij,nj->ni", problem.target_cov, state.weighted_residuals)
+    """ML estimate of the true target positions, ``r' - (Sigma' - C^T S~^T) V^-1 e``
+    (blocks: ``r'_a - V[r'_a] W_a e_a``, eq. 6), (n, 3)."""
+    return problem.target - state.weights.target_gain(state.weighted_residuals)
 
 
 def design_matrix(state: ModelState, points: FloatArray) -> FloatArray:
@@ -112,7 +121,7 @@ def design_matrix(state: ModelState, points: FloatArray) -> FloatArray:
 
 
 def normal_matrix(A: FloatArray, W: FloatArray) -> FloatArray:
-    """``sum_a A_a^T W_a A_a`` (7, 7) without a dense 3n x 3n weight matrix."""
+    """``sum_a A_a^T W_a A_a`` (7, 7) for per-station blocks ``W`` (n, 3, 3)."""
     WA = W @ A
     return A.reshape(-1, 7).T @ WA.reshape(-1, 7)
 

@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
-from geodesy.options import Uncertainty
+from geodesy.options import Covariance, Uncertainty
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
     RAD2MAS,
@@ -112,6 +112,11 @@ class SimilarityResult:
     uncertainty : {"apriori", "aposteriori"}
         Which covariance :attr:`reported_covariance` and :attr:`reported_sigmas`
         give (the ``uncertainty`` option of the estimate).
+    covariance_model : {"blocks", "full"}
+        Whether the fit used per-station blocks only or the full covariances
+        (cross-station and cross-epoch correlations). ``combined_covariance`` and
+        ``residual_covariance`` are per-station blocks either way (of the full
+        matrices for ``"full"``).
     """
 
     method: str
@@ -143,6 +148,7 @@ class SimilarityResult:
     normal_matrix_condition: float
     conditioned: bool
     uncertainty: Uncertainty = "apriori"
+    covariance_model: Covariance = "blocks"
     # Internal parameterisation, kept for transform_covariance(): (dq, tau) covariance in
     # conditioned units and the conditioning (centre in m, length in m).
     _theta_covariance: FloatArray = field(repr=False, default_factory=lambda: np.zeros((7, 7)))

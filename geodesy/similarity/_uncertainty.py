@@ -34,7 +34,7 @@ def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatA
     Its inverse at the optimum is the KCR lower bound of ``theta`` (conditioned
     units), with the covariances taken as absolute.
     """
-    return normal_matrix(design_matrix(state, true_source(problem, state)), state.weights)
+    return state.weights.normal(design_matrix(state, true_source(problem, state)))
 
 
 def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:
@@ -45,20 +45,22 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
     ``H^-1 (sum A^T V A) H^-1`` with ``H = sum A^T A``.
     """
     A = design_matrix(state, problem.source)
-    eye = np.broadcast_to(np.eye(3), state.weights.shape)
+    eye = np.broadcast_to(np.eye(3), (problem.n, 3, 3))
     P = parameter_basis(problem.model, state.q)
     H_inv = solve_normal_equations(normal_matrix(A, eye), np.eye(7), P)
-    return H_inv @ normal_matrix(A, state.combined_cov) @ H_inv
+    VA = state.weights.times(A)
+    return H_inv @ (A.reshape(-1, 7).T @ VA.reshape(-1, 7)) @ H_inv
 
 
 def residual_covariance(
     problem: ConditionedProblem, state: ModelState, cov_theta: FloatArray, method: str
 ) -> FloatArray:
-    """Covariance (n, 3, 3) of the fitted residuals, conditioned units.
+    """Per-station blocks (n, 3, 3) of the covariance of the fitted residuals, conditioned
+    units (the diagonal blocks of the full ``Q_e`` when ``V`` is full).
 
     ML (weights ``W = V^-1``): ``V - A Sigma A^T``. Unit-weight least squares
     (``"isotropic"``): the residuals are ``(I - A H^-1 A^T) e``, whose blocks are
-    ``V - A H^-1 A^T V - V A H^-1 A^T + A Sigma A^T`` with the sandwich ``Sigma``.
+    ``V - A H^-1 (V A)^T - (V A) H^-1 A^T + A Sigma A^T`` with the sandwich ``Sigma``.
     """
     V = state.combined_cov
     if method != "isotropic":
@@ -69,7 +71,7 @@ def residual_covariance(
     H_inv = solve_normal_equations(
         normal_matrix(A, eye), np.eye(7), parameter_basis(problem.model, state.q)
     )
-    K = A @ H_inv @ np.swapaxes(A, 1, 2) @ V
+    K = A @ H_inv @ np.swapaxes(state.weights.times(A), 1, 2)  # blocks of A H^-1 A^T V
     return V - K - np.swapaxes(K, 1, 2) + A @ cov_theta @ np.swapaxes(A, 1, 2)
 
 

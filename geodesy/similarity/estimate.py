@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -11,9 +12,17 @@ from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, condition
-from geodesy.covariance import propagate, station_label, validate_covariances
+from geodesy.covariance import (
+    block_diagonal,
+    blocks_of,
+    propagate,
+    station_label,
+    validate_covariances,
+    validate_full_covariance,
+)
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.options import (
+    Covariance,
     EstimationOptions,
     Initial,
     Method,
@@ -45,6 +54,7 @@ from geodesy.similarity._uncertainty import (
     parameter_jacobian,
     residual_covariance,
 )
+from geodesy.similarity._weights import FullCovariance
 from geodesy.similarity.closed_form import isotropic_theta
 from geodesy.similarity.gauss_helmert import (
     gauss_helmert_full_step,
@@ -72,6 +82,7 @@ def estimate_similarity(
     source_cov: ArrayLike,
     target_cov: ArrayLike,
     *,
+    cross_cov: ArrayLike | None = None,
     options: EstimationOptions | None = None,
     method: Method = _DEFAULT.method,
     model: TransformModel = _DEFAULT.model,
@@ -81,6 +92,7 @@ def estimate_similarity(
     conditioning: bool = _DEFAULT.conditioning,
     centre: ArrayLike | None = _DEFAULT.centre,
     uncertainty: Uncertainty = _DEFAULT.uncertainty,
+    covariance: Covariance = _DEFAULT.covariance,
     ids: Sequence[str] | None = None,
 ) -> SimilarityResult:
     """Maximum-likelihood 3-D similarity between two epochs with per-station covariances.
@@ -88,6 +100,10 @@ def estimate_similarity(
     Minimises ``J = 1/2 sum_a e_a^T W_a e_a``, ``e_a = r'_a - S r_a - t``,
     ``W_a = (S V[r_a] S^T + V[r'_a])^-1`` over the scale-rotation ``S = s R``
     (an unnormalised quaternion, 4 unknowns) and ``t`` (3) (seed 001, eqs. 1-9).
+    With full covariances the cost is ``J = 1/2 e^T V^-1 e`` with
+    ``V = S~ Sigma S~^T + Sigma' - S~ C - C^T S~^T``, ``S~ = I_n (x) S``, ``C`` the
+    cross covariance: the exact elimination of the true positions for correlated
+    stations and epochs (:mod:`geodesy.similarity._weights`).
 
     Parameters
     ----------
@@ -95,10 +111,14 @@ def estimate_similarity(
         ECEF coordinates of epoch 1, the "from" epoch (m).
     target : (n, 3) array_like
         ECEF coordinates of epoch 2, the "to" epoch (m), same station order.
-    source_cov, target_cov : (n, 3, 3) array_like
-        Per-station covariances (m^2), taken as absolute. One epoch may have zero
-        blocks (error-free reference coordinates) as long as every combined
-        ``S V S^T + V'`` is positive definite.
+    source_cov, target_cov : (n, 3, 3) or (3n, 3n) array_like
+        Per-station covariance blocks, or the full covariance of the epoch in station
+        order (x, y, z of each station in turn), m^2, taken as absolute. One epoch
+        may be zero (error-free reference coordinates) as long as the combined
+        covariance is positive definite.
+    cross_cov : (3n, 3n) array_like, optional
+        ``Cov(source noise, target noise)`` (m^2) for two epochs from one combined
+        adjustment; row blocks are source stations, column blocks target stations.
     options : EstimationOptions, optional
         All the options below as one object (:mod:`geodesy.options`, which
         documents each); give either ``options`` or the keywords.
@@ -132,6 +152,11 @@ def estimate_similarity(
     uncertainty : {"apriori", "aposteriori"}
         Which covariance ``reported_covariance`` and ``reported_sigmas`` give
         (both are always available as ``covariance`` and ``covariance_aposteriori``).
+    covariance : {"full", "blocks"}
+        ``"full"`` (default) uses the full covariances and ``cross_cov`` where given;
+        ``"blocks"`` keeps the 3x3 diagonal blocks only (ignores every correlation
+        between stations and epochs). ``SimilarityResult.covariance_model`` says
+        which was used.
     ids : sequence of str, optional
         Station ids, used in error messages.
 
@@ -187,12 +212,13 @@ def estimate_similarity(
     method, model = opts.method, opts.model
     src, tgt = _validate_points(source, target, ids, model)
     n = src.shape[0]
-    v_src = validate_covariances(source_cov, n, name="source_cov", ids=ids, context=_CONTEXT)
-    v_tgt = validate_covariances(target_cov, n, name="target_cov", ids=ids, context=_CONTEXT)
+    v_src, v_tgt, full = _covariances(source_cov, target_cov, cross_cov, n, ids, opts.covariance)
     if model != "translation":
         _check_geometry(src)
     c = None if opts.centre is None else np.array(opts.centre)
     problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=opts.conditioning, model=model)
+    if full is not None:
+        problem = replace(problem, full=FullCovariance(*full, scale=problem.length**-2, ids=ids))
 
     theta0 = isotropic_theta(problem) if opts.initial == "isotropic" else np.zeros(7)
     if method == "isotropic":
@@ -231,6 +257,39 @@ def estimate_similarity(
             result=result,
         )
     return result
+
+
+def _covariances(
+    source_cov: ArrayLike,
+    target_cov: ArrayLike,
+    cross_cov: ArrayLike | None,
+    n: int,
+    ids: Sequence[str] | None,
+    mode: Covariance,
+) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray | None] | None]:
+    """The validated blocks of both epochs, and their full matrices when the fit uses them."""
+    blocks: list[FloatArray] = []
+    fulls: list[FloatArray | None] = []
+    for name, given in (("source_cov", source_cov), ("target_cov", target_cov)):
+        arr = np.asarray(given, dtype=float)
+        if arr.ndim == 2:
+            f = validate_full_covariance(arr, n, name=name, ids=ids, context=_CONTEXT)
+            blocks.append(blocks_of(f))
+            fulls.append(f)
+        else:
+            blocks.append(validate_covariances(arr, n, name=name, ids=ids, context=_CONTEXT))
+            fulls.append(None)
+    cross = None
+    if cross_cov is not None:
+        cross = validate_full_covariance(
+            cross_cov, n, name="cross_cov", ids=ids, context=_CONTEXT, symmetric=False
+        )
+    if mode == "blocks" or (cross is None and all(f is None for f in fulls)):
+        return blocks[0], blocks[1], None
+    source, target = (
+        block_diagonal(b) if f is None else f for b, f in zip(blocks, fulls, strict=True)
+    )
+    return blocks[0], blocks[1], (source, target, cross)
 
 
 def _last_relative_change(outcome: IterationOutcome) -> float:
@@ -341,6 +400,7 @@ def _build_result(
         normal_matrix_condition=condition_number,
         conditioned=problem.exact,
         uncertainty=opts.uncertainty,
+        covariance_model="blocks" if problem.full is None else "full",
         _theta_covariance=cov_theta,
         _centre=problem.centre,
         _length=L,

@@ -15,13 +15,12 @@ import scipy.sparse.linalg
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
-from geodesy.exceptions import DegenerateGeometryError
+from geodesy.exceptions import DegenerateGeometryError, OptionError
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
     design_matrix,
     gradient_rhs,
-    normal_matrix,
     true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
@@ -30,8 +29,9 @@ from geodesy.similarity._parameters import parameter_basis
 def _updated_true_source(
     problem: ConditionedProblem, state: ModelState, lam: FloatArray
 ) -> FloatArray:
-    """``r0 <- r - V[r] S^T lambda`` (eq. 35/38), S of the linearisation point."""
-    return problem.source - np.einsum("nij,nj->ni", problem.source_cov @ state.S.T, lam)
+    """``r0 <- r - (Sigma S~^T - C) lambda`` (eq. 35/38; blocks: ``r - V[r] S^T lambda``),
+    S of the linearisation point."""
+    return problem.source - state.weights.source_gain(lam)
 
 
 def gauss_helmert_step(
@@ -40,12 +40,12 @@ def gauss_helmert_step(
     """One reduced Gauss-Helmert step (eq. 37); ``r0`` starts at the data (step 1)."""
     A = design_matrix(state, r0)
     delta = solve_normal_equations(
-        normal_matrix(A, state.weights),
+        state.weights.normal(A),
         gradient_rhs(A, state.weighted_residuals),
         parameter_basis(problem.model, state.q),
     )
-    # eq. (36): lambda_a = W_a (U0_a dq + dt - e_a)
-    lam = np.einsum("nij,nj->ni", state.weights, A @ delta - state.residuals)
+    # eq. (36): lambda = V^-1 (U0 dq + dt - e)
+    lam = state.weights.solve(A @ delta - state.residuals)
     return delta, _updated_true_source(problem, state, lam)
 
 
@@ -56,8 +56,14 @@ def gauss_helmert_full_step(
 
     ``[[-V, A], [A^T, 0]] [lambda; dtheta] = [e; 0]`` with ``V`` block diagonal,
     equilibrated by a symmetric diagonal scaling before the factorisation.
-    A validation path for the reduced form: same iterates, more work.
+    A validation path for the reduced form: same iterates, more work; per-station
+    blocks only (with full covariances the system is dense: use the reduced form).
     """
+    if state.weights.full:
+        raise OptionError(
+            "estimate_similarity: method='gauss_helmert_full' takes per-station covariance "
+            "blocks only; with full covariances use 'gauss_helmert' (the same iterates)."
+        )
     n = problem.n
     P = parameter_basis(problem.model, state.q)
     A_full = design_matrix(state, r0).reshape(3 * n, 7)
@@ -88,9 +94,7 @@ def gauss_helmert_full_step(
         sol = np.full(3 * n + 7, np.nan)
     if not np.all(np.isfinite(sol)):
         # Same diagnosis as the reduced form, whose normal matrix is the Schur complement.
-        solve_normal_equations(
-            normal_matrix(A_full.reshape(n, 3, 7), state.weights), np.zeros(7), P
-        )
+        solve_normal_equations(state.weights.normal(A_full.reshape(n, 3, 7)), np.zeros(7), P)
         raise DegenerateGeometryError(
             "estimate_similarity: the sparse factorisation of the (3n + 7) system of eq. (34) "
             "failed although its Schur complement is regular; use method='gauss_helmert'."
@@ -105,7 +109,7 @@ def modified_gauss_helmert_step(
     """One modified Gauss-Helmert step (eqs. 42-44): ``r0`` from the current (q, t)."""
     A = design_matrix(state, true_source(problem, state))
     delta = solve_normal_equations(
-        normal_matrix(A, state.weights),
+        state.weights.normal(A),
         gradient_rhs(A, state.weighted_residuals),
         parameter_basis(problem.model, state.q),
     )

@@ -11,7 +11,6 @@ from geodesy.similarity._model import (
     ModelState,
     design_matrix,
     gradient_rhs,
-    normal_matrix,
     true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
@@ -28,6 +27,6 @@ def gauss_newton_step(
     whole right-hand side is ``U(r0)^T W e`` with the ML true positions
     ``r0 = r + V S^T W e`` (eqs. 39-41).
     """
-    N = normal_matrix(design_matrix(state, problem.source), state.weights)
+    N = state.weights.normal(design_matrix(state, problem.source))
     b = gradient_rhs(design_matrix(state, true_source(problem, state)), state.weighted_residuals)
     return solve_normal_equations(N, b, parameter_basis(problem.model, state.q)), memory

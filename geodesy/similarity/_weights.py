@@ -1,0 +1,237 @@
+"""The combined covariance of the residuals, ``V = Cov(e)``, and solves with it.
+
+For the model ``e = r' - S r - t`` with source noise of covariance ``Sigma``, target
+noise ``Sigma'`` and cross covariance ``C = Cov(source noise, target noise)``,
+
+    V = S~ Sigma S~^T + Sigma' - S~ C - C^T S~^T,       S~ = I_n (x) S,
+
+and eliminating the true positions exactly gives ``J = 1/2 e^T V^-1 e`` (the
+full-covariance form of seed 001 eqs. 7-9). With per-station blocks and no cross
+covariance ``V`` is block diagonal, ``V_a = S V[r_a] S^T + V[r'_a]`` (eq. 12), and
+:class:`BlockWeights` inverts each 3x3 block. :class:`FullWeights` keeps ``V`` as an
+operator (products with ``Sigma``, ``Sigma'``, ``C``, never formed per iteration) and
+solves with it by iterative refinement on the Cholesky factor of ``V`` at a nearby
+``S0``: ``S`` changes by parts in a million between iterations, so two or three
+refinement steps reach rounding level, and one 3n x 3n factorisation serves the
+whole iteration (it is redone at the current ``S`` when the refinement contracts
+slowly). No inverse is formed.
+
+The ML estimates of the true positions (eqs. 6, 39) generalise to
+``r0 = r + (Sigma S~^T - C) V^-1 e`` and ``r0' = r' - (Sigma' - C^T S~^T) V^-1 e``:
+:meth:`source_gain` and :meth:`target_gain` are those products.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from geodesy._typing import FloatArray
+from geodesy.covariance import blocks_of, cholesky_failure, inverse_spd
+from geodesy.exceptions import CovarianceError
+
+REFINE_RTOL = 1e-15
+"""A refinement step below this relative size ends the refinement (rounding level)."""
+REFINE_MAX_STEPS = 12
+SLOW_CONTRACTION = 0.05
+"""Refactor at the current ``S`` when a refinement step shrinks the correction by less."""
+
+
+def _per_station(M: FloatArray, x: FloatArray) -> FloatArray:
+    """``(I (x) M) x`` for ``x`` (n, 3) or (n, 3, k)."""
+    return np.einsum("ij,nj...->ni...", M, x)
+
+
+@dataclass(frozen=True)
+class BlockWeights:
+    """Block-diagonal ``V`` (n, 3, 3) and its inverse (no cross-station correlation)."""
+
+    cov: FloatArray
+    inv: FloatArray
+    source_cov: FloatArray
+    target_cov: FloatArray
+    S: FloatArray
+    full: bool = False
+
+    @classmethod
+    def at(
+        cls,
+        source_cov: FloatArray,
+        target_cov: FloatArray,
+        S: FloatArray,
+        ids: Sequence[str] | None,
+    ) -> BlockWeights:
+        V = S @ source_cov @ S.T + target_cov
+        return cls(
+            V, inverse_spd(V, ids=ids, context="estimate_similarity: "), source_cov, target_cov, S
+        )
+
+    @property
+    def blocks(self) -> FloatArray:
+        """The (n, 3, 3) diagonal blocks of ``V``."""
+        return self.cov
+
+    def solve(self, x: FloatArray) -> FloatArray:
+        """``V^-1 x`` for ``x`` (n, 3) or (n, 3, k)."""
+        return np.einsum("nij,nj...->ni...", self.inv, x)
+
+    def normal(self, A: FloatArray) -> FloatArray:
+        """``A^T V^-1 A`` (7, 7) for ``A`` (n, 3, 7)."""
+        return A.reshape(-1, 7).T @ (self.inv @ A).reshape(-1, 7)
+
+    def times(self, A: FloatArray) -> FloatArray:
+        """``V A`` (n, 3, k) for ``A`` (n, 3, k)."""
+        return self.cov @ A
+
+    def source_gain(self, u: FloatArray) -> FloatArray:
+        """``(Sigma S~^T - C) u`` (n, 3)."""
+        return np.einsum("nij,nj->ni", self.source_cov @ self.S.T, u)
+
+    def target_gain(self, u: FloatArray) -> FloatArray:
+        """``(Sigma' - C^T S~^T) u`` (n, 3)."""
+        return np.einsum("nij,nj->ni", self.target_cov, u)
+
+
+@dataclass(frozen=True)
+class FullCovariance:
+    """The (3n, 3n) covariances of both epochs (station order) and their cross covariance.
+
+    ``source``, ``target`` and ``cross`` are as given (m^2); ``scale`` (1/L^2 of the
+    conditioning) turns every product into conditioned units, so that no scaled copy
+    of a large matrix is made. ``cross`` is None when the epochs are independent.
+    The Cholesky factor of the last ``V`` is kept here, for the next iterations.
+    """
+
+    source: FloatArray
+    target: FloatArray
+    cross: FloatArray | None
+    scale: float
+    ids: Sequence[str] | None = None
+    _factor: dict[str, FloatArray] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n(self) -> int:
+        return self.source.shape[0] // 3
+
+    def blocks(self, S: FloatArray) -> FloatArray:
+        """The (n, 3, 3) diagonal blocks of ``V(S)``, conditioned units."""
+        b = S @ blocks_of(self.source) @ S.T + blocks_of(self.target)
+        if self.cross is not None:
+            SC = S @ blocks_of(self.cross)
+            b = b - SC - np.swapaxes(SC, 1, 2)
+        return self.scale * b
+
+    def matvec(self, S: FloatArray, x: FloatArray) -> FloatArray:
+        """``V(S) x`` for ``x`` (3n, k), conditioned units (two or four BLAS products)."""
+        n, k = self.n, x.shape[1]
+        y = _per_station(S.T, x.reshape(n, 3, k)).reshape(3 * n, k)  # S~^T x
+        out = _per_station(S, (self.source @ y).reshape(n, 3, k)).reshape(3 * n, k)
+        out += self.target @ x
+        if self.cross is not None:
+            out -= _per_station(S, (self.cross @ x).reshape(n, 3, k)).reshape(3 * n, k)
+            out -= self.cross.T @ y
+        return self.scale * out
+
+    def dense(self, S: FloatArray) -> FloatArray:
+        """``V(S)`` formed (3n, 3n), conditioned units."""
+        n = self.n
+        left = _per_station(S, self.source.reshape(n, 3, 3 * n))  # S~ Sigma
+        V = (left.reshape(-1, 3) @ S.T).reshape(3 * n, 3 * n)  # ... S~^T
+        V += self.target
+        if self.cross is not None:
+            SC = _per_station(S, self.cross.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
+            V -= SC
+            V -= SC.T
+        V *= self.scale
+        return V
+
+    def factor(self, S: FloatArray, *, refresh: bool = False) -> tuple[FloatArray, FloatArray]:
+        """Lower Cholesky factor of ``V`` and the ``S0`` it was computed at (kept)."""
+        if refresh or "L" not in self._factor:
+            V = self.dense(S)
+            try:
+                L = scipy.linalg.cholesky(V, lower=True, overwrite_a=True, check_finite=False)
+            except np.linalg.LinAlgError as err:
+                raise CovarianceError(
+                    "estimate_similarity: the combined covariance "
+                    "S Sigma S^T + Sigma' - S C - C^T S^T is not positive definite: "
+                    f"{cholesky_failure(err, self.ids)}."
+                ) from None
+            self._factor.update(L=L, S0=S.copy())
+        return self._factor["L"], self._factor["S0"]
+
+
+@dataclass(frozen=True)
+class FullWeights:
+    """``V(S)`` with cross-station and cross-epoch correlations, as an operator."""
+
+    full_cov: FullCovariance
+    S: FloatArray
+    full: bool = True
+
+    @classmethod
+    def at(cls, full_cov: FullCovariance, S: FloatArray) -> FullWeights:
+        full_cov.factor(S)  # the first call factorises (and finds an indefinite V)
+        return cls(full_cov, S)
+
+    @property
+    def blocks(self) -> FloatArray:
+        return self.full_cov.blocks(self.S)
+
+    def _solve(self, b: FloatArray) -> FloatArray:
+        """``V(S)^-1 b`` for ``b`` (3n, k): refinement on the factor at ``S0``."""
+        for attempt in range(2):
+            L, S0 = self.full_cov.factor(self.S, refresh=attempt > 0)
+            x = scipy.linalg.cho_solve((L, True), b, check_finite=False)
+            if np.array_equal(S0, self.S):
+                return x  # the factor is of this V: nothing to refine
+            previous = np.inf
+            for _ in range(REFINE_MAX_STEPS):
+                dx = scipy.linalg.cho_solve(
+                    (L, True), b - self.full_cov.matvec(self.S, x), check_finite=False
+                )
+                x += dx
+                size = float(np.abs(dx).max())
+                if size <= REFINE_RTOL * float(np.abs(x).max()):
+                    return x
+                if size > SLOW_CONTRACTION * previous:
+                    break  # S has moved too far from S0: factorise again
+                previous = size
+        return x
+
+    def solve(self, x: FloatArray) -> FloatArray:
+        """``V^-1 x`` for ``x`` (n, 3) or (n, 3, k)."""
+        flat = x.reshape(x.shape[0] * 3, -1)
+        return self._solve(flat).reshape(x.shape)
+
+    def normal(self, A: FloatArray) -> FloatArray:
+        """``A^T V^-1 A`` (7, 7), symmetrised."""
+        flat = A.reshape(-1, 7)
+        N = flat.T @ self._solve(flat)
+        return 0.5 * (N + N.T)
+
+    def times(self, A: FloatArray) -> FloatArray:
+        """``V A`` (n, 3, k) for ``A`` (n, 3, k)."""
+        return self.full_cov.matvec(self.S, A.reshape(A.shape[0] * 3, -1)).reshape(A.shape)
+
+    def source_gain(self, u: FloatArray) -> FloatArray:
+        """``(Sigma S~^T - C) u`` (n, 3), conditioned units."""
+        f, n = self.full_cov, u.shape[0]
+        y = f.source @ _per_station(self.S.T, u).reshape(-1)
+        if f.cross is not None:
+            y -= f.cross @ u.reshape(-1)
+        return f.scale * y.reshape(n, 3)
+
+    def target_gain(self, u: FloatArray) -> FloatArray:
+        """``(Sigma' - C^T S~^T) u`` (n, 3), conditioned units."""
+        f, n = self.full_cov, u.shape[0]
+        y = f.target @ u.reshape(-1)
+        if f.cross is not None:
+            y -= f.cross.T @ _per_station(self.S.T, u).reshape(-1)
+        return f.scale * y.reshape(n, 3)
+
+
+Weights = BlockWeights | FullWeights
