@@ -97,9 +97,9 @@ class StationIn(_Model):
 
     @model_validator(mode="after")
     def _one_covariance(self) -> StationIn:
-        if (self.cov is None) == (self.sigma is None):
-            raise ValueError(f"station {self.id!r}: give either cov or sigma (+ corr)")
-        if self.cov is None and self.corr is None:
+        if self.cov is not None and self.sigma is not None:
+            raise ValueError(f"station {self.id!r}: give either cov or sigma (+ corr), not both")
+        if self.cov is None and self.sigma is not None and self.corr is None:
             object.__setattr__(self, "corr", (0.0, 0.0, 0.0))
         return self
 
@@ -108,6 +108,22 @@ class EpochIn(_Model):
     stations: list[StationIn] = Field(min_length=1, description="The stations of this epoch.")
     epoch: EpochText | None = Field(None, description="Epoch: ISO date or decimal year.")
     frame: FrameName | None = Field(None, description="Reference frame, e.g. ITRF2014.")
+    full_cov: list[list[Number]] | None = Field(
+        None,
+        description="The epoch's full (3n, 3n) covariance (m^2) in the order of `stations` "
+        "(x, y, z of each in turn), with the correlations between stations; the stations "
+        "then give no cov or sigma of their own.",
+    )
+
+    @model_validator(mode="after")
+    def _covariances(self) -> EpochIn:
+        for s in self.stations:
+            own = s.cov is not None or s.sigma is not None
+            if own and self.full_cov is not None:
+                raise ValueError(f"station {s.id!r}: give full_cov or per-station covariances")
+            if not own and self.full_cov is None:
+                raise ValueError(f"station {s.id!r}: give either cov or sigma (+ corr)")
+        return self
 
 
 def _strict(f: OptionField) -> Any:
@@ -194,6 +210,10 @@ class SimilarityResponse(_Model):
     method: str
     model: str
     uncertainty: str
+    covariance_model: Literal["blocks", "full"] = Field(
+        description="Whether the fit used per-station 3x3 blocks only or the full covariances "
+        "(cross-station and cross-epoch correlations)."
+    )
     parameter_names: list[str] = Field(description="Order and units of covariance/sigmas.")
     parameters: list[float] = Field(
         description="tx, ty, tz (m), rx, ry, rz (mas), scale change (ppb)."

@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from geodesy._typing import FloatArray
+from geodesy._typing import BoolArray, FloatArray
 from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import CovarianceError, InputShapeError
 
@@ -198,6 +199,12 @@ def block_diagonal(blocks: FloatArray) -> FloatArray:
     return out.reshape(3 * n, 3 * n)
 
 
+def has_correlations(full_cov: FloatArray) -> bool:
+    """Whether a (3n, 3n) covariance has any non-zero element off its 3x3 diagonal blocks
+    (counted, not copied: the blocks are a subset of the elements)."""
+    return int(np.count_nonzero(full_cov)) > int(np.count_nonzero(blocks_of(full_cov)))
+
+
 def cholesky_failure(err: np.linalg.LinAlgError, ids: Sequence[str] | None) -> str:
     """Where a Cholesky factorisation of a (3n, 3n) matrix stopped: row and station."""
     digits = "".join(c if c.isdigit() else " " for c in str(err)).split()
@@ -275,3 +282,103 @@ def validate_full_covariance(
                 f"{context}`{name}` is not positive definite: {cholesky_failure(err, ids)}."
             ) from None
     return c
+
+
+@dataclass(frozen=True)
+class EpochCovariances:
+    """The covariances of two epochs of n stations, as a fit uses them (m^2).
+
+    Attributes
+    ----------
+    source, target : (n, 3, 3) ndarray
+        Per-station blocks (of the full matrices when those are given).
+    source_full, target_full : (3n, 3n) ndarray or None
+        Full covariances in station order, when the fit uses correlations (both or
+        neither: a blocks-only epoch is expanded to its block-diagonal matrix).
+    cross : (3n, 3n) ndarray or None
+        ``Cov(source noise, target noise)``, when given and used.
+    """
+
+    source: FloatArray
+    target: FloatArray
+    source_full: FloatArray | None = None
+    target_full: FloatArray | None = None
+    cross: FloatArray | None = None
+
+    @property
+    def full(self) -> bool:
+        """Whether correlations between stations (or epochs) are used."""
+        return self.source_full is not None
+
+    @property
+    def arguments(self) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """``source_cov, target_cov, cross_cov`` as the estimators take them."""
+        if self.source_full is None or self.target_full is None:
+            return self.source, self.target, None
+        return self.source_full, self.target_full, self.cross
+
+    def subset(self, mask: BoolArray) -> EpochCovariances:
+        """The covariances of the stations in ``mask`` (sub-matrices: a subset of a
+        Gaussian vector has the sub-covariance)."""
+        rows = (3 * np.flatnonzero(mask)[:, None] + np.arange(3)).ravel()
+        pick = None if not self.full else np.ix_(rows, rows)
+        return EpochCovariances(
+            self.source[mask],
+            self.target[mask],
+            None if self.source_full is None else self.source_full[pick],
+            None if self.target_full is None else self.target_full[pick],
+            None if self.cross is None else self.cross[pick],
+        )
+
+    def inflated(self, weights: FloatArray) -> EpochCovariances:
+        """Covariances of station a divided by ``weights[a]`` (n,), correlations kept
+        (``C_ab / sqrt(w_a w_b)``): the robust down-weighting of a station."""
+        root = np.repeat(1.0 / np.sqrt(weights), 3)
+        outer = np.outer(root, root)
+        return EpochCovariances(
+            self.source / weights[:, None, None],
+            self.target / weights[:, None, None],
+            None if self.source_full is None else self.source_full * outer,
+            None if self.target_full is None else self.target_full * outer,
+            None if self.cross is None else self.cross * outer,
+        )
+
+
+def epoch_covariances(
+    source_cov: ArrayLike,
+    target_cov: ArrayLike,
+    cross_cov: ArrayLike | None,
+    n: int,
+    *,
+    mode: str,
+    ids: Sequence[str] | None = None,
+    context: str = "",
+) -> EpochCovariances:
+    """Validate the covariances of two epochs: (n, 3, 3) blocks or (3n, 3n) full each,
+    and an optional (3n, 3n) cross covariance.
+
+    ``mode="blocks"`` keeps the diagonal blocks only (every correlation between
+    stations and epochs dropped); ``"full"`` keeps the full matrices when any is given.
+    """
+    blocks: list[FloatArray] = []
+    fulls: list[FloatArray | None] = []
+    for name, given in (("source_cov", source_cov), ("target_cov", target_cov)):
+        arr = np.asarray(given, dtype=float)
+        if arr.ndim == 2:
+            f = validate_full_covariance(arr, n, name=name, ids=ids, context=context)
+            blocks.append(blocks_of(f))
+            fulls.append(f)
+        else:
+            blocks.append(validate_covariances(arr, n, name=name, ids=ids, context=context))
+            fulls.append(None)
+    cross = None
+    if cross_cov is not None:
+        cross = validate_full_covariance(
+            cross_cov, n, name="cross_cov", ids=ids, context=context, symmetric=False
+        )
+    if mode == "blocks" or (cross is None and all(f is None for f in fulls)):
+        return EpochCovariances(blocks[0], blocks[1])
+    source, target = (
+        block_diagonal(b) if f is None else f for b, f in zip(blocks, fulls, strict=True)
+    )
+    return EpochCovariances(blocks[0], blocks[1], source, target, cross)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from geodesy._typing import FloatArray
+from geodesy.covariance import has_correlations
 from geodesy.deformation import DeformationResult, analyze_deformation
 from geodesy.exceptions import DegenerateGeometryError
 from geodesy.frames import normalize_frame
@@ -32,15 +34,23 @@ class EpochPair:
     only_in_target: tuple[str, ...]
     notes: tuple[str, ...] = ()
 
+    @property
+    def covariances(self) -> tuple[FloatArray, FloatArray]:
+        """What the estimators get of each epoch: its full (3n, 3n) covariance where its
+        file gave one with correlations between stations (SINEX), else its (n, 3, 3)
+        blocks (a matrix with nothing off the station blocks is the blocks, and costs
+        O(n) rather than O(n^3)). ``covariance="blocks"`` drops the correlations."""
+        return _covariance_of(self.source), _covariance_of(self.target)
+
     def estimate(self, options: EstimationOptions | None = None) -> SimilarityResult:
         """:func:`geodesy.estimate_similarity` of the pair (default options if none)."""
         s, t = self.source, self.target
-        return estimate_similarity(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, options=options)
+        return estimate_similarity(s.xyz, t.xyz, *self.covariances, ids=s.ids, options=options)
 
     def analyze(self, options: AnalysisOptions | None = None) -> DeformationResult:
         """:func:`geodesy.analyze_deformation` of the pair (default options if none)."""
         s, t = self.source, self.target
-        return analyze_deformation(s.xyz, t.xyz, s.cov, t.cov, ids=s.ids, options=options)
+        return analyze_deformation(s.xyz, t.xyz, *self.covariances, ids=s.ids, options=options)
 
 
 def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = None) -> EpochPair:
@@ -96,3 +106,8 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
             f"only in target: {list(only_tgt)}."
         )
     return EpochPair(source.subset(common), target.subset(common), only_src, only_tgt, tuple(notes))
+
+
+def _covariance_of(stations: StationSet) -> FloatArray:
+    full = stations.full_cov
+    return full if full is not None and has_correlations(full) else stations.cov

@@ -8,7 +8,7 @@ import numpy as np
 
 from app.errors import ProblemError
 from app.schemas import EllipseOut, EpochIn, GlobalTestOut, SimilarityResponse, StationOut
-from geodesy.covariance import cov_from_sigma_corr
+from geodesy.covariance import blocks_of, cov_from_sigma_corr
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.report.serialize import similarity_fields
@@ -32,7 +32,26 @@ def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationS
             )
         seen.add(sid)
     xyz = np.array([s.xyz for s in epoch.stations], dtype=float)
-    cov = np.empty((len(ids), 3, 3))
+    full = None if epoch.full_cov is None else _full_covariance(epoch.full_cov, len(ids), label)
+    cov = _station_covariances(epoch, label) if full is None else blocks_of(full)
+    bad = ~np.isfinite(xyz).all(axis=1) | ~np.isfinite(cov).all(axis=(1, 2))
+    if bad.any():
+        sid = ids[int(np.argmax(bad))]
+        raise ProblemError(
+            422, "Invalid data", f"{label}: station {sid!r} holds NaN or inf", station=sid
+        )
+    try:
+        t = parse_epoch(epoch.epoch) if epoch.epoch is not None else np.nan
+    except ValueError as err:
+        raise ProblemError(422, "Invalid data", f"{label}.epoch: {err}", field="epoch") from None
+    return StationSet(
+        tuple(ids), xyz, cov, np.full(len(ids), t), full, frame=epoch.frame, source=label
+    )
+
+
+def _station_covariances(epoch: EpochIn, label: str) -> np.ndarray:
+    """(n, 3, 3) from each station's cov, or sigma and corr."""
+    cov = np.empty((len(epoch.stations), 3, 3))
     for k, s in enumerate(epoch.stations):
         if s.cov is not None:
             cov[k] = s.cov
@@ -46,17 +65,20 @@ def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationS
                     station=s.id,
                 )
             cov[k] = cov_from_sigma_corr(sig, corr)[0]
-    bad = ~np.isfinite(xyz).all(axis=1) | ~np.isfinite(cov).all(axis=(1, 2))
-    if bad.any():
-        sid = ids[int(np.argmax(bad))]
+    return cov
+
+
+def _full_covariance(rows: list[list[float]], n: int, label: str) -> np.ndarray:
+    """The inline (3n, 3n) matrix; 422 for a ragged or mis-sized one (the estimators check
+    symmetry and definiteness, naming the station)."""
+    if len(rows) != 3 * n or any(len(r) != 3 * n for r in rows):
         raise ProblemError(
-            422, "Invalid data", f"{label}: station {sid!r} holds NaN or inf", station=sid
+            422,
+            "Invalid data",
+            f"{label}.full_cov: expected {3 * n} rows of {3 * n} numbers for {n} stations",
+            field="full_cov",
         )
-    try:
-        t = parse_epoch(epoch.epoch) if epoch.epoch is not None else np.nan
-    except ValueError as err:
-        raise ProblemError(422, "Invalid data", f"{label}.epoch: {err}", field="epoch") from None
-    return StationSet(tuple(ids), xyz, cov, np.full(len(ids), t), frame=epoch.frame, source=label)
+    return np.array(rows, dtype=float)
 
 
 def _nullable(values: np.ndarray) -> list[Any]:

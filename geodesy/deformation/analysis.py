@@ -26,14 +26,16 @@ from functools import cached_property
 from itertools import combinations
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike
 from scipy import stats
 
 from geodesy._typing import BoolArray, FloatArray
-from geodesy.covariance import inverse_spd, validate_covariances
+from geodesy.covariance import EpochCovariances, blocks_of, epoch_covariances, inverse_spd
 from geodesy.deformation.statistics import (
     Ellipse,
     GlobalTest,
+    PointTest,
     global_test,
     horizontal_ellipses,
     point_tests,
@@ -42,6 +44,7 @@ from geodesy.exceptions import DegenerateGeometryError, InputShapeError
 from geodesy.frames import AXES_LABELS, AxesLabels, LocalAxes, local_axes
 from geodesy.options import (
     AnalysisOptions,
+    Covariance,
     Detection,
     EstimationOptions,
     Initial,
@@ -51,6 +54,7 @@ from geodesy.options import (
     resolve,
 )
 from geodesy.similarity import SimilarityResult, estimate_similarity
+from geodesy.similarity._weights import FullCovariance
 
 _DEFAULT = AnalysisOptions()
 MIN_STATIONS = 3
@@ -191,6 +195,7 @@ def analyze_deformation(
     source_cov: ArrayLike,
     target_cov: ArrayLike,
     *,
+    cross_cov: ArrayLike | None = None,
     options: AnalysisOptions | None = None,
     ids: Sequence[str] | None = None,
     alpha: float = _DEFAULT.alpha,
@@ -204,6 +209,7 @@ def analyze_deformation(
     conditioning: bool = _DEFAULT.conditioning,
     centre: ArrayLike | None = _DEFAULT.centre,
     uncertainty: Uncertainty = _DEFAULT.uncertainty,
+    covariance: Covariance = _DEFAULT.covariance,
     variance_known: bool = _DEFAULT.variance_known,
     prior_variance: float = _DEFAULT.prior_variance,
     prior_dof: float | None = _DEFAULT.prior_dof,
@@ -214,8 +220,11 @@ def analyze_deformation(
     ----------
     source, target : (n, 3) array_like
         ECEF coordinates of epoch 1 ("from") and epoch 2 ("to"), m.
-    source_cov, target_cov : (n, 3, 3) array_like
-        Covariances, m^2.
+    source_cov, target_cov : (n, 3, 3) or (3n, 3n) array_like
+        Covariances, m^2: per-station blocks or the full matrix of the epoch in station
+        order (as :func:`geodesy.estimate_similarity` takes them).
+    cross_cov : (3n, 3n) array_like, optional
+        ``Cov(source noise, target noise)``, m^2, for epochs of one adjustment.
     options : AnalysisOptions, optional
         All the options below as one object (:mod:`geodesy.options` documents
         each); give either ``options`` or the keywords.
@@ -227,9 +236,13 @@ def analyze_deformation(
         Power for the minimal detectable displacements.
     detection : {"exclusion", "robust", "combinatorial", "none"}
         Stable-point search (see the module docstring); ``"none"`` fits all stations.
-    method, model, initial, tol, max_iter, conditioning, centre, uncertainty
+    method, model, initial, tol, max_iter, conditioning, centre, uncertainty, covariance
         The estimation options (:class:`geodesy.EstimationOptions`), used by
-        every fit of the search and by the final one.
+        every fit of the search and by the final one. With full covariances
+        (``covariance="full"``) every subset of stations takes the sub-matrices, the
+        station tests use the full ``V^-1`` and ``Q_e`` (see :meth:`_Context.station_tests`)
+        and a station outside the fit is judged on its displacement conditional on
+        the fitted stations' residuals.
     variance_known : bool
         True: covariances are absolute, chi^2 tests. False: relative, F tests
         with the a-priori variance factor ``prior_variance`` and its ``prior_dof``
@@ -255,9 +268,16 @@ def analyze_deformation(
     names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
     if len(names) != n or len(set(names)) != n:
         raise InputShapeError("analyze_deformation: ids must be unique, one per station.")
-    cs = validate_covariances(source_cov, n, name="source_cov", ids=names)
-    ct = validate_covariances(target_cov, n, name="target_cov", ids=names)
-    ctx = _Context(src, tgt, cs, ct, names, opts, opts.estimation)
+    covs = epoch_covariances(
+        source_cov,
+        target_cov,
+        cross_cov,
+        n,
+        mode=opts.covariance,
+        ids=names,
+        context="analyze_deformation: ",
+    )
+    ctx = _Context(src, tgt, covs, names, opts, opts.estimation)
     fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
     if opts.detection == "none":
         stable, history, decided = np.ones(n, dtype=bool), [_describe(ctx.test(fit_all), n)], True
@@ -270,12 +290,23 @@ def analyze_deformation(
     return ctx.result(stable, history, decided)
 
 
+@dataclass(frozen=True)
+class _Stations:
+    """Every station against one fit (m, m^2; see :func:`point_tests` for g, M, R)."""
+
+    d: FloatArray  # (n, 3) residual in the fit, displacement outside
+    Q: FloatArray  # (n, 3, 3) its covariance
+    g: FloatArray  # (n, 3)
+    M: FloatArray  # (n, 3, 3)
+    R: FloatArray  # (n, 3, 3)
+    tests: PointTest
+
+
 @dataclass
 class _Context:
     src: FloatArray
     tgt: FloatArray
-    cs: FloatArray
-    ct: FloatArray
+    covs: EpochCovariances
     ids: tuple[str, ...]
     options: AnalysisOptions
     estimation: EstimationOptions  # options.estimation, built once for every fit
@@ -286,14 +317,16 @@ class _Context:
         return local_axes(self.src)
 
     def fit(self, mask: BoolArray, scale: FloatArray | None = None) -> SimilarityResult:
-        cs, ct = self.cs[mask], self.ct[mask]
+        covs = self.covs.subset(mask)
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
-            cs, ct = cs / scale[mask, None, None], ct / scale[mask, None, None]
+            covs = covs.inflated(scale[mask])
+        source_cov, target_cov, cross_cov = covs.arguments
         return estimate_similarity(
             self.src[mask],
             self.tgt[mask],
-            cs,
-            ct,
+            source_cov,
+            target_cov,
+            cross_cov=cross_cov,
             options=self.estimation,
             ids=[i for i, m in zip(self.ids, mask, strict=True) if m],
         )
@@ -309,22 +342,29 @@ class _Context:
             prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
         )
 
-    def station_tests(self, mask: BoolArray, fit: SimilarityResult):
-        """Displacements, their covariances, the rotations to the reporting axes, the tests
-        and the combined covariances ``V`` of all stations w.r.t. ``fit``."""
-        S = fit.scale * fit.rotation_matrix
+    def station_tests(self, mask: BoolArray, fit: SimilarityResult) -> _Stations:
+        """Every station w.r.t. ``fit`` of the stations in ``mask``, and its tests.
+
+        Blocks: in the fit, the residual ``e_a`` with ``Q_a = V_a - A_a Sigma A_a^T``,
+        ``g = W e``, ``M = W Q W``; outside, the displacement with the prediction
+        covariance ``V_a + A_a Sigma A_a^T``. Full: in the fit ``Q_a`` is the station's
+        block of the full ``Q_e``, ``g = (V^-1 e)_a`` and ``M = (V^-1 Q_e V^-1)_aa``;
+        outside, the displacement less what the fitted residuals predict of its noise
+        (``d_o - V_of V_ff^-1 e_f``) with its covariance.
+        """
         d = self.tgt - fit.transform(self.src)
-        V = S @ self.cs @ S.T + self.ct
-        pred = fit.transform_covariance(self.src)
-        Q = V + pred  # outside the fit: prediction
-        Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
         d[mask] = fit.residuals
+        parts = (
+            self._full_parts(mask, fit, d) if self.covs.full else self._block_parts(mask, fit, d)
+        )
+        Q, g, M, R = parts
         enu, _ = self.axes
-        W = inverse_spd(V, ids=self.ids)
         tests = point_tests(
             d,
             Q,
-            W,
+            g,
+            M,
+            R,
             enu,
             fitted=mask,
             two_j=2 * fit.cost,
@@ -333,7 +373,60 @@ class _Context:
             power=self.options.power,
             variance_known=self.options.variance_known,
         )
-        return d, Q, enu, tests, V
+        return _Stations(d, Q, g, M, R, tests)
+
+    def _block_parts(
+        self, mask: BoolArray, fit: SimilarityResult, d: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        S = fit.scale * fit.rotation_matrix
+        V = S @ self.covs.source @ S.T + self.covs.target
+        Q = V + fit.transform_covariance(self.src)  # outside the fit: prediction
+        Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
+        W = inverse_spd(V, ids=self.ids)
+        M = np.where(mask[:, None, None], W @ Q @ W, np.linalg.pinv(Q, hermitian=True))
+        g = np.einsum("nij,nj->ni", np.where(mask[:, None, None], W, M), d)
+        return Q, g, M, Q @ W
+
+    def _full_parts(
+        self, mask: BoolArray, fit: SimilarityResult, d: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        n = len(self.ids)
+        S = fit.scale * fit.rotation_matrix
+        assert self.covs.source_full is not None and self.covs.target_full is not None
+        V = FullCovariance(self.covs.source_full, self.covs.target_full, self.covs.cross, 1.0)
+        V_all = V.dense(S)  # (3n, 3n), m^2
+        rows = np.repeat(mask, 3)
+        f, o = np.flatnonzero(rows), np.flatnonzero(~rows)
+        factor = scipy.linalg.cho_factor(V_all[np.ix_(f, f)], lower=True)
+        # the design at the ML true positions in the fit (as its covariance was), at the
+        # data outside it (as a prediction of those points)
+        A_f = fit._transform_jacobian(fit.source_adjusted).reshape(-1, 7)
+        A_o = fit._transform_jacobian(self.src[~mask]).reshape(-1, 7)
+        C = fit._theta_covariance
+        PA = scipy.linalg.cho_solve(factor, A_f)  # V_ff^-1 A_f
+        g = np.zeros((n, 3))
+        g[mask] = scipy.linalg.cho_solve(factor, d[mask].reshape(-1)).reshape(-1, 3)
+        # diagonal blocks of V_ff^-1 from the inverse of its Cholesky factor
+        L_inv = scipy.linalg.solve_triangular(factor[0], np.eye(f.size), lower=True)
+        columns = L_inv.reshape(f.size, -1, 3)  # (P)_aa = (L^-1 e_a)^T (L^-1 e_a)
+        P_blocks = np.einsum("kai,kaj->aij", columns, columns)
+        PA3 = PA.reshape(-1, 3, 7)
+        M = np.zeros((n, 3, 3))
+        R = np.full((n, 3, 3), np.nan)
+        Q = np.zeros((n, 3, 3))
+        M[mask] = P_blocks - PA3 @ C @ np.swapaxes(PA3, 1, 2)
+        R[mask] = np.eye(3) - A_f.reshape(-1, 3, 7) @ C @ np.swapaxes(PA3, 1, 2)
+        Q[mask] = fit.residual_covariance
+        if o.size:
+            V_of = V_all[np.ix_(o, f)]
+            X = scipy.linalg.cho_solve(factor, V_of.T).T  # V_of V_ff^-1
+            B = (A_o - X @ A_f) @ C @ PA.T + X
+            d[~mask] -= (X @ d[mask].reshape(-1)).reshape(-1, 3)
+            cov_o = V_all[np.ix_(o, o)] - B @ V_of.T - V_of @ B.T + B @ V_all[np.ix_(f, f)] @ B.T
+            Q[~mask] = blocks_of(0.5 * (cov_o + cov_o.T))
+            M[~mask] = np.linalg.pinv(Q[~mask], hermitian=True)
+            g[~mask] = np.einsum("nij,nj->ni", M[~mask], d[~mask])
+        return Q, g, M, R
 
     def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
@@ -348,19 +441,22 @@ class _Context:
     def result(self, stable: BoolArray, history: list[str], decided: bool) -> DeformationResult:
         fit = self.fit(stable)
         gt = self.test(fit)
-        d, Q, enu, t, V = self.station_tests(stable, fit)
+        st = self.station_tests(stable, fit)
+        d, Q, t = st.d, st.Q, st.tests
+        enu, _ = self.axes
         d_enu = np.einsum("nij,nj->ni", enu, d)
         q_enu = enu @ Q @ np.swapaxes(enu, 1, 2)
         # motion: relative to the similarity of the other stable stations. Outside the fit
-        # it is the prediction displacement; inside, the deletion residual V Q^+ e with
-        # covariance V Q^+ V (exact for the linearised model), which the redundancy does
-        # not shrink as it shrinks the fitted residual e. When the others are too few to
-        # determine the similarity, the fitted residual is all there is.
+        # it is the prediction displacement; inside, the estimate of a bias at the
+        # station, M^+ g with covariance M^+ (blocks: the deletion residual V Q^+ e and
+        # V Q^+ V; exact for the linearised model), which the redundancy does not shrink
+        # as it shrinks the fitted residual e. When the others are too few to determine
+        # the similarity, the fitted residual is all there is.
         motion, motion_cov = d.copy(), Q.copy()
         if stable.sum() - 1 >= MIN_STATIONS:
-            G = V[stable] @ np.linalg.pinv(Q[stable], hermitian=True)
-            motion[stable] = np.einsum("nij,nj->ni", G, d[stable])
-            motion_cov[stable] = G @ V[stable]
+            M_plus = np.linalg.pinv(st.M[stable], hermitian=True)
+            motion[stable] = np.einsum("nij,nj->ni", M_plus, st.g[stable])
+            motion_cov[stable] = M_plus
         m_enu = np.einsum("nij,nj->ni", enu, motion)
         mq_enu = enu @ motion_cov @ np.swapaxes(enu, 1, 2)
         ellipses = horizontal_ellipses(q_enu)
@@ -419,7 +515,7 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
         history.append(_describe(gt, int(mask.sum())))
         if gt.passed:
             return mask, history, True
-        tests = ctx.station_tests(mask, fit)[3]
+        tests = ctx.station_tests(mask, fit).tests
         p = np.where(mask, tests.p_value, np.inf)
         worst = int(np.argmin(p))
         trial = mask.copy()
@@ -446,7 +542,7 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
         fit = ctx.fit(everything, weights)
         S = fit.scale * fit.rotation_matrix
         d = ctx.tgt - fit.transform(ctx.src)
-        V = S @ ctx.cs @ S.T + ctx.ct
+        V = S @ ctx.covs.source @ S.T + ctx.covs.target  # per-station norms: the blocks
         norm = np.sqrt(np.einsum("ni,nij,nj->n", d, inverse_spd(V, ids=ctx.ids), d))
         new = np.minimum(1.0, k / np.maximum(norm, 1e-300))
         if np.allclose(new, weights, rtol=0, atol=1e-6):
@@ -462,7 +558,7 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
         core = ~candidates
         if ctx.usable(core):
             fit = ctx.fit(core)
-            tests = ctx.station_tests(core, fit)[3]
+            tests = ctx.station_tests(core, fit).tests
             level = (
                 ctx.options.alpha / n
             )  # Bonferroni: every station is tested, keep the family rate

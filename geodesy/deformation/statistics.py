@@ -158,7 +158,9 @@ class PointTest:
 def point_tests(
     d: FloatArray,
     Q: FloatArray,
-    W: FloatArray,
+    g: FloatArray,
+    M: FloatArray,
+    R: FloatArray,
     enu: FloatArray,
     *,
     fitted: BoolArray,
@@ -175,9 +177,16 @@ def point_tests(
     d : (n, 3) ndarray
         Residual (stations in the fit) or displacement (outside), ECEF, m.
     Q : (n, 3, 3) ndarray
-        Its covariance, m^2.
-    W : (n, 3, 3) ndarray
-        Weights ``(S V S^T + V')^-1``, 1/m^2.
+        Its covariance, m^2: the station's block of the residual covariance
+        ``Q_e = V - A Sigma A^T`` in the fit, of the displacement's outside.
+    g, M : (n, 3) and (n, 3, 3) ndarray
+        What the data say about a bias ``b`` at the station: ``g`` its normal-equation
+        right-hand side and ``M`` its information (``b_hat = M^+ g``). In the fit,
+        ``g = (V^-1 e)_a`` and ``M = (V^-1 Q_e V^-1)_aa`` (blocks: ``W e`` and
+        ``W Q W``); outside, ``M = Q^+`` and ``g = M d``.
+    R : (n, 3, 3) ndarray
+        ``(Q_e V^-1)_aa``, whose diagonal in the reporting axes is the redundancy
+        (read for the stations in the fit only).
     enu : (n, 3, 3) ndarray
         ECEF -> ENU rotations (rows E, N, U).
     fitted : (n,) bool ndarray
@@ -192,20 +201,13 @@ def point_tests(
     proj = np.einsum("nij,ni->nj", vec, d)  # components on the eigenvectors
     T = np.sum(np.where(keep, proj**2 / np.where(keep, ev, 1.0), 0.0), axis=1)
     r = keep.sum(axis=1).astype(float)
-    # In the fit the statistic is of e (bias seen through the redundancy Q W);
-    # outside it, d is itself the bias estimate: its "W Q W" is Q^-1.
-    M = np.where(
-        fitted[:, None, None], W @ Q @ W, np.linalg.pinv(Q, hermitian=True)
-    )  # (n, 3, 3): information about a bias at the station
-    g = np.where(fitted[:, None], np.einsum("nij,nj->ni", W, d), np.einsum("nij,nj->ni", M, d))
     mc = np.einsum("nki,nij,nkj->nk", enu, M, enu)  # c^T M c for c = E, N, U
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.einsum("nki,ni->nk", enu, g) / np.sqrt(mc)
         lam = np.array([noncentrality(int(k), alpha, power) if k > 0 else np.nan for k in r])
         mdb = np.sqrt(lam[:, None] / mc)
     redundancy = np.full((n, 3), np.nan)
-    R = np.einsum("nki,nij,njl,nkl->nk", enu, Q, W, enu)
-    redundancy[fitted] = R[fitted]
+    redundancy[fitted] = np.einsum("nki,nij,nkj->nk", enu, R, enu)[fitted]
     if variance_known:
         p = stats.chi2.sf(T, r)
         stat = T

@@ -22,6 +22,7 @@ def similarity_fields(sim: SimilarityResult) -> dict[str, Any]:
         "method": sim.method,
         "model": sim.model,
         "uncertainty": sim.uncertainty,
+        "covariance_model": sim.covariance_model,
         "parameter_names": list(PARAMETER_NAMES),
         "parameters": sim.parameters.tolist(),
         "translation": sim.translation.tolist(),

@@ -43,7 +43,12 @@ def format_similarity_report(
         title,
         "=" * len(title),
         f"method {r.method}, {len(ids)} stations, {r.dof} degrees of freedom, "
-        f"conditioning {'on' if r.conditioned else 'off'}",
+        f"conditioning {'on' if r.conditioned else 'off'}, covariances: "
+        + (
+            "full (correlations between stations and epochs)"
+            if r.covariance_model == "full"
+            else "per-station 3x3 blocks"
+        ),
         "model: target = scale * R @ source + t (position-vector convention, ECEF metres;"
         " source = epoch 1 'from', target = epoch 2 'to')",
         "",

@@ -252,11 +252,17 @@ class SimilarityResult:
         points : (n, 3) array_like
             ECEF coordinates (m) of epoch-1 points.
         """
+        A = self._transform_jacobian(points)
+        return A @ self._theta_covariance @ np.swapaxes(A, 1, 2)
+
+    def _transform_jacobian(self, points: ArrayLike) -> FloatArray:
+        """``d(S x + t) / d theta`` (n, 3, 7), m per unit of the internal parameters
+        ``theta = (dq, tau)``, whose covariance is ``_theta_covariance``."""
         x = (np.atleast_2d(np.asarray(points, dtype=float)) - self._centre) / self._length
         Q = quaternion_derivative_matrices(self.quaternion)
         U = quaternion_jacobian(Q, x)
         A = np.concatenate([U, np.broadcast_to(np.eye(3), (x.shape[0], 3, 3))], axis=2)
-        return self._length**2 * (A @ self._theta_covariance @ np.swapaxes(A, 1, 2))
+        return self._length * A
 
     def to_proj_pipeline(self) -> str:
         """The similarity as a PROJ string for ``pyproj.Transformer.from_pipeline``.

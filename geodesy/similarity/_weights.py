@@ -182,24 +182,32 @@ class FullWeights:
         return self.full_cov.blocks(self.S)
 
     def _solve(self, b: FloatArray) -> FloatArray:
-        """``V(S)^-1 b`` for ``b`` (3n, k): refinement on the factor at ``S0``."""
+        """``V(S)^-1 b`` for ``b`` (3n, k): refinement on the factor at ``S0``.
+
+        Each step shrinks the error by about ``|V0^-1 (V - V0)|``; the refinement ends
+        at rounding level (a step below :data:`REFINE_RTOL`, or one that no longer
+        halves the last: the floor that the conditioning of ``V`` sets). A second step
+        that shrinks the first by less than :data:`SLOW_CONTRACTION` means ``S`` has
+        moved far from ``S0``: ``V`` is factorised again at ``S``.
+        """
         for attempt in range(2):
             L, S0 = self.full_cov.factor(self.S, refresh=attempt > 0)
             x = scipy.linalg.cho_solve((L, True), b, check_finite=False)
             if np.array_equal(S0, self.S):
                 return x  # the factor is of this V: nothing to refine
-            previous = np.inf
+            sizes: list[float] = []
             for _ in range(REFINE_MAX_STEPS):
                 dx = scipy.linalg.cho_solve(
                     (L, True), b - self.full_cov.matvec(self.S, x), check_finite=False
                 )
                 x += dx
-                size = float(np.abs(dx).max())
-                if size <= REFINE_RTOL * float(np.abs(x).max()):
+                sizes.append(float(np.abs(dx).max()))
+                if sizes[-1] <= REFINE_RTOL * float(np.abs(x).max()):
                     return x
-                if size > SLOW_CONTRACTION * previous:
-                    break  # S has moved too far from S0: factorise again
-                previous = size
+                if len(sizes) >= 2 and sizes[-1] > 0.5 * sizes[-2]:
+                    if len(sizes) == 2 and sizes[1] > SLOW_CONTRACTION * sizes[0]:
+                        break  # S far from S0: factorise at S
+                    return x  # at the rounding floor
         return x
 
     def solve(self, x: FloatArray) -> FloatArray:

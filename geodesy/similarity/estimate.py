@@ -12,14 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, condition
-from geodesy.covariance import (
-    block_diagonal,
-    blocks_of,
-    propagate,
-    station_label,
-    validate_covariances,
-    validate_full_covariance,
-)
+from geodesy.covariance import epoch_covariances, propagate, station_label
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.options import (
     Covariance,
@@ -212,13 +205,22 @@ def estimate_similarity(
     method, model = opts.method, opts.model
     src, tgt = _validate_points(source, target, ids, model)
     n = src.shape[0]
-    v_src, v_tgt, full = _covariances(source_cov, target_cov, cross_cov, n, ids, opts.covariance)
+    covs = epoch_covariances(
+        source_cov, target_cov, cross_cov, n, mode=opts.covariance, ids=ids, context=_CONTEXT
+    )
     if model != "translation":
         _check_geometry(src)
     c = None if opts.centre is None else np.array(opts.centre)
-    problem = condition(src, tgt, v_src, v_tgt, centre=c, enabled=opts.conditioning, model=model)
-    if full is not None:
-        problem = replace(problem, full=FullCovariance(*full, scale=problem.length**-2, ids=ids))
+    problem = condition(
+        src, tgt, covs.source, covs.target, centre=c, enabled=opts.conditioning, model=model
+    )
+    if covs.source_full is not None and covs.target_full is not None:
+        problem = replace(
+            problem,
+            full=FullCovariance(
+                covs.source_full, covs.target_full, covs.cross, problem.length**-2, ids
+            ),
+        )
 
     theta0 = isotropic_theta(problem) if opts.initial == "isotropic" else np.zeros(7)
     if method == "isotropic":
@@ -257,39 +259,6 @@ def estimate_similarity(
             result=result,
         )
     return result
-
-
-def _covariances(
-    source_cov: ArrayLike,
-    target_cov: ArrayLike,
-    cross_cov: ArrayLike | None,
-    n: int,
-    ids: Sequence[str] | None,
-    mode: Covariance,
-) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray | None] | None]:
-    """The validated blocks of both epochs, and their full matrices when the fit uses them."""
-    blocks: list[FloatArray] = []
-    fulls: list[FloatArray | None] = []
-    for name, given in (("source_cov", source_cov), ("target_cov", target_cov)):
-        arr = np.asarray(given, dtype=float)
-        if arr.ndim == 2:
-            f = validate_full_covariance(arr, n, name=name, ids=ids, context=_CONTEXT)
-            blocks.append(blocks_of(f))
-            fulls.append(f)
-        else:
-            blocks.append(validate_covariances(arr, n, name=name, ids=ids, context=_CONTEXT))
-            fulls.append(None)
-    cross = None
-    if cross_cov is not None:
-        cross = validate_full_covariance(
-            cross_cov, n, name="cross_cov", ids=ids, context=_CONTEXT, symmetric=False
-        )
-    if mode == "blocks" or (cross is None and all(f is None for f in fulls)):
-        return blocks[0], blocks[1], None
-    source, target = (
-        block_diagonal(b) if f is None else f for b, f in zip(blocks, fulls, strict=True)
-    )
-    return blocks[0], blocks[1], (source, target, cross)
 
 
 def _last_relative_change(outcome: IterationOutcome) -> float:

@@ -120,3 +120,42 @@ def test_request_and_station_limits(app_client) -> None:
 def test_unknown_route_and_method(client) -> None:
     assert_problem(client.get("/v1/nothing"), 404)
     assert_problem(client.get("/v1/similarity"), 405)
+
+
+def test_full_covariances_inline(client) -> None:
+    """``full_cov`` (3n, 3n) per epoch: the library's full-covariance analysis, digit for digit;
+    ``covariance="blocks"`` drops it; bad matrices are 422 naming the field or the station."""
+    a, b = read_stations(E1), read_stations(E2)
+    rng = np.random.default_rng(5)
+    G = rng.normal(size=(15, 15)) / 4
+    full = np.kron(np.eye(5), np.eye(3)) * 4e-6 + 1e-6 * G @ G.T  # correlated stations
+
+    def body(cov, **extra):
+        epochs = []
+        for s in (a, b):
+            e = epoch_json(E1 if s is a else E2)
+            for st in e["stations"]:
+                del st["cov"]
+            epochs.append({**e, "full_cov": cov})
+        return {"source": epochs[0], "target": epochs[1], "detection": "none", **extra}
+
+    r = client.post("/v1/similarity", json=body(full.tolist()))
+    assert r.status_code == 200, r.text
+    out = r.json()
+    lib = analyze_deformation(a.xyz, b.xyz, full, full, ids=a.ids, detection="none")
+    assert out["covariance_model"] == "full"
+    assert out["translation"] == lib.similarity.translation.tolist()
+    assert out["cost"] == lib.similarity.cost
+    p = {s["id"]: s["p_value"] for s in out["stations"]}
+    assert p == {r.id: r.p_value for r in lib.stations}
+    r = client.post("/v1/similarity", json=body(full.tolist(), covariance="blocks"))
+    assert r.json()["covariance_model"] == "blocks"
+    assert_problem(client.post("/v1/similarity", json=body(full[:12].tolist())), 422, "15 rows")
+    asym = full.copy()
+    asym[4, 10] += 1e-6
+    assert_problem(
+        client.post("/v1/similarity", json=body(asym.tolist())), 422, "station 1 ('IST2')"
+    )
+    both = body(full.tolist())
+    both["source"]["stations"][0]["cov"] = a.cov[0].tolist()
+    assert_problem(client.post("/v1/similarity", json=both), 422, "full_cov or per-station")

@@ -168,3 +168,19 @@ def test_station_order_does_not_matter_with_full_covariances() -> None:
     assert b.cost == pytest.approx(a.cost, rel=1e-11)
     np.testing.assert_allclose(b.parameters, a.parameters, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(b.residuals, a.residuals[perm], rtol=0, atol=1e-12)
+
+
+def test_monte_carlo_of_a_correlated_network() -> None:
+    """experiments/full_covariance_mc.py, 1000 seeded trials: with the full covariances the
+    predicted sigmas, the 95 % coverage and the global test's false-alarm rate hold; with
+    the blocks only, the centroid's sigma is 2.5-3.5 times too small and the test never
+    rejects (the numbers are in the README)."""
+    from experiments.full_covariance_mc import simulate
+
+    result = simulate(1000)
+    full, blocks = result["full"], result["blocks"]
+    assert np.all((full.sd_ratio > 0.9) & (full.sd_ratio < 1.1)), full.sd_ratio
+    assert np.all((full.coverage > 0.93) & (full.coverage < 0.97)), full.coverage
+    assert 0.035 < full.false_alarms < 0.065
+    assert np.all(blocks.sd_ratio[:3] > 2.0) and np.all(blocks.coverage[:3] < 0.6)
+    assert blocks.false_alarms < 0.01
