@@ -9,7 +9,7 @@ import scipy.optimize
 from scipy.spatial.transform import Rotation
 
 from geodesy import estimate_similarity
-from geodesy.covariance import block_diagonal
+from geodesy.covariance import block_diagonal, blocks_of
 from geodesy.exceptions import CovarianceError, InputShapeError, OptionError
 from geodesy.rotation import scale_rotation_matrix
 
@@ -135,14 +135,16 @@ def test_full_covariance_errors_name_the_station() -> None:
         estimate_similarity(src, tgt, good, good, method="gauss_helmert_full")
 
 
-def test_blocks_option_ignores_the_correlations() -> None:
-    rng = np.random.default_rng(5)
-    n = 7
+def _noisy_correlated(seed: int, n: int):
+    """A network, dense correlated covariances and a cross covariance, 1 mm of noise."""
+    rng = np.random.default_rng(seed)
     src, tgt, _ = _network(rng, n)
     Vs, Vt, C = _correlated(rng, n)
-    tgt = tgt + rng.normal(scale=1e-3, size=tgt.shape)
-    from geodesy.covariance import blocks_of
+    return rng, src, tgt + rng.normal(scale=1e-3, size=tgt.shape), Vs, Vt, C
 
+
+def test_blocks_option_ignores_the_correlations() -> None:
+    _, src, tgt, Vs, Vt, C = _noisy_correlated(5, 7)
     a = estimate_similarity(src, tgt, Vs, Vt, cross_cov=C, covariance="blocks")
     b = estimate_similarity(src, tgt, blocks_of(Vs), blocks_of(Vt))
     assert a.cost == b.cost
@@ -150,11 +152,8 @@ def test_blocks_option_ignores_the_correlations() -> None:
 
 
 def test_station_order_does_not_matter_with_full_covariances() -> None:
-    rng = np.random.default_rng(6)
     n = 9
-    src, tgt, _ = _network(rng, n)
-    Vs, Vt, C = _correlated(rng, n)
-    tgt = tgt + rng.normal(scale=1e-3, size=tgt.shape)
+    rng, src, tgt, Vs, Vt, C = _noisy_correlated(6, n)
     perm = rng.permutation(n)
     rows = (3 * perm[:, None] + np.arange(3)).ravel()
     a = estimate_similarity(src, tgt, Vs, Vt, cross_cov=C)
