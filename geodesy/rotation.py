@@ -107,22 +107,22 @@ def quaternion_derivative_matrices(q: ArrayLike) -> FloatArray:
 
     Parameters
     ----------
-    q : (4,) array_like
+    q : (..., 4) array_like
 
     Returns
     -------
-    Q : (4, 3, 3) ndarray
-        ``Q[i]`` is ``Q_i`` of eq. (11).
+    Q : (..., 4, 3, 3) ndarray
+        ``Q[..., i, :, :]`` is ``Q_i`` of eq. (11).
     """
-    q0, q1, q2, q3 = np.asarray(q, dtype=float)
-    return np.array(
-        [
-            [[q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]],
-            [[q1, q2, q3], [q2, -q1, -q0], [q3, q0, -q1]],
-            [[-q2, q1, q0], [q1, q2, q3], [-q0, q3, -q2]],
-            [[-q3, -q0, q1], [q0, -q3, q2], [q1, q2, q3]],
-        ]
-    )
+    q = np.asarray(q, dtype=float)
+    q0, q1, q2, q3 = (q[..., k] for k in range(4))
+    rows = [
+        [[q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]],
+        [[q1, q2, q3], [q2, -q1, -q0], [q3, q0, -q1]],
+        [[-q2, q1, q0], [q1, q2, q3], [-q0, q3, -q2]],
+        [[-q3, -q0, q1], [q0, -q3, q2], [q1, q2, q3]],
+    ]
+    return np.stack([np.stack([np.stack(r, axis=-1) for r in Qi], axis=-2) for Qi in rows], axis=-3)
 
 
 def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
@@ -130,19 +130,19 @@ def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
 
     Parameters
     ----------
-    Q : (4, 3, 3) ndarray
+    Q : (..., 4, 3, 3) ndarray
         From :func:`quaternion_derivative_matrices`.
-    x : (n, 3) ndarray
+    x : (..., n, 3) ndarray
         Points.
 
     Returns
     -------
-    U : (n, 3, 4) ndarray
+    U : (..., n, 3, 4) ndarray
     """
-    return 2.0 * np.einsum("ijk,nk->nji", Q, x)
+    return 2.0 * np.einsum("...ijk,...nk->...nji", Q, x)
 
 
-def quaternion_increment(scale_change: float, rotvec: ArrayLike) -> FloatArray:
+def quaternion_increment(scale_change: ArrayLike, rotvec: ArrayLike) -> FloatArray:
     """Increment ``dq = q - (1, 0, 0, 0)`` of ``q = sqrt(s) (cos(w/2), sin(w/2) n)``.
 
     Evaluated without forming ``sqrt(s) cos(w/2) - 1`` so that small rotations and
@@ -150,14 +150,14 @@ def quaternion_increment(scale_change: float, rotvec: ArrayLike) -> FloatArray:
 
     Parameters
     ----------
-    scale_change : float
+    scale_change : float or (...,) array_like
         ``s - 1`` (dimensionless).
-    rotvec : (3,) array_like
+    rotvec : (..., 3) array_like
         Rotation vector ``w n`` (radians), position-vector convention.
 
     Returns
     -------
-    dq : (4,) ndarray
+    dq : (..., 4) ndarray
 
     Examples
     --------
@@ -167,36 +167,44 @@ def quaternion_increment(scale_change: float, rotvec: ArrayLike) -> FloatArray:
     True
     """
     w = np.asarray(rotvec, dtype=float)
-    angle = float(np.linalg.norm(w))
-    sqrt_s = np.sqrt(1.0 + scale_change)
-    sqrt_s_m1 = scale_change / (sqrt_s + 1.0)
+    ds = np.asarray(scale_change, dtype=float)
+    angle = np.sqrt(np.sum(w * w, axis=-1))
+    sqrt_s = np.sqrt(1.0 + ds)
+    sqrt_s_m1 = ds / (sqrt_s + 1.0)
     # cos(w/2) - 1 = -2 sin^2(w/4); sin(w/2)/w = sinc(w / (2 pi)) / 2.
     d0 = sqrt_s_m1 * np.cos(angle / 2.0) - 2.0 * np.sin(angle / 4.0) ** 2
-    v = sqrt_s * 0.5 * np.sinc(angle / (2.0 * np.pi)) * w
-    return np.concatenate([[d0], v])
+    v = (sqrt_s * 0.5 * np.sinc(angle / (2.0 * np.pi)))[..., None] * w
+    return np.concatenate([d0[..., None], v], axis=-1)
+
+
+def _canonical(q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(sign, q0, v)`` with ``sign * q`` in the half-space ``q0 >= 0`` (q and -q are the
+    same rotation)."""
+    q = np.asarray(q, dtype=float)
+    sign = np.where(q[..., 0] >= 0, 1.0, -1.0)
+    return sign, sign * q[..., 0], sign[..., None] * q[..., 1:]
 
 
 def rotvec_from_quaternion(q: ArrayLike) -> FloatArray:
-    """Rotation vector (radians) of the rotation part of ``q``; angle in [0, pi].
+    """Rotation vector (radians) of the rotation part of ``q`` (..., 4); angle in [0, pi].
 
     Examples
     --------
     >>> rotvec_from_quaternion([2.0, 0.0, 0.0, 0.0])
     array([0., 0., 0.])
     """
-    q = np.asarray(q, dtype=float)
-    sign = 1.0 if q[0] >= 0 else -1.0  # q and -q are the same rotation
-    q0, v = sign * q[0], sign * q[1:]
-    a = float(np.linalg.norm(v))
-    return 2.0 * _atan_ratio(a, q0) * v
+    _, q0, v = _canonical(q)
+    a = np.sqrt(np.sum(v * v, axis=-1))
+    return (2.0 * _atan_ratio(a, q0))[..., None] * v
 
 
-def _atan_ratio(a: float, q0: float) -> float:
+def _atan_ratio(a: FloatArray, q0: FloatArray) -> FloatArray:
     """``atan2(a, q0) / a`` with its limit ``1 / q0`` as ``a -> 0``."""
-    if a < 1e-6 * abs(q0):
-        r = a / q0
-        return (1.0 - r * r / 3.0) / q0  # series; next term r^4/5 is below eps
-    return float(np.arctan2(a, q0) / a)
+    r = a / q0
+    series = (1.0 - r * r / 3.0) / q0  # next term r^4/5 is below eps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exact = np.arctan2(a, q0) / a
+    return np.where(a < 1e-6 * np.abs(q0), series, exact)
 
 
 def rotvec_jacobian(q: ArrayLike) -> FloatArray:
@@ -208,21 +216,23 @@ def rotvec_jacobian(q: ArrayLike) -> FloatArray:
 
     Parameters
     ----------
-    q : (4,) array_like
+    q : (..., 4) array_like
 
     Returns
     -------
-    (3, 4) ndarray
+    (..., 3, 4) ndarray
     """
-    q = np.asarray(q, dtype=float)
-    sign = 1.0 if q[0] >= 0 else -1.0
-    q0, v = sign * q[0], sign * q[1:]
-    a2 = float(v @ v)
+    sign, q0, v = _canonical(q)
+    a2 = np.sum(v * v, axis=-1)
     q2 = q0 * q0 + a2
     ratio = _atan_ratio(np.sqrt(a2), q0)  # phi / |v|
     # Regrouped as 2 [ratio I + coeff v v^T] with coeff = (q0/|q|^2 - ratio) / |v|^2,
     # whose limit as |v| -> 0 is -2 / (3 q0^3) (series of both terms).
-    coeff = -2.0 / (3.0 * q0**3) if a2 < 1e-12 * q0 * q0 else (q0 / q2 - ratio) / a2
-    dv = 2.0 * (ratio * np.eye(3) + coeff * np.outer(v, v))
-    d0 = -2.0 * v / q2
-    return sign * np.column_stack([d0, dv])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coeff = np.where(a2 < 1e-12 * q0 * q0, -2.0 / (3.0 * q0**3), (q0 / q2 - ratio) / a2)
+    dv = 2.0 * (
+        ratio[..., None, None] * np.eye(3)
+        + coeff[..., None, None] * v[..., :, None] * v[..., None, :]
+    )
+    d0 = -2.0 * v / q2[..., None]
+    return sign[..., None, None] * np.concatenate([d0[..., None], dv], axis=-1)
