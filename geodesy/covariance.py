@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.conditioning import MAX_COORDINATE
@@ -74,35 +74,69 @@ def validate_covariances(
         raise InputShapeError(
             f"{context}Expected `{name}` to have shape ({n}, 3, 3), got {c.shape}."
         )
-    bad = ~np.isfinite(c).all(axis=(1, 2))
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputShapeError(f"{context}`{name}` of {station_label(i, ids)} holds NaN or inf.")
-    huge = (np.abs(c) > MAX_VARIANCE).any(axis=(1, 2))
-    if huge.any():  # beyond it the symmetric part and the eigenvalues overflow
-        i = int(np.argmax(huge))
-        raise InputShapeError(
-            f"{context}`{name}` of {station_label(i, ids)} exceeds {MAX_VARIANCE:g} in magnitude."
-        )
-    scale = np.abs(np.diagonal(c, axis1=1, axis2=2)).max(axis=1)
-    asym = np.abs(c - np.swapaxes(c, 1, 2)).max(axis=(1, 2))
-    bad = asym > SYMMETRY_RTOL * scale
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise CovarianceError(
-            f"{context}`{name}` of {station_label(i, ids)} is not symmetric "
-            f"(max |C - C^T| = {asym[i]:.3g} m^2)."
-        )
-    eig = np.linalg.eigvalsh(0.5 * (c + np.swapaxes(c, 1, 2)))
-    bad = eig[:, 0] < -PSD_RTOL * np.maximum(eig[:, -1], 0.0)
-    bad |= (eig[:, -1] == 0.0) & (scale > 0)  # e.g. negative diagonal only
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise CovarianceError(
-            f"{context}`{name}` of {station_label(i, ids)} is not positive semi-definite "
-            f"(smallest eigenvalue {eig[i, 0]:.3g} m^2)."
-        )
+    codes = block_defects(c)
+    if codes.any():
+        i = int(np.argmax(codes > 0))
+        error = InputShapeError if codes[i] in (NOT_FINITE, TOO_LARGE) else CovarianceError
+        raise error(f"{context}`{name}` of {station_label(i, ids)} {defect_text(c[i], codes[i])}.")
     return c
+
+
+NOT_FINITE, TOO_LARGE, ASYMMETRIC, INDEFINITE = 1, 2, 3, 4
+"""The codes of :func:`block_defects` (0: a valid covariance block)."""
+
+
+def block_defects(c: FloatArray) -> NDArray[np.int8]:
+    """Why each 3x3 block of ``c`` (..., 3, 3) is not a covariance: 0 (it is), or
+    :data:`NOT_FINITE`, :data:`TOO_LARGE`, :data:`ASYMMETRIC`, :data:`INDEFINITE`.
+
+    Positive semi-definiteness is checked on all seven principal minors of the
+    symmetric part, each against the block's scale to its power (closed form: a
+    stacked eigen-decomposition costs ten times more).
+    """
+    codes = np.zeros(c.shape[:-2], dtype=np.int8)
+    finite = np.isfinite(c).all(axis=(-2, -1))
+    codes[~finite] = NOT_FINITE
+    with np.errstate(invalid="ignore"):
+        huge = finite & (np.abs(c) > MAX_VARIANCE).any(axis=(-2, -1))
+    codes[huge] = TOO_LARGE
+    ok = codes == 0
+    m = np.where(ok[..., None, None], c, 0.0)
+    scale = np.abs(np.diagonal(m, axis1=-2, axis2=-1)).max(axis=-1)
+    asym = np.abs(m - np.swapaxes(m, -1, -2)).max(axis=(-2, -1))
+    codes[ok & (asym > SYMMETRY_RTOL * scale)] = ASYMMETRIC
+    ok = codes == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = 0.5 * (m + np.swapaxes(m, -1, -2)) / np.where(scale > 0, scale, 1.0)[..., None, None]
+    a, b, cc = u[..., 0, 0], u[..., 0, 1], u[..., 0, 2]
+    d, e, f = u[..., 1, 1], u[..., 1, 2], u[..., 2, 2]
+    minors = (
+        a,
+        d,
+        f,
+        a * d - b * b,
+        a * f - cc * cc,
+        d * f - e * e,
+        a * (d * f - e * e) - b * (b * f - cc * e) + cc * (b * e - cc * d),
+    )
+    indefinite = np.zeros_like(ok)
+    for minor in minors:
+        indefinite |= minor < -PSD_RTOL
+    codes[ok & indefinite] = INDEFINITE
+    return codes
+
+
+def defect_text(block: FloatArray, code: int) -> str:
+    """What :func:`block_defects`' ``code`` says of ``block``, for a message."""
+    if code == NOT_FINITE:
+        return "holds NaN or inf"
+    if code == TOO_LARGE:
+        return f"exceeds {MAX_VARIANCE:g} in magnitude"
+    if code == ASYMMETRIC:
+        gap = float(np.abs(block - block.T).max())
+        return f"is not symmetric (max |C - C^T| = {gap:.3g} m^2)"
+    smallest = float(np.linalg.eigvalsh(0.5 * (block + block.T))[0])
+    return f"is not positive semi-definite (smallest eigenvalue {smallest:.3g} m^2)"
 
 
 def inverse_spd(
@@ -137,13 +171,26 @@ def inverse_spd(
            [0.  , 0.5 , 0.  ],
            [0.  , 0.  , 1.  ]])
     """
+    inv, bad = inverse_spd_unchecked(cov)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise CovarianceError(
+            f"{context}the combined covariance S V S^T + V' of {station_label(i, ids)} is not "
+            "positive definite: at least one epoch must give it a regular covariance."
+        )
+    return inv
+
+
+def inverse_spd_unchecked(cov: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`inverse_spd` of blocks (..., 3, 3) without raising: the inverses (garbage
+    where not positive definite) and the (...,) mask of the blocks that are not."""
     # Work on each block divided by its largest diagonal element: the minors then
     # compare with 1 and cannot overflow whatever the unit.
-    scale = np.abs(np.diagonal(cov, axis1=1, axis2=2)).max(axis=1)
+    scale = np.abs(np.diagonal(cov, axis1=-2, axis2=-1)).max(axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        m = cov / scale[:, None, None]
-    a, b, c = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
-    d, e, f = m[:, 1, 1], m[:, 1, 2], m[:, 2, 2]
+        m = cov / scale[..., None, None]
+    a, b, c = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
+    d, e, f = m[..., 1, 1], m[..., 1, 2], m[..., 2, 2]
     # Cofactors of the symmetric matrix [[a, b, c], [b, d, e], [c, e, f]].
     c11, c12, c13 = d * f - e * e, c * e - b * f, b * e - c * d
     c22, c23, c33 = a * f - c * c, b * c - a * e, a * d - b * b
@@ -151,15 +198,10 @@ def inverse_spd(
     # Sylvester: leading minors positive (a minor at rounding level counts as zero).
     tiny = 64 * np.finfo(float).eps
     bad = ~((a > tiny) & (c33 > tiny) & (det > tiny) & (scale > 0) & np.isfinite(scale))
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise CovarianceError(
-            f"{context}the combined covariance S V S^T + V' of {station_label(i, ids)} is not "
-            "positive definite: at least one epoch must give it a regular covariance."
-        )
     inv = np.stack([c11, c12, c13, c12, c22, c23, c13, c23, c33], axis=-1)
-    inv /= (det * scale)[:, None]
-    return inv.reshape(-1, 3, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv /= (det * scale)[..., None]
+    return inv.reshape(*cov.shape[:-2], 3, 3), bad
 
 
 def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:
