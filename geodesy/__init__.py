@@ -20,7 +20,13 @@ from geodesy.options import (
     EstimationOptions,
 )
 from geodesy.pairing import EpochPair, pair_epochs
-from geodesy.similarity import PARAMETER_NAMES, SimilarityResult, estimate_similarity
+from geodesy.similarity import (
+    PARAMETER_NAMES,
+    SimilarityBatch,
+    SimilarityResult,
+    estimate_similarity,
+    estimate_similarity_batch,
+)
 from geodesy.stations import StationSet
 
 __all__ = [
@@ -39,11 +45,13 @@ __all__ = [
     "GeodesyError",
     "InputShapeError",
     "OptionError",
+    "SimilarityBatch",
     "SimilarityResult",
     "StationFileError",
     "StationSet",
     "analyze_deformation",
     "estimate_similarity",
+    "estimate_similarity_batch",
     "pair_epochs",
     "read_stations",
 ]

@@ -181,7 +181,7 @@ def inverse_spd(
     return inv
 
 
-def inverse_spd_unchecked(cov: FloatArray) -> tuple[FloatArray, FloatArray]:
+def inverse_spd_unchecked(cov: FloatArray) -> tuple[FloatArray, BoolArray]:
     """:func:`inverse_spd` of blocks (..., 3, 3) without raising: the inverses (garbage
     where not positive definite) and the (...,) mask of the blocks that are not."""
     # Work on each block divided by its largest diagonal element: the minors then

@@ -63,3 +63,17 @@ def perturb(rng: np.random.Generator, points: np.ndarray, cov: np.ndarray) -> np
     """Points plus one draw of N(0, cov) per station."""
     L = np.linalg.cholesky(cov)
     return points + np.einsum("nij,nj->ni", L, rng.standard_normal(points.shape))
+
+
+def regional_batch(rng: np.random.Generator, B: int, n: int):
+    """B regional networks (ECEF), each moved by its own small similarity, anisotropic noise."""
+    centre = np.array([4.2e6, 2.3e6, 4.2e6])
+    src = centre + rng.normal(scale=3e4, size=(B, n, 3))
+    rot = Rotation.from_rotvec(rng.normal(scale=1e-6, size=(B, 3))).as_matrix()
+    scale = 1 + rng.normal(scale=1e-6, size=(B, 1, 1))
+    tgt = scale * np.einsum("bij,bnj->bni", rot, src) + rng.normal(scale=0.1, size=(B, 1, 3))
+    R = Rotation.random(B * n, random_state=rng).as_matrix().reshape(B, n, 3, 3)
+    sig = rng.uniform(2e-3, 6e-3, size=(B, n, 1)) * np.array([1.0, 1.0, 3.0])
+    cov = R @ (sig[..., None] ** 2 * np.eye(3)) @ np.swapaxes(R, -1, -2)
+    tgt = tgt + np.einsum("bnij,bnj->bni", np.linalg.cholesky(2 * cov), rng.normal(size=(B, n, 3)))
+    return src, tgt, cov, cov.copy()

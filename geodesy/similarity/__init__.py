@@ -2,6 +2,15 @@
 
 from geodesy.options import METHODS, MODELS
 from geodesy.similarity._result import PARAMETER_NAMES, SimilarityResult
+from geodesy.similarity.batch import SimilarityBatch, estimate_similarity_batch
 from geodesy.similarity.estimate import estimate_similarity
 
-__all__ = ["METHODS", "MODELS", "PARAMETER_NAMES", "SimilarityResult", "estimate_similarity"]
+__all__ = [
+    "METHODS",
+    "MODELS",
+    "PARAMETER_NAMES",
+    "SimilarityBatch",
+    "SimilarityResult",
+    "estimate_similarity",
+    "estimate_similarity_batch",
+]

@@ -1,0 +1,60 @@
+"""Batch benchmark: ``estimate_similarity_batch`` against a loop of ``estimate_similarity``.
+
+Run: ``.venv/bin/python benchmarks/bench_batch.py``. Regional networks (ECEF), each
+problem with its own small similarity and anisotropic noise; modified Gauss-Helmert,
+default options. Prints, for B = 1,000 problems of 20 stations, the loop's time, the
+batch's time (median of 5) and their ratio (the results agree to 1e-12, tests/geodesy/similarity/
+test_batch.py), then the batch's time and peak memory (tracemalloc) for B = 100,000
+problems of 10 stations.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from geodesy import estimate_similarity, estimate_similarity_batch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.networks import regional_batch
+
+
+def main() -> None:
+    rng = np.random.default_rng(2026)
+    args = regional_batch(rng, 1000, 20)
+    estimate_similarity_batch(*(a[:10] for a in args))  # warm-up
+    t0 = time.perf_counter()
+    for b in range(1000):
+        estimate_similarity(*(a[b] for a in args))
+    loop = time.perf_counter() - t0
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        batch = estimate_similarity_batch(*args)
+        times.append(time.perf_counter() - t0)
+    fast = float(np.median(times))
+    assert batch.ok.all()
+    print(
+        f"B = 1,000 x 20 stations: loop {loop:.3f} s, batch {fast:.3f} s, "
+        f"x{loop / fast:.0f} ({1e6 * fast / 1000:.0f} us per problem)"
+    )
+    args = regional_batch(rng, 100_000, 10)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    batch = estimate_similarity_batch(*args)
+    fast = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert batch.ok.all()
+    print(
+        f"B = 100,000 x 10 stations: batch {fast:.2f} s ({1e6 * fast / 1e5:.0f} us per "
+        f"problem), peak {peak / 2**20:.0f} MiB, iterations {np.bincount(batch.iterations)}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,541 @@
+"""Many similarity problems at once: one vectorised iteration over a stack of epoch pairs.
+
+:func:`estimate_similarity_batch` runs the estimator of :func:`estimate_similarity`
+(conditioning, isotropic or identity start, Gauss-Newton / Gauss-Helmert / modified
+Gauss-Helmert steps, the convergence rule, the KCR covariance) on ``B`` problems of
+``n`` stations as arrays with a leading batch axis, so that the Python overhead of a
+call is paid once for all of them. Stations absent from a problem are masked out
+(their weight is zero). A problem whose data are bad (NaN, an invalid covariance,
+fewer than 3 stations, collinear stations, a singular normal matrix, no convergence)
+gets an error message and NaN results; the others are unaffected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from geodesy._typing import BoolArray, FloatArray
+from geodesy.covariance import block_defects, defect_text, inverse_spd_unchecked
+from geodesy.exceptions import InputShapeError, OptionError
+from geodesy.options import EstimationOptions
+from geodesy.rotation import (
+    RAD2MAS,
+    quaternion_derivative_matrices,
+    quaternion_increment,
+    quaternion_jacobian,
+    rotvec_from_quaternion,
+    rotvec_jacobian,
+    scale_rotation_minus_identity,
+)
+from geodesy.similarity._iterate import CONDITION_LIMIT, STEP_RTOL
+from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS
+from geodesy.similarity._uncertainty import PPB
+from geodesy.similarity.estimate import COLLINEAR_RTOL
+
+BATCH_METHODS = ("modified_gauss_helmert", "gauss_helmert", "gauss_newton")
+
+
+@dataclass(frozen=True)
+class SimilarityBatch:
+    """The estimates of ``B`` problems (NaN rows where ``errors`` names a problem).
+
+    Attributes
+    ----------
+    parameters : (B, 7) ndarray
+        ``tx, ty, tz`` (m), ``rx, ry, rz`` (mas), scale change (ppb): the order and the
+        position-vector convention of :data:`geodesy.similarity.PARAMETER_NAMES`.
+    covariance : (B, 7, 7) ndarray
+        A-priori (KCR) covariance of ``parameters``; zero rows for fixed parameters.
+    centroid_displacement : (B, 3) ndarray
+        ``S c + t - c`` at the source centroid ``c`` of each problem (m).
+    cost : (B,) ndarray
+        ``J`` (dimensionless); ``2J ~ chi2(dof)`` when the covariances are right.
+    dof : (B,) ndarray of int
+        ``3 n_b - m`` with ``n_b`` the stations present in problem ``b``.
+    iterations : (B,) ndarray of int
+    converged : (B,) ndarray of bool
+    errors : tuple of (str or None)
+        Why a problem has no estimate (None where it has one).
+    """
+
+    parameters: FloatArray
+    covariance: FloatArray
+    centroid_displacement: FloatArray
+    cost: FloatArray
+    dof: NDArray[np.int64]
+    iterations: NDArray[np.int64]
+    converged: BoolArray
+    errors: tuple[str | None, ...]
+
+    def __len__(self) -> int:
+        return self.cost.shape[0]
+
+    @property
+    def ok(self) -> BoolArray:
+        """(B,) bool: the problems with an estimate."""
+        return np.array([e is None for e in self.errors])
+
+    @property
+    def sigmas(self) -> FloatArray:
+        """(B, 7) standard deviations of ``parameters``."""
+        return np.sqrt(np.diagonal(self.covariance, axis1=1, axis2=2))
+
+
+@dataclass
+class _Batch:
+    """The conditioned problems (arrays over the problems still alive)."""
+
+    x: FloatArray  # (B, n, 3) (r - c) / L
+    d: FloatArray  # (B, n, 3) (r' - r) / L
+    vs: FloatArray  # (B, n, 3, 3) / L^2
+    vt: FloatArray
+    w: FloatArray  # (B, n) 1 for a present station, 0 for a masked one
+    centre: FloatArray  # (B, 3) m
+    length: FloatArray  # (B,) m
+
+
+def _basis(model: str, q: FloatArray) -> FloatArray:
+    """``parameter_basis`` (:mod:`geodesy.similarity._parameters`) of ``q`` (B, 4): (B, 7, m)."""
+    B = q.shape[0]
+    if model == "similarity":
+        return np.broadcast_to(np.eye(7), (B, 7, 7))
+    if model == "translation":
+        return np.broadcast_to(np.vstack([np.zeros((4, 3)), np.eye(3)]), (B, 7, 3))
+    u = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = u.T
+    P = np.zeros((B, 7, 6))
+    P[:, :4, :3] = np.stack(
+        [np.stack(r, axis=-1) for r in ([-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w])], axis=1
+    )
+    P[:, 4:, 3:] = np.eye(3)
+    return P
+
+
+def _restrict(theta: FloatArray, model: str) -> FloatArray:
+    """:func:`geodesy.similarity._parameters.restrict` for a stack ``theta`` (B, 7)."""
+    if model == "similarity":
+        return theta
+    out = theta.copy()
+    if model == "translation":
+        out[:, :4] = 0.0
+        return out
+    a, v = theta[:, 0], theta[:, 1:4]
+    v2 = np.sum(v * v, axis=1)
+    norm = np.sqrt((1.0 + a) ** 2 + v2)
+    out[:, 0] = np.where(1.0 + a >= 0, -v2 / ((1.0 + a + norm) * norm), (1.0 + a - norm) / norm)
+    out[:, 1:4] = v / norm[:, None]
+    return out
+
+
+@dataclass
+class _State:
+    theta: FloatArray  # (B, 7)
+    s_minus_i: FloatArray  # (B, 3, 3)
+    e: FloatArray  # (B, n, 3)
+    W: FloatArray  # (B, n, 3, 3), zero for masked stations
+    u: FloatArray  # (B, n, 3) W e
+    cost: FloatArray  # (B,)
+    singular: BoolArray  # (B,) a combined covariance is not positive definite
+
+    @property
+    def q(self) -> FloatArray:
+        return self.theta[:, :4] + np.array([1.0, 0.0, 0.0, 0.0])
+
+    @property
+    def S(self) -> FloatArray:
+        return self.s_minus_i + np.eye(3)
+
+
+def _evaluate(p: _Batch, theta: FloatArray) -> _State:
+    """Residuals, weights and cost of every problem (eqs. 8, 9, 12), displacement form."""
+    s_minus_i = scale_rotation_minus_identity(theta[:, :4])
+    e = p.d - np.einsum("bij,bnj->bni", s_minus_i, p.x) - theta[:, None, 4:]
+    S = s_minus_i + np.eye(3)
+    V = S[:, None] @ p.vs @ np.swapaxes(S, 1, 2)[:, None] + p.vt
+    W, bad = inverse_spd_unchecked(V)
+    present = p.w > 0
+    W = np.where(present[..., None, None], W, 0.0)
+    u = np.einsum("bnij,bnj->bni", W, e)
+    cost = 0.5 * np.einsum("bni,bni->b", e, u)
+    return _State(theta, s_minus_i, e, W, u, cost, np.asarray((bad & present).any(axis=1)))
+
+
+def _true_source(p: _Batch, st: _State) -> FloatArray:
+    """``r0 = r + V[r] S^T W e`` (eqs. 39, 42) for every problem."""
+    gain = p.vs @ np.swapaxes(st.S, 1, 2)[:, None]
+    return p.x + np.einsum("bnij,bnj->bni", gain, st.u)
+
+
+def _design(st: _State, points: FloatArray) -> FloatArray:
+    """``A = [U, I]`` (B, n, 3, 7) on ``points`` (eq. 16)."""
+    U = quaternion_jacobian(quaternion_derivative_matrices(st.q), points)
+    eye = np.broadcast_to(np.eye(3), (*points.shape[:2], 3, 3))
+    return np.concatenate([U, eye], axis=3)
+
+
+def _normal(A: FloatArray, W: FloatArray) -> FloatArray:
+    """``sum_a A_a^T W_a A_a`` (B, 7, 7)."""
+    B = A.shape[0]
+    WA = (W @ A).reshape(B, -1, 7)
+    return np.swapaxes(A.reshape(B, -1, 7), 1, 2) @ WA
+
+
+def _rhs(A: FloatArray, u: FloatArray) -> FloatArray:
+    """``sum_a A_a^T W_a e_a`` (B, 7)."""
+    return np.einsum("bnik,bni->bk", A, u)
+
+
+def _solve(N: FloatArray, b: FloatArray, P: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """``P (P^T N P)^-1 P^T b`` per problem (``b`` (B, 7) or (B, 7, k)), and the problems
+    whose reduced normal matrix is singular or too ill-conditioned (CONDITION_LIMIT)."""
+    M = np.swapaxes(P, 1, 2) @ N @ P
+    d = np.sqrt(np.clip(np.diagonal(M, axis1=1, axis2=2), 0.0, None))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eig = np.linalg.eigvalsh(M / (d[:, :, None] * d[:, None, :]))
+        singular = ~(d > 0).all(axis=1) | ~(eig[:, -1] / eig[:, 0] < CONDITION_LIMIT)
+        singular |= ~(eig[:, 0] > 0)
+    M = np.where(singular[:, None, None], np.eye(M.shape[1]), M)
+    rhs = np.swapaxes(P, 1, 2) @ (b[..., None] if b.ndim == 2 else b)
+    x = P @ np.linalg.solve(M, rhs)
+    return (x[..., 0] if b.ndim == 2 else x), singular
+
+
+def _isotropic(p: _Batch, model: str) -> FloatArray:
+    """:func:`geodesy.similarity.closed_form.isotropic_theta` for every problem."""
+    count = p.w.sum(axis=1)
+    mean_d = np.einsum("bn,bni->bi", p.w, p.d) / count[:, None]
+    if model == "translation":
+        return np.concatenate([np.zeros((p.w.shape[0], 4)), mean_d], axis=1)
+    mean_x = np.einsum("bn,bni->bi", p.w, p.x) / count[:, None]
+    x = (p.x - mean_x[:, None]) * p.w[..., None]
+    d = (p.d - mean_d[:, None]) * p.w[..., None]
+    sxx = np.einsum("bni,bni->b", x, x)
+    s2_minus_1 = (2.0 * np.einsum("bni,bni->b", x, d) + np.einsum("bni,bni->b", d, d)) / sxx
+    scale_change = np.zeros_like(sxx)
+    if model == "similarity":
+        scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
+    H = np.einsum("bni,bnj->bij", x + d, x)
+    U, _, Vt = np.linalg.svd(H)
+    D = np.broadcast_to(np.eye(3), H.shape).copy()
+    D[:, 2, 2] = np.sign(np.linalg.det(U @ Vt))
+    rotvec = Rotation.from_matrix(U @ D @ Vt).as_rotvec()
+    dq = quaternion_increment(scale_change, rotvec)
+    s_minus_i = scale_rotation_minus_identity(dq)
+    tau = mean_d - np.einsum("bij,bj->bi", s_minus_i, mean_x)
+    return np.concatenate([dq, tau], axis=1)
+
+
+def _step(method: str, p: _Batch, st: _State, r0: FloatArray, model: str):
+    """One step of ``method`` for every problem: (delta theta, new r0, singular)."""
+    if method == "modified_gauss_helmert":
+        A = _design(st, _true_source(p, st))
+        delta, singular = _solve(_normal(A, st.W), _rhs(A, st.u), _basis(model, st.q))
+        return delta, r0, singular
+    if method == "gauss_newton":
+        N = _normal(_design(st, p.x), st.W)
+        delta, singular = _solve(
+            N, _rhs(_design(st, _true_source(p, st)), st.u), _basis(model, st.q)
+        )
+        return delta, r0, singular
+    A = _design(st, r0)  # Gauss-Helmert, eqs. (36)-(38)
+    delta, singular = _solve(_normal(A, st.W), _rhs(A, st.u), _basis(model, st.q))
+    lam = np.einsum("bnij,bnj->bni", st.W, np.einsum("bnik,bk->bni", A, delta) - st.e)
+    gain = p.vs @ np.swapaxes(st.S, 1, 2)[:, None]
+    return delta, p.x - np.einsum("bnij,bnj->bni", gain, lam), singular
+
+
+def estimate_similarity_batch(
+    sources: ArrayLike,
+    targets: ArrayLike,
+    source_covs: ArrayLike,
+    target_covs: ArrayLike,
+    *,
+    mask: ArrayLike | None = None,
+    options: EstimationOptions | None = None,
+) -> SimilarityBatch:
+    """:func:`geodesy.estimate_similarity` of ``B`` problems at once.
+
+    Parameters
+    ----------
+    sources, targets : (B, n, 3) array_like
+        ECEF coordinates of epoch 1 ("from") and epoch 2 ("to") of each problem (m),
+        stations in the same order in both.
+    source_covs, target_covs : (B, n, 3, 3) array_like
+        Per-station covariances (m^2).
+    mask : (B, n) array_like of bool, optional
+        Which stations each problem has (default: all); a masked station's values are
+        ignored (they may be NaN).
+    options : EstimationOptions, optional
+        As for :func:`geodesy.estimate_similarity`; the methods of
+        :data:`BATCH_METHODS`, with conditioning and the default centre.
+
+    Returns
+    -------
+    SimilarityBatch
+        Equal to looping :func:`geodesy.estimate_similarity` over the problems (to
+        1e-12 relative, tested); a problem that would raise has an error message.
+
+    Raises
+    ------
+    InputShapeError
+        Shapes that do not stack.
+    OptionError
+        A method or option the batch does not run.
+    """
+    opts = options or EstimationOptions()
+    if opts.method not in BATCH_METHODS:
+        raise OptionError(
+            f"estimate_similarity_batch: method must be one of {BATCH_METHODS}, got "
+            f"{opts.method!r}."
+        )
+    if not opts.conditioning or opts.centre is not None:
+        raise OptionError(
+            "estimate_similarity_batch: runs with conditioning and the default centre only."
+        )
+    src = np.asarray(sources, dtype=float)
+    tgt = np.asarray(targets, dtype=float)
+    cs = np.asarray(source_covs, dtype=float)
+    ct = np.asarray(target_covs, dtype=float)
+    if src.ndim != 3 or src.shape[2] != 3 or tgt.shape != src.shape:
+        raise InputShapeError(
+            "estimate_similarity_batch: expected sources and targets (B, n, 3) alike, got "
+            f"{src.shape} and {tgt.shape}."
+        )
+    B, n = src.shape[:2]
+    if cs.shape != (B, n, 3, 3) or ct.shape != (B, n, 3, 3):
+        raise InputShapeError(
+            f"estimate_similarity_batch: expected covariances ({B}, {n}, 3, 3), got "
+            f"{cs.shape} and {ct.shape}."
+        )
+    present = np.ones((B, n), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    if present.shape != (B, n):
+        raise InputShapeError(f"estimate_similarity_batch: expected mask ({B}, {n}).")
+    # chunks of problems whose arrays stay in cache: one call of 100,000 problems costs
+    # twice what 25 calls of 4,000 do
+    chunk = max(1, CHUNK_STATIONS // max(n, 1))
+    parts = [
+        _estimate(
+            src[k : k + chunk],
+            tgt[k : k + chunk],
+            cs[k : k + chunk],
+            ct[k : k + chunk],
+            present[k : k + chunk],
+            opts,
+        )
+        for k in range(0, B, chunk)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    arrays: dict[str, Any] = {
+        f: np.concatenate([getattr(p, f) for p in parts]) for f in _ARRAY_FIELDS
+    }
+    return SimilarityBatch(**arrays, errors=tuple(e for p in parts for e in p.errors))
+
+
+_ARRAY_FIELDS = (
+    "parameters",
+    "covariance",
+    "centroid_displacement",
+    "cost",
+    "dof",
+    "iterations",
+    "converged",
+)
+CHUNK_STATIONS = 40_000
+"""Stations (summed over problems) per vectorised pass."""
+
+
+def _estimate(
+    src: FloatArray,
+    tgt: FloatArray,
+    cs: FloatArray,
+    ct: FloatArray,
+    present: BoolArray,
+    opts: EstimationOptions,
+) -> SimilarityBatch:
+    """One vectorised pass over the problems given (copies: they are overwritten)."""
+    B = src.shape[0]
+    src, tgt, cs, ct = (a.copy() for a in (src, tgt, cs, ct))
+    errors: list[str | None] = [None] * B
+    model = opts.model
+
+    def fail(bad: BoolArray, why: Sequence[str] | str) -> None:
+        for b in np.flatnonzero(bad).tolist():
+            if errors[b] is None:
+                errors[b] = why if isinstance(why, str) else why[b]
+
+    _check_inputs(src, tgt, cs, ct, present, fail, model)
+    alive = np.array([e is None for e in errors])
+    # dead problems get a harmless stand-in (the first live one, or zeros) from here on
+    stand_in = int(np.argmax(alive)) if alive.any() else None
+    if stand_in is None:
+        return _empty(B, errors)
+    for arr in (src, tgt, cs, ct):
+        arr[~alive] = arr[stand_in]
+    present = present.copy()
+    present[~alive] = present[stand_in]
+    for arr, fill in ((src, 0.0), (tgt, 0.0)):
+        arr[~present] = fill
+    eye = np.eye(3)
+    cs = np.where(present[..., None, None], cs, eye)
+    ct = np.where(present[..., None, None], ct, eye)
+    problem = _condition(src, tgt, cs, ct, present)
+    theta0 = _isotropic(problem, model) if opts.initial == "isotropic" else np.zeros((B, 7))
+    state = _evaluate(problem, theta0)
+    fail(state.singular & alive, _COMBINED)
+    r0 = problem.x.copy()
+    trace_prev = state.cost.copy()
+    iterations = np.zeros(B, dtype=np.int64)
+    converged = np.zeros(B, dtype=bool)
+    running = alive & ~state.singular
+    for k in range(1, opts.max_iter + 1):
+        if not running.any():
+            break
+        delta, r0_new, singular = _step(opts.method, problem, state, r0, model)
+        fail(singular & running, _SINGULAR if k == 1 else _DIVERGED)
+        running &= ~singular
+        theta = np.where(running[:, None], _restrict(state.theta + delta, model), state.theta)
+        with np.errstate(over="ignore", invalid="ignore"):
+            new = _evaluate(problem, theta)
+        fail(new.singular & running, _DIVERGED)
+        running &= ~new.singular
+        keep = running[:, None]
+        state = _State(
+            np.where(keep, new.theta, state.theta),
+            np.where(keep[..., None], new.s_minus_i, state.s_minus_i),
+            np.where(keep[..., None], new.e, state.e),
+            np.where(keep[..., None, None], new.W, state.W),
+            np.where(keep[..., None], new.u, state.u),
+            np.where(running, new.cost, state.cost),
+            state.singular,
+        )
+        r0 = np.where(keep[..., None], r0_new, r0)
+        iterations[running] = k
+        step = np.linalg.norm(delta, axis=1)
+        done = running & (
+            (np.abs(trace_prev - state.cost) <= opts.tol * trace_prev)
+            | (step <= STEP_RTOL * (1.0 + np.linalg.norm(state.theta, axis=1)))
+        )
+        fail(running & ~np.isfinite(state.cost), _DIVERGED)
+        converged |= done
+        running &= ~done & np.isfinite(state.cost)
+        trace_prev = np.where(running, state.cost, trace_prev)
+    fail(running, f"did not converge in {opts.max_iter} iterations")
+    return _results(problem, state, model, errors, iterations, converged, present)
+
+
+_COMBINED = "a combined covariance S V S^T + V' is not positive definite"
+_SINGULAR = "the normal matrix is singular: collinear or coincident stations"
+_DIVERGED = "the iteration diverged (singular normal matrix or combined covariance)"
+
+
+def _check_inputs(src, tgt, cs, ct, present, fail, model: str) -> None:
+    """Per-problem errors for bad values, too few or collinear stations."""
+    B = present.shape[0]
+    finite = np.isfinite(src).all(axis=2) & np.isfinite(tgt).all(axis=2)
+    fail((present & ~finite).any(axis=1), "a station's coordinates hold NaN or inf")
+    for name, cov in (("source", cs), ("target", ct)):
+        codes = np.where(present, block_defects(cov), 0)
+        bad: BoolArray = np.asarray(codes.any(axis=1))
+        station = np.argmax(codes > 0, axis=1)
+        fail(
+            bad,
+            [
+                f"{name} covariance of station {station[b]} "
+                f"{defect_text(cov[b, station[b]], int(codes[b, station[b]]))}"
+                if bad[b]
+                else ""
+                for b in range(B)
+            ],
+        )
+    count = present.sum(axis=1)
+    fail(count < 3, f"need at least 3 stations for the {N_PARAMETERS[model]} parameters")
+    if model != "translation":
+        w = present[..., None]
+        clean = np.where(w, np.nan_to_num(src, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
+        mean = clean.sum(axis=1) / np.maximum(count, 1)[:, None]
+        centred = np.where(w, clean - mean[:, None], 0.0)
+        sv = np.linalg.svd(centred, compute_uv=False)
+        fail(~(sv[:, 1] > COLLINEAR_RTOL * sv[:, 0]), "the stations are collinear or coincide")
+
+
+def _condition(src, tgt, cs, ct, present) -> _Batch:
+    """:func:`geodesy.conditioning.condition` for every problem (masked means)."""
+    w = present.astype(float)
+    count = w.sum(axis=1)
+    centre = np.einsum("bn,bni->bi", w, src) / count[:, None]
+    spread = (src - centre[:, None]) * w[..., None]
+    length = np.sqrt(np.einsum("bni,bni->b", spread, spread) / count)
+    L = length[:, None, None]
+    return _Batch(
+        x=(src - centre[:, None]) / L,
+        d=(tgt - src) / L,
+        vs=cs / (length**2)[:, None, None, None],
+        vt=ct / (length**2)[:, None, None, None],
+        w=w,
+        centre=centre,
+        length=length,
+    )
+
+
+def _results(p, st, model, errors, iterations, converged, present) -> SimilarityBatch:
+    """Parameters, KCR covariance and centroid displacement of every problem."""
+    B = st.theta.shape[0]
+    A = _design(st, _true_source(p, st))
+    cov_theta, singular = _solve(
+        _normal(A, st.W), np.broadcast_to(np.eye(7), (B, 7, 7)), _basis(model, st.q)
+    )
+    dead = np.array([e is not None for e in errors]) | singular
+    for b in np.flatnonzero(singular):
+        errors[b] = errors[b] or _DIVERGED
+    dq, tau = st.theta[:, :4], st.theta[:, 4:]
+    q = st.q
+    scale_change = 2.0 * dq[:, 0] + np.sum(dq * dq, axis=1)
+    if model != "similarity":
+        scale_change = np.zeros(B)
+    L = p.length
+    translation = L[:, None] * tau - np.einsum("bij,bj->bi", st.s_minus_i, p.centre)
+    params = np.concatenate(
+        [translation, RAD2MAS * rotvec_from_quaternion(q), (PPB * scale_change)[:, None]], axis=1
+    )
+    Q = quaternion_derivative_matrices(q)
+    G = np.zeros((B, 7, 7))
+    G[:, 0:3, 0:4] = -2.0 * np.einsum("bijk,bk->bji", Q, p.centre)
+    G[:, 0:3, 4:7] = L[:, None, None] * np.eye(3)
+    G[:, 3:6, 0:4] = RAD2MAS * rotvec_jacobian(q)
+    G[:, 6, 0:4] = PPB * 2.0 * q
+    cov = G @ cov_theta @ np.swapaxes(G, 1, 2)
+    fixed = list(FIXED_PARAMETERS[model])
+    cov[:, fixed, :] = 0.0
+    cov[:, :, fixed] = 0.0
+    # the centroid of the source stations, in m: (S - I)(cbar - c) + L tau, cbar - c = L mean(x)
+    mean_x = np.einsum("bn,bni->bi", p.w, p.x) / p.w.sum(axis=1)[:, None]
+    centroid = L[:, None] * (tau + np.einsum("bij,bj->bi", st.s_minus_i, mean_x))
+    params[dead] = np.nan
+    cov[dead] = np.nan
+    centroid[dead] = np.nan
+    cost = np.where(dead, np.nan, st.cost)
+    dof = 3 * present.sum(axis=1) - N_PARAMETERS[model]
+    return SimilarityBatch(
+        params, cov, centroid, cost, dof, iterations, converged & ~dead, tuple(errors)
+    )
+
+
+def _empty(B: int, errors: list[str | None]) -> SimilarityBatch:
+    nan = np.full
+    return SimilarityBatch(
+        nan((B, 7), np.nan),
+        nan((B, 7, 7), np.nan),
+        nan((B, 3), np.nan),
+        nan(B, np.nan),
+        np.zeros(B, dtype=np.int64),
+        np.zeros(B, dtype=np.int64),
+        np.zeros(B, dtype=bool),
+        tuple(errors),
+    )

@@ -1,0 +1,129 @@
+"""estimate_similarity_batch against a loop of estimate_similarity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from geodesy import estimate_similarity, estimate_similarity_batch
+from geodesy.exceptions import GeodesyError, OptionError
+from geodesy.options import EstimationOptions
+from geodesy.similarity.batch import BATCH_METHODS
+from tests.networks import regional_batch
+
+
+def _assert_equal_to_the_loop(batch, args, mask=None, options=None) -> None:
+    src, tgt, cs, ct = args
+    for b in range(src.shape[0]):
+        keep = slice(None) if mask is None else mask[b]
+        try:
+            ref = estimate_similarity(
+                src[b][keep], tgt[b][keep], cs[b][keep], ct[b][keep], options=options
+            )
+        except GeodesyError as err:
+            assert batch.errors[b] is not None, (b, err)
+            assert np.isnan(batch.parameters[b]).all()
+            continue
+        assert batch.errors[b] is None, (b, batch.errors[b])
+        tol = 1e-12 * (np.abs(ref.parameters) + ref.sigmas)
+        assert np.all(np.abs(batch.parameters[b] - ref.parameters) <= tol), b
+        assert batch.cost[b] == pytest.approx(ref.cost, rel=1e-12)
+        scale = np.sqrt(np.outer(np.diag(ref.covariance), np.diag(ref.covariance)))
+        assert np.all(np.abs(batch.covariance[b] - ref.covariance) <= 1e-11 * scale + 1e-300)
+        np.testing.assert_allclose(
+            batch.centroid_displacement[b], ref.centroid_displacement, rtol=0, atol=1e-12
+        )
+        assert batch.iterations[b] == ref.iterations and batch.converged[b]
+        assert batch.dof[b] == ref.dof
+
+
+@pytest.mark.parametrize("method", BATCH_METHODS)
+@pytest.mark.parametrize("model", ["similarity", "rigid", "translation"])
+def test_the_batch_equals_the_loop(method: str, model: str) -> None:
+    args = regional_batch(np.random.default_rng(1), 25, 12)
+    options = EstimationOptions(method=method, model=model)
+    batch = estimate_similarity_batch(*args, options=options)
+    assert len(batch) == 25 and batch.ok.all()
+    _assert_equal_to_the_loop(batch, args, options=options)
+
+
+def test_identity_start_equals_the_loop() -> None:
+    args = regional_batch(np.random.default_rng(2), 10, 8)
+    options = EstimationOptions(initial="identity")
+    _assert_equal_to_the_loop(
+        estimate_similarity_batch(*args, options=options), args, None, options
+    )
+
+
+def test_missing_stations_are_masked() -> None:
+    rng = np.random.default_rng(3)
+    src, tgt, cs, ct = regional_batch(rng, 12, 10)
+    mask = rng.random((12, 10)) > 0.3
+    mask[:, :3] = True
+    src[~mask] = np.nan  # a masked station's values are never read
+    cs[~mask] = np.nan
+    batch = estimate_similarity_batch(src, tgt, cs, ct, mask=mask)
+    assert batch.ok.all()
+    np.testing.assert_array_equal(batch.dof, 3 * mask.sum(axis=1) - 7)
+    _assert_equal_to_the_loop(batch, (src, tgt, cs, ct), mask)
+
+
+def test_bad_problems_fail_alone_with_their_reason() -> None:
+    src, tgt, cs, ct = regional_batch(np.random.default_rng(4), 6, 8)
+    src[1, 2, 0] = np.nan
+    cs[2, 5] = -cs[2, 5]  # not a covariance
+    mask = np.ones((6, 8), dtype=bool)
+    mask[3, 2:] = False  # two stations left
+    src[4] = src[4, :1] + np.linspace(0, 1e4, 8)[:, None] * [1.0, 2.0, 3.0]  # collinear
+    given = [a.copy() for a in (src, tgt, cs, ct)]
+    batch = estimate_similarity_batch(src, tgt, cs, ct, mask=mask)
+    for a, b in zip(given, (src, tgt, cs, ct), strict=True):
+        np.testing.assert_array_equal(a, b)  # the inputs are left as they were
+    assert batch.errors[0] is None and batch.errors[5] is None
+    assert "NaN" in batch.errors[1]
+    assert "source covariance of station 5 is not positive semi-definite" in batch.errors[2]
+    assert "at least 3 stations" in batch.errors[3]
+    assert "collinear" in batch.errors[4]
+    assert list(batch.ok) == [True, False, False, False, False, True]
+    _assert_equal_to_the_loop(batch, (src, tgt, cs, ct), mask)
+
+
+def test_unsupported_options_are_refused() -> None:
+    args = regional_batch(np.random.default_rng(5), 2, 5)
+    for options in (EstimationOptions(method="isotropic"), EstimationOptions(conditioning=False)):
+        with pytest.raises(OptionError, match="estimate_similarity_batch"):
+            estimate_similarity_batch(*args, options=options)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    B=st.integers(1, 6),
+    n=st.integers(3, 9),
+    degenerate=st.integers(0, 5),
+)
+def test_random_problems_with_one_degenerate(seed: int, B: int, n: int, degenerate: int) -> None:
+    """Random problems equal the loop; a degenerate one (coincident stations) errors alone."""
+    rng = np.random.default_rng(seed)
+    src, tgt, cs, ct = regional_batch(rng, B, n)
+    bad = degenerate % B
+    src[bad] = src[bad, :1]
+    batch = estimate_similarity_batch(src, tgt, cs, ct)
+    assert batch.errors[bad] is not None
+    assert sum(e is not None for e in batch.errors) == 1
+    _assert_equal_to_the_loop(batch, (src, tgt, cs, ct))
+
+
+def test_chunks_give_the_one_pass_result(monkeypatch) -> None:
+    """A batch larger than one vectorised pass is cut into chunks; the result is the same."""
+    import geodesy.similarity.batch as batch_module
+
+    args = regional_batch(np.random.default_rng(7), 9, 6)
+    whole = estimate_similarity_batch(*args)
+    monkeypatch.setattr(batch_module, "CHUNK_STATIONS", 12)  # 2 problems per pass
+    cut = estimate_similarity_batch(*args)
+    for field in ("parameters", "covariance", "cost", "iterations", "dof", "converged"):
+        np.testing.assert_array_equal(getattr(cut, field), getattr(whole, field))
+    assert cut.errors == whole.errors
