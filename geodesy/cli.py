@@ -32,7 +32,7 @@ from geodesy.options import (
     option_fields,
     options_table,
 )
-from geodesy.pairing import EpochPair, pair_epochs
+from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import similarity_fields
 from geodesy.samples import sample_path
@@ -363,42 +363,52 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     reference = read_stations(args.reference, format=args.format, frame=args.frame)
     options = _options(args, EstimationOptions)
     names = list(PARAMETER_NAMES)
-    rows, epochs, params, sigmas = [], [], [], []
+    pairs: dict[str, EpochPair] = {}
+    failed: dict[str, str] = {}
     bar = progress(len(args.files), "batch")
     try:
         for path in args.files:
             try:
                 target: StationSet = read_stations(path, format=args.format, frame=args.frame)
-                pair = _select(
+                pairs[path] = _select(
                     pair_epochs(reference, target, frame=args.frame),
                     _ids(args.include),
                     _ids(args.exclude),
                 )
-                r = pair.estimate(options)
             except GeodesyError as err:
-                rows.append([path, "", 0, *[""] * 14, "", str(err)])
-                print(f"geodesy: {path}: {err}", file=sys.stderr)
-            else:
-                sig = r.reported_sigmas
-                epoch = pair.target.epoch
-                rows.append(
-                    [
-                        path,
-                        "" if epoch is None else epoch,
-                        len(pair.source),
-                        *r.parameters,
-                        *sig,
-                        r.variance_factor,
-                        "",
-                    ]
-                )
-                if epoch is not None:
-                    epochs.append(epoch)
-                    params.append(r.parameters)
-                    sigmas.append(sig)
+                failed[path] = str(err)
             bar.update(1)
     finally:
         bar.close()
+    # every epoch at once (one vectorised estimate for the block covariances)
+    batch = estimate_pairs(list(pairs.values()), options)
+    result = dict(zip(pairs, range(len(pairs)), strict=True))
+    rows, epochs, params, sigmas = [], [], [], []
+    sig_all = batch.reported_sigmas
+    for path in args.files:
+        k = result.get(path)
+        error = failed.get(path) or (None if k is None else batch.errors[k])
+        if k is None or error is not None:
+            rows.append([path, "", 0, *[""] * 14, "", error])
+            print(f"geodesy: {path}: {error}", file=sys.stderr)
+            continue
+        pair = pairs[path]
+        epoch = pair.target.epoch
+        rows.append(
+            [
+                path,
+                "" if epoch is None else epoch,
+                len(pair.source),
+                *batch.parameters[k],
+                *sig_all[k],
+                batch.variance_factor[k],
+                "",
+            ]
+        )
+        if epoch is not None:
+            epochs.append(epoch)
+            params.append(batch.parameters[k])
+            sigmas.append(sig_all[k])
     with open(args.output, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(

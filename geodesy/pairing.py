@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy.covariance import has_correlations
 from geodesy.deformation import DeformationResult, analyze_deformation
-from geodesy.exceptions import DegenerateGeometryError
+from geodesy.exceptions import DegenerateGeometryError, GeodesyError
 from geodesy.frames import normalize_frame
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.similarity import SimilarityResult, estimate_similarity
+from geodesy.similarity import (
+    SimilarityBatch,
+    SimilarityResult,
+    estimate_similarity,
+    estimate_similarity_batch,
+)
+from geodesy.similarity.batch import batch_runs
 from geodesy.stations import StationSet
 
 
@@ -111,3 +120,57 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
 def _covariance_of(stations: StationSet) -> FloatArray:
     full = stations.full_cov
     return full if full is not None and has_correlations(full) else stations.cov
+
+
+def estimate_pairs(
+    pairs: Sequence[EpochPair], options: EstimationOptions | None = None
+) -> SimilarityBatch:
+    """The similarity of every pair, in order: one :func:`estimate_similarity_batch` over
+    the pairs whose covariances are blocks (stacked over the union of their stations,
+    the absent ones masked), :meth:`EpochPair.estimate` for the others (correlated
+    full covariances) and for options the batch does not run. A pair that fails has its
+    error in ``errors``; the others are unaffected.
+    """
+    opts = options or EstimationOptions()
+    correlated = [
+        opts.covariance == "full" and any(c.ndim == 2 for c in p.covariances) for p in pairs
+    ]
+    stacked = [b for b, c in enumerate(correlated) if not c] if batch_runs(opts) else []
+    in_batch = set(stacked)
+    rows: list[SimilarityResult | str] = []
+    for b, pair in enumerate(pairs):
+        if b in in_batch:
+            rows.append("")  # filled from the batch below
+            continue
+        try:
+            rows.append(pair.estimate(opts))
+        except GeodesyError as err:
+            rows.append(str(err))
+    out = SimilarityBatch.of(rows, opts.uncertainty)
+    if stacked:
+        batch = _stacked_estimate([pairs[b] for b in stacked], opts)
+        for k, b in enumerate(stacked):
+            for name, value in batch.row(k).items():
+                if name != "error":
+                    getattr(out, name)[b] = value
+        errors = list(out.errors)
+        for k, b in enumerate(stacked):
+            errors[b] = batch.errors[k]
+        out = replace(out, errors=tuple(errors))
+    return out
+
+
+def _stacked_estimate(pairs: Sequence[EpochPair], opts: EstimationOptions) -> SimilarityBatch:
+    """:func:`estimate_similarity_batch` of pairs with block covariances (masked union)."""
+    ids = list(dict.fromkeys(i for p in pairs for i in p.source.ids))
+    column = {sid: k for k, sid in enumerate(ids)}
+    B, n = len(pairs), len(ids)
+    src, tgt = np.zeros((B, n, 3)), np.zeros((B, n, 3))
+    cs, ct = np.tile(np.eye(3), (B, n, 1, 1)), np.tile(np.eye(3), (B, n, 1, 1))
+    mask = np.zeros((B, n), dtype=bool)
+    for b, p in enumerate(pairs):
+        cols = [column[sid] for sid in p.source.ids]
+        src[b, cols], tgt[b, cols] = p.source.xyz, p.target.xyz
+        cs[b, cols], ct[b, cols] = p.source.cov, p.target.cov
+        mask[b, cols] = True
+    return estimate_similarity_batch(src, tgt, cs, ct, mask=mask, options=opts)

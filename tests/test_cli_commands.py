@@ -18,6 +18,7 @@ import pytest
 from geodesy import estimate_similarity
 from geodesy.cli import main
 from geodesy.io import read_stations, write_station_csv
+from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,6 +105,13 @@ def test_batch_of_60_epochs(tmp_path: Path, capsys) -> None:
     assert len(table) == 61 and table["error"].notna().sum() == 1
     assert table["epoch_year"].iloc[0] == pytest.approx(1998.0)
     assert table["tx_m"].notna().sum() == 60 and plot.read_bytes()[:4] == b"\x89PNG"
+    # one vectorised estimate of all epochs: the single estimate of each, to 1e-12
+    for k in (0, 29, 59):
+        one = estimate_similarity(ref.xyz, read_stations(files[k]).xyz, ref.cov, ref.cov)
+        row = table.iloc[k]
+        got = row[list(PARAMETER_NAMES)].to_numpy(dtype=float)
+        assert np.all(np.abs(got - one.parameters) <= 1e-12 * (np.abs(one.parameters) + one.sigmas))
+        assert row["variance_factor"] == pytest.approx(one.variance_factor, rel=1e-12)
 
 
 def test_exit_codes(tmp_path: Path, capsys) -> None:

@@ -37,7 +37,7 @@ from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.pairing import pair_epochs
+from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
@@ -211,40 +211,47 @@ class JobRunner:
         except ProblemError as err:
             raise JobFailedError(problem_fields(err)) from None
         options = EstimationOptions.from_mapping(req.model_dump())
+        pairs: dict[int, EpochPair] = {}
+        failed: dict[int, str] = {}
+        for k, ref in enumerate(req.epochs):  # reading is the slow part: progress over it
+            try:
+                pairs[k] = pair_epochs(reference, self._stations(ref))
+            except (GeodesyError, ProblemError) as err:
+                failed[k] = str(err)
+            progress(0.9 * (k + 1) / len(req.epochs))
+        batch = estimate_pairs(list(pairs.values()), options)  # one vectorised estimate
+        index = {k: i for i, k in enumerate(pairs)}
+        sigmas = batch.reported_sigmas
         rows = []
         for k, ref in enumerate(req.epochs):
-            rows.append(self._batch_row(reference, ref, options))
-            progress((k + 1) / len(req.epochs))
+            i = index.get(k)
+            error = failed.get(k) or (None if i is None else batch.errors[i])
+            if i is None or error is not None:
+                rows.append(
+                    BatchRow(
+                        dataset=ref.dataset,
+                        epoch=None,
+                        n_stations=0,
+                        parameters=None,
+                        sigmas=None,
+                        variance_factor=None,
+                        error=error,
+                    )
+                )
+                continue
+            rows.append(
+                BatchRow(
+                    dataset=ref.dataset,
+                    epoch=pairs[k].target.epoch,
+                    n_stations=len(pairs[k].source),
+                    parameters=batch.parameters[i].tolist(),
+                    sigmas=sigmas[i].tolist(),
+                    variance_factor=float(batch.variance_factor[i]),
+                )
+            )
+        progress(1.0)
         out = BatchOut(id="", parameter_names=list(PARAMETER_NAMES), rows=rows)
         return self._store("batch", payload, out.model_dump_json(), job_id)
-
-    def _batch_row(
-        self, reference: StationSet, ref: DatasetRef, options: EstimationOptions
-    ) -> BatchRow:
-        try:
-            target = self._stations(ref)
-            pair = pair_epochs(reference, target)
-            s, t = pair.source, pair.target
-            r = pair.estimate(options)
-        except (GeodesyError, ProblemError) as err:
-            return BatchRow(
-                dataset=ref.dataset,
-                epoch=None,
-                n_stations=0,
-                parameters=None,
-                sigmas=None,
-                variance_factor=None,
-                error=str(err),
-            )
-        epoch = t.epoch
-        return BatchRow(
-            dataset=ref.dataset,
-            epoch=epoch,
-            n_stations=len(s),
-            parameters=r.parameters.tolist(),
-            sigmas=r.reported_sigmas.tolist(),
-            variance_factor=r.variance_factor,
-        )
 
     def get_batch(self, result_id: str) -> BatchOut:
         out = BatchOut.model_validate_json(self._load("batch", result_id))

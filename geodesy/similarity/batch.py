@@ -13,7 +13,7 @@ gets an error message and NaN results; the others are unaffected.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.covariance import block_defects, defect_text, inverse_spd_unchecked
 from geodesy.exceptions import InputShapeError, OptionError
-from geodesy.options import EstimationOptions
+from geodesy.options import EstimationOptions, Uncertainty
 from geodesy.rotation import (
     RAD2MAS,
     quaternion_derivative_matrices,
@@ -35,10 +35,16 @@ from geodesy.rotation import (
 )
 from geodesy.similarity._iterate import CONDITION_LIMIT, STEP_RTOL
 from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS
+from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import PPB
 from geodesy.similarity.estimate import COLLINEAR_RTOL
 
 BATCH_METHODS = ("modified_gauss_helmert", "gauss_helmert", "gauss_newton")
+
+
+def batch_runs(options: EstimationOptions) -> bool:
+    """Whether :func:`estimate_similarity_batch` runs with ``options`` (else it refuses)."""
+    return options.method in BATCH_METHODS and options.conditioning and options.centre is None
 
 
 @dataclass(frozen=True)
@@ -62,6 +68,8 @@ class SimilarityBatch:
     converged : (B,) ndarray of bool
     errors : tuple of (str or None)
         Why a problem has no estimate (None where it has one).
+    uncertainty : {"apriori", "aposteriori"}
+        Which covariance :attr:`reported_sigmas` give (the option of the estimate).
     """
 
     parameters: FloatArray
@@ -72,6 +80,7 @@ class SimilarityBatch:
     iterations: NDArray[np.int64]
     converged: BoolArray
     errors: tuple[str | None, ...]
+    uncertainty: Uncertainty = "apriori"
 
     def __len__(self) -> int:
         return self.cost.shape[0]
@@ -83,8 +92,41 @@ class SimilarityBatch:
 
     @property
     def sigmas(self) -> FloatArray:
-        """(B, 7) standard deviations of ``parameters``."""
+        """(B, 7) a-priori standard deviations of ``parameters``."""
         return np.sqrt(np.diagonal(self.covariance, axis1=1, axis2=2))
+
+    @property
+    def variance_factor(self) -> FloatArray:
+        """(B,) ``2 J / dof`` (dimensionless)."""
+        return 2.0 * self.cost / self.dof
+
+    @property
+    def reported_sigmas(self) -> FloatArray:
+        """(B, 7) the sigmas ``uncertainty`` names: a priori, or scaled by the variance factor."""
+        if self.uncertainty == "aposteriori":
+            return self.sigmas * np.sqrt(self.variance_factor)[:, None]
+        return self.sigmas
+
+    @classmethod
+    def of(
+        cls, rows: Sequence[SimilarityResult | str], uncertainty: Uncertainty = "apriori"
+    ) -> SimilarityBatch:
+        """A batch from single estimates (a str: the error of that problem)."""
+        out = _empty(len(rows), [r if isinstance(r, str) else None for r in rows], uncertainty)
+        for b, r in enumerate(rows):
+            if not isinstance(r, str):
+                out.parameters[b] = r.parameters
+                out.covariance[b] = r.covariance
+                out.centroid_displacement[b] = r.centroid_displacement
+                out.cost[b] = r.cost
+                out.dof[b] = r.dof
+                out.iterations[b] = r.iterations
+                out.converged[b] = r.converged
+        return out
+
+    def row(self, b: int) -> dict[str, Any]:
+        """Problem ``b`` as the fields of ``SimilarityBatch`` (NumPy rows, the error)."""
+        return {f: getattr(self, f)[b] for f in _ARRAY_FIELDS} | {"error": self.errors[b]}
 
 
 @dataclass
@@ -289,14 +331,11 @@ def estimate_similarity_batch(
         A method or option the batch does not run.
     """
     opts = options or EstimationOptions()
-    if opts.method not in BATCH_METHODS:
+    if not batch_runs(opts):
         raise OptionError(
-            f"estimate_similarity_batch: method must be one of {BATCH_METHODS}, got "
-            f"{opts.method!r}."
-        )
-    if not opts.conditioning or opts.centre is not None:
-        raise OptionError(
-            "estimate_similarity_batch: runs with conditioning and the default centre only."
+            f"estimate_similarity_batch: runs the methods {BATCH_METHODS} with conditioning "
+            f"and the default centre; got method {opts.method!r}, conditioning "
+            f"{opts.conditioning}, centre {opts.centre}."
         )
     src = np.asarray(sources, dtype=float)
     tgt = np.asarray(targets, dtype=float)
@@ -335,7 +374,8 @@ def estimate_similarity_batch(
     arrays: dict[str, Any] = {
         f: np.concatenate([getattr(p, f) for p in parts]) for f in _ARRAY_FIELDS
     }
-    return SimilarityBatch(**arrays, errors=tuple(e for p in parts for e in p.errors))
+    errors = tuple(e for p in parts for e in p.errors)
+    return SimilarityBatch(**arrays, errors=errors, uncertainty=opts.uncertainty)
 
 
 _ARRAY_FIELDS = (
@@ -375,7 +415,7 @@ def _estimate(
     # dead problems get a harmless stand-in (the first live one, or zeros) from here on
     stand_in = int(np.argmax(alive)) if alive.any() else None
     if stand_in is None:
-        return _empty(B, errors)
+        return _empty(B, errors, opts.uncertainty)
     for arr in (src, tgt, cs, ct):
         arr[~alive] = arr[stand_in]
     present = present.copy()
@@ -427,7 +467,8 @@ def _estimate(
         running &= ~done & np.isfinite(state.cost)
         trace_prev = np.where(running, state.cost, trace_prev)
     fail(running, f"did not converge in {opts.max_iter} iterations")
-    return _results(problem, state, model, errors, iterations, converged, present)
+    out = _results(problem, state, model, errors, iterations, converged, present)
+    return replace(out, uncertainty=opts.uncertainty)
 
 
 _COMBINED = "a combined covariance S V S^T + V' is not positive definite"
@@ -527,7 +568,9 @@ def _results(p, st, model, errors, iterations, converged, present) -> Similarity
     )
 
 
-def _empty(B: int, errors: list[str | None]) -> SimilarityBatch:
+def _empty(
+    B: int, errors: Sequence[str | None], uncertainty: Uncertainty = "apriori"
+) -> SimilarityBatch:
     nan = np.full
     return SimilarityBatch(
         nan((B, 7), np.nan),
@@ -538,4 +581,5 @@ def _empty(B: int, errors: list[str | None]) -> SimilarityBatch:
         np.zeros(B, dtype=np.int64),
         np.zeros(B, dtype=bool),
         tuple(errors),
+        uncertainty,
     )
