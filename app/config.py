@@ -31,6 +31,12 @@ class Settings(BaseSettings):
         200, description="Analyses with more stations than this run as background jobs."
     )
     max_concurrent_jobs: int = Field(2, description="Worker threads for jobs.")
+    dask_scheduler: str | None = Field(
+        None,
+        description="Address of a dask.distributed scheduler (tcp://host:8786) that runs the "
+        "epochs of batch jobs as its tasks (its workers must reach the data directory); "
+        "none: in the job's thread.",
+    )
     max_queued_jobs: int = Field(16, description="Jobs queued or running before 429 is returned.")
     job_lease_s: float = Field(
         30.0,

@@ -18,6 +18,7 @@ import csv
 import json
 import sys
 from collections.abc import Sequence
+from functools import partial
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
@@ -32,9 +33,10 @@ from geodesy.options import (
     option_fields,
     options_table,
 )
-from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
+from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import similarity_fields
+from geodesy.reprocess import reprocess
 from geodesy.samples import sample_path
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
@@ -173,6 +175,12 @@ def _parser(plugins: dict[str, EntryPoint]) -> argparse.ArgumentParser:
         "-o", "--output", required=True, help="results CSV (parameters and sigmas per epoch)"
     )
     bat.add_argument("--plot", help="PNG of the parameters against epoch with sigma bands")
+    bat.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the epochs as tasks of this dask.distributed scheduler (tcp://host:8786; "
+        "pip install 'geodesy[dask]'); default: in this process. The results are the same.",
+    )
     tri = sub.add_parser(
         "triangulate",
         help="3-D points with covariances from two calibrated images",
@@ -363,52 +371,41 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     reference = read_stations(args.reference, format=args.format, frame=args.frame)
     options = _options(args, EstimationOptions)
     names = list(PARAMETER_NAMES)
-    pairs: dict[str, EpochPair] = {}
-    failed: dict[str, str] = {}
     bar = progress(len(args.files), "batch")
     try:
-        for path in args.files:
-            try:
-                target: StationSet = read_stations(path, format=args.format, frame=args.frame)
-                pairs[path] = _select(
-                    pair_epochs(reference, target, frame=args.frame),
-                    _ids(args.include),
-                    _ids(args.exclude),
-                )
-            except GeodesyError as err:
-                failed[path] = str(err)
-            bar.update(1)
+        estimates = reprocess(
+            reference,
+            args.files,
+            partial(read_stations, format=args.format, frame=args.frame),
+            options,
+            select=partial(_select, include=_ids(args.include), exclude=_ids(args.exclude)),
+            scheduler=args.scheduler,
+            progress=bar.update,
+        )
     finally:
         bar.close()
-    # every epoch at once (one vectorised estimate for the block covariances)
-    batch = estimate_pairs(list(pairs.values()), options)
-    result = dict(zip(pairs, range(len(pairs)), strict=True))
-    rows, epochs, params, sigmas = [], [], [], []
-    sig_all = batch.reported_sigmas
-    for path in args.files:
-        k = result.get(path)
-        error = failed.get(path) or (None if k is None else batch.errors[k])
-        if k is None or error is not None:
-            rows.append([path, "", 0, *[""] * 14, "", error])
-            print(f"geodesy: {path}: {error}", file=sys.stderr)
+    rows: list[list[object]] = []
+    epochs, params, sigmas = [], [], []
+    for e in estimates:
+        if e.error is not None or e.parameters is None or e.sigmas is None:
+            rows.append([e.key, "", 0, *[""] * 14, "", e.error])
+            print(f"geodesy: {e.key}: {e.error}", file=sys.stderr)
             continue
-        pair = pairs[path]
-        epoch = pair.target.epoch
         rows.append(
             [
-                path,
-                "" if epoch is None else epoch,
-                len(pair.source),
-                *batch.parameters[k],
-                *sig_all[k],
-                batch.variance_factor[k],
+                e.key,
+                "" if e.epoch is None else e.epoch,
+                e.n_stations,
+                *e.parameters,
+                *e.sigmas,
+                e.variance_factor,
                 "",
             ]
         )
-        if epoch is not None:
-            epochs.append(epoch)
-            params.append(batch.parameters[k])
-            sigmas.append(sig_all[k])
+        if e.epoch is not None:
+            epochs.append(e.epoch)
+            params.append(e.parameters)
+            sigmas.append(e.sigmas)
     with open(args.output, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(

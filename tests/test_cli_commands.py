@@ -100,7 +100,8 @@ def test_batch_of_60_epochs(tmp_path: Path, capsys) -> None:
     out, plot = tmp_path / "results.csv", tmp_path / "ts.png"
     assert main(["batch", E1, *files, str(bad), "-o", str(out), "--plot", str(plot)]) == 0
     err = capsys.readouterr().err
-    assert err.count("geodesy: batch ") == 61 and "batch 61/61" in err  # plain lines when not a TTY
+    # plain lines when not a TTY, one per chunk of epochs
+    assert err.count("geodesy: batch ") == 2 and "batch 50/61" in err and "batch 61/61" in err
     table = pd.read_csv(out)
     assert len(table) == 61 and table["error"].notna().sum() == 1
     assert table["epoch_year"].iloc[0] == pytest.approx(1998.0)

@@ -12,7 +12,7 @@ import tempfile
 import time
 import uuid
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -76,6 +76,39 @@ def _abandoned(tmp: Path, stale_s: float) -> bool:
         except PermissionError:
             pass  # alive, another user's
     return _age_s(tmp) > stale_s
+
+
+@dataclass(frozen=True)
+class DatasetFiles:
+    """A stored dataset's files and format: all :func:`read_dataset` needs (picklable, so
+    that a Dask task on another process reads it without the database)."""
+
+    id: str
+    name: str
+    folder: Path
+    files: tuple[str, ...]
+    original_names: tuple[str, ...]
+    format: str | None
+
+
+def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet:
+    """The stations of ``ds`` (at ``epoch`` for a time series); 422 problems name the
+    uploaded files, never stored paths."""
+    if ds.format in TIME_SERIES_FORMATS and epoch is None:
+        raise ProblemError(
+            422,
+            "Invalid request",
+            f"dataset {ds.id} is a time series: give an epoch",
+            field="epoch",
+        )
+    files, original = list(ds.files), list(ds.original_names)
+    try:
+        sset = read_stations([ds.folder / f for f in files], format=ds.format, epoch=epoch)
+    except GeodesyError as err:
+        detail = _uploaded_names(str(err), ds.folder, files, original)
+        raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+    notes = tuple(_uploaded_names(n, ds.folder, files, original) for n in sset.notes)
+    return replace(sset, source=f"dataset {ds.name!r}", notes=notes)
 
 
 class DatasetStore:
@@ -221,24 +254,19 @@ class DatasetStore:
 
         Messages and the set's ``source`` name the uploaded files, never stored paths.
         """
+        return read_dataset(self.files(ds_id), epoch)
+
+    def files(self, ds_id: str) -> DatasetFiles:
+        """Where a dataset's files are (404 for an unknown dataset)."""
         row = self.get_row(ds_id)
-        folder = self.root / ds_id
-        paths = [folder / f for f in row.files]
-        if row.format in TIME_SERIES_FORMATS and epoch is None:
-            raise ProblemError(
-                422,
-                "Invalid request",
-                f"dataset {ds_id} is a time series: give an epoch",
-                field="epoch",
-            )
-        try:
-            sset = read_stations(paths, format=row.format, epoch=epoch)
-        except GeodesyError as err:
-            detail = _uploaded_names(str(err), folder, row.files, row.original_names)
-            raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
-        source = f"dataset {row.name!r}"
-        notes = tuple(_uploaded_names(n, folder, row.files, row.original_names) for n in sset.notes)
-        return replace(sset, source=source, notes=notes)
+        return DatasetFiles(
+            ds_id,
+            row.name,
+            self.root / ds_id,
+            tuple(row.files),
+            tuple(row.original_names),
+            row.format,
+        )
 
     def find_by_name(self, name: str) -> str | None:
         with self.db.session() as s:

@@ -30,14 +30,14 @@ from app.schemas import (
     JobState,
     SimilarityResponse,
 )
-from app.services.datasets import NOT_GEOCENTRIC, DatasetStore
+from app.services.datasets import NOT_GEOCENTRIC, DatasetFiles, DatasetStore, read_dataset
 from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.similarity import compute
-from geodesy.exceptions import GeodesyError
+from geodesy.exceptions import GeodesyError, StationFileError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
+from geodesy.reprocess import reprocess
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
@@ -211,22 +211,32 @@ class JobRunner:
         except ProblemError as err:
             raise JobFailedError(problem_fields(err)) from None
         options = EstimationOptions.from_mapping(req.model_dump())
-        pairs: dict[int, EpochPair] = {}
-        failed: dict[int, str] = {}
-        for k, ref in enumerate(req.epochs):  # reading is the slow part: progress over it
+        epochs: dict[str, tuple[DatasetFiles, str | None]] = {}
+        failed: dict[str, str] = {}
+        for k, ref in enumerate(req.epochs):
             try:
-                pairs[k] = pair_epochs(reference, self._stations(ref))
-            except (GeodesyError, ProblemError) as err:
-                failed[k] = str(err)
-            progress(0.9 * (k + 1) / len(req.epochs))
-        batch = estimate_pairs(list(pairs.values()), options)  # one vectorised estimate
-        index = {k: i for i, k in enumerate(pairs)}
-        sigmas = batch.reported_sigmas
+                epochs[str(k)] = (self.store.files(ref.dataset), ref.epoch)
+            except ProblemError as err:
+                failed[str(k)] = err.detail
+        done = [0]
+
+        def advance(count: int) -> None:
+            done[0] += count
+            progress(done[0] / max(len(epochs), 1))
+
+        estimates = reprocess(
+            reference,
+            list(epochs),
+            partial(_read_epoch, epochs, self.settings.max_stations),
+            options,
+            scheduler=self.settings.dask_scheduler,
+            progress=advance,
+        )
+        by_key = {e.key: e for e in estimates}
         rows = []
         for k, ref in enumerate(req.epochs):
-            i = index.get(k)
-            error = failed.get(k) or (None if i is None else batch.errors[i])
-            if i is None or error is not None:
+            e = by_key.get(str(k))
+            if e is None or e.error is not None or e.parameters is None or e.sigmas is None:
                 rows.append(
                     BatchRow(
                         dataset=ref.dataset,
@@ -235,21 +245,20 @@ class JobRunner:
                         parameters=None,
                         sigmas=None,
                         variance_factor=None,
-                        error=error,
+                        error=failed.get(str(k)) or (e.error if e else None),
                     )
                 )
                 continue
             rows.append(
                 BatchRow(
                     dataset=ref.dataset,
-                    epoch=pairs[k].target.epoch,
-                    n_stations=len(pairs[k].source),
-                    parameters=batch.parameters[i].tolist(),
-                    sigmas=sigmas[i].tolist(),
-                    variance_factor=float(batch.variance_factor[i]),
+                    epoch=e.epoch,
+                    n_stations=e.n_stations,
+                    parameters=e.parameters.tolist(),
+                    sigmas=e.sigmas.tolist(),
+                    variance_factor=e.variance_factor,
                 )
             )
-        progress(1.0)
         out = BatchOut(id="", parameter_names=list(PARAMETER_NAMES), rows=rows)
         return self._store("batch", payload, out.model_dump_json(), job_id)
 
@@ -373,3 +382,20 @@ def post_json(url: str, body: dict[str, Any]) -> str | None:
         return f"HTTP {err.code}"
     except (urllib.error.URLError, OSError) as err:
         return f"{type(err).__name__}: {err}"[:300]
+
+
+def _read_epoch(
+    epochs: dict[str, tuple[DatasetFiles, str | None]], max_stations: int, key: str
+) -> StationSet:
+    """One epoch of a batch job (run in the job's thread or as a Dask task): a dataset's
+    stations, a bad one as the library's file error (an error row, not a failed job)."""
+    files, epoch = epochs[key]
+    try:
+        sset = read_dataset(files, epoch)
+    except ProblemError as err:
+        raise StationFileError(err.detail) from None
+    if len(sset) > max_stations:
+        raise StationFileError(
+            f"dataset {files.id}: {len(sset)} stations, the limit is {max_stations}"
+        )
+    return sset

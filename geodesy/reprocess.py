@@ -1,0 +1,166 @@
+"""Reprocessing many epochs against one reference: in this process or on a Dask cluster.
+
+The epochs are cut into fixed chunks of :data:`CHUNK_EPOCHS`; each chunk is read,
+paired with the reference and estimated at once (:func:`geodesy.pairing.estimate_pairs`,
+one vectorised estimate). The chunks are the same whether they run here, one after
+the other, or as the tasks of a ``dask.distributed`` cluster (``scheduler=``), so the
+results are identical, digit for digit. An epoch that cannot be read or estimated is
+an error row; the others go on.
+
+Dask is an optional dependency (``pip install geodesy[dask]``); without a scheduler
+nothing of it is imported.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from geodesy._typing import FloatArray
+from geodesy.exceptions import GeodesyError
+from geodesy.options import EstimationOptions
+from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
+from geodesy.stations import StationSet
+
+CHUNK_EPOCHS = 50
+"""Epochs per chunk (per Dask task): enough for the vectorised estimate to pay, few
+enough to spread a few hundred epochs over the workers."""
+
+Reader = Callable[[str], StationSet]
+"""``read(key) -> StationSet``: how an epoch is read (a picklable callable for Dask)."""
+Selector = Callable[[EpochPair], EpochPair]
+
+
+@dataclass(frozen=True)
+class EpochEstimate:
+    """One epoch against the reference.
+
+    Attributes
+    ----------
+    key : str
+        What the epoch was read from (a file, a dataset).
+    epoch : float or None
+        Decimal year of the epoch, if its data give one.
+    n_stations : int
+        Stations common to the epoch and the reference (0 for an error).
+    parameters, sigmas : (7,) ndarray or None
+        The similarity (units of :data:`geodesy.similarity.PARAMETER_NAMES`) and its
+        standard deviations as the ``uncertainty`` option says.
+    variance_factor : float or None
+        ``2J / dof``.
+    error : str or None
+        Why there is no estimate.
+    """
+
+    key: str
+    epoch: float | None
+    n_stations: int
+    parameters: FloatArray | None
+    sigmas: FloatArray | None
+    variance_factor: float | None
+    error: str | None = None
+
+
+def estimate_chunk(
+    reference: StationSet,
+    keys: Sequence[str],
+    read: Reader,
+    options: EstimationOptions,
+    select: Selector | None = None,
+) -> list[EpochEstimate]:
+    """Read, pair and estimate the epochs ``keys`` (one task of :func:`reprocess`)."""
+    pairs: dict[str, EpochPair] = {}
+    failed: dict[str, str] = {}
+    for key in keys:
+        try:
+            pair = pair_epochs(reference, read(key))
+            pairs[key] = pair if select is None else select(pair)
+        except (GeodesyError, OSError) as err:
+            failed[key] = str(err)
+    batch = estimate_pairs(list(pairs.values()), options)
+    index = {key: i for i, key in enumerate(pairs)}
+    sigmas = batch.reported_sigmas
+    out = []
+    for key in keys:
+        i = index.get(key)
+        error = failed.get(key) if i is None else batch.errors[i]
+        if i is None or error is not None:
+            out.append(EpochEstimate(key, None, 0, None, None, None, error))
+            continue
+        pair = pairs[key]
+        out.append(
+            EpochEstimate(
+                key,
+                pair.target.epoch,
+                len(pair.source),
+                batch.parameters[i],
+                sigmas[i],
+                float(batch.variance_factor[i]),
+            )
+        )
+    return out
+
+
+def reprocess(
+    reference: StationSet,
+    keys: Sequence[str],
+    read: Reader,
+    options: EstimationOptions | None = None,
+    *,
+    select: Selector | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int], object] | None = None,
+) -> list[EpochEstimate]:
+    """Every epoch of ``keys`` against ``reference``, in the order of ``keys``.
+
+    Parameters
+    ----------
+    reference : StationSet
+        The reference epoch ("from").
+    keys : sequence of str
+        The epochs, as ``read`` knows them (file paths for the command line).
+    read : callable
+        ``read(key) -> StationSet``; picklable when ``scheduler`` is given (a
+        module-level function or a :func:`functools.partial` of one).
+    options : EstimationOptions, optional
+    select : callable, optional
+        ``select(pair) -> pair``, e.g. the stations to include or exclude.
+    scheduler : str, optional
+        Address of a running ``dask.distributed`` scheduler (``tcp://host:8786``): the
+        chunks run as its tasks. None: in this process.
+    progress : callable, optional
+        Called with the number of epochs of each chunk done.
+
+    Raises
+    ------
+    ImportError
+        ``scheduler`` given and Dask not installed (``pip install geodesy[dask]``).
+    """
+    opts = options or EstimationOptions()
+    chunks = [list(keys[k : k + CHUNK_EPOCHS]) for k in range(0, len(keys), CHUNK_EPOCHS)]
+    if scheduler is None:
+        rows: list[EpochEstimate] = []
+        for chunk in chunks:
+            rows += estimate_chunk(reference, chunk, read, opts, select)
+            if progress is not None:
+                progress(len(chunk))
+        return rows
+    try:
+        from distributed import Client, as_completed
+    except ImportError as err:  # pragma: no cover - the extra is installed by make test
+        raise ImportError(
+            "a Dask scheduler needs the dask extra: pip install 'geodesy[dask]'"
+        ) from err
+    with Client(scheduler) as client:
+        ref = client.scatter(reference, broadcast=True)
+        futures = [
+            client.submit(estimate_chunk, ref, chunk, read, opts, select, pure=False)
+            for chunk in chunks
+        ]
+        sizes = {f.key: len(c) for f, c in zip(futures, chunks, strict=True)}
+        done = {}
+        for future in as_completed(futures):
+            done[future.key] = future.result()
+            if progress is not None:
+                progress(sizes[future.key])
+        return [row for f in futures for row in done[f.key]]

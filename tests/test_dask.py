@@ -1,0 +1,112 @@
+"""Batch reprocessing on a real dask.distributed cluster (processes on loopback, 2 workers):
+the CLI's CSV and the service's batch job equal the in-process run byte for byte."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geodesy.cli import main
+from geodesy.io import read_stations, write_station_csv
+from geodesy.stations import StationSet
+
+distributed = pytest.importorskip("distributed")  # the dask extra, installed by make test
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+REFERENCE = DATA / "istanbul_1997-10.csv"
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A LocalCluster of 2 worker processes on 127.0.0.1 (no dashboard)."""
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=40,
+    ) as c:
+        yield c
+
+
+def _tasks_run(cluster) -> int:
+    """How many chunks of epochs the cluster's workers have run (its scheduler's count)."""
+    prefix = cluster.scheduler.task_prefixes.get("estimate_chunk")
+    return 0 if prefix is None else prefix.state_counts["memory"]
+
+
+def _epoch_files(folder: Path, count: int) -> list[str]:
+    """``count`` epochs of the Istanbul stations: a creeping shift plus noise (seeded)."""
+    ref = read_stations(REFERENCE)
+    rng = np.random.default_rng(11)
+    L = np.linalg.cholesky(ref.cov)
+    paths = []
+    for k in range(count):
+        xyz = ref.xyz + 1e-4 * k * np.array([1.0, -2.0, 0.5])
+        xyz = xyz + np.einsum("nij,nj->ni", L, rng.standard_normal(xyz.shape))
+        path = folder / f"epoch{k:03d}.csv"
+        epochs = np.full(len(ref.ids), 1998.0 + k / 365.25)
+        write_station_csv(StationSet(ref.ids, xyz, ref.cov, epochs), path)
+        paths.append(str(path))
+    return paths
+
+
+def test_geodesy_batch_on_a_cluster_equals_the_in_process_run(
+    tmp_path: Path, cluster, capsys
+) -> None:
+    files = _epoch_files(tmp_path, 200)
+    broken = tmp_path / "broken.csv"
+    broken.write_text("station,x_m\nA,1\n")
+    files.insert(57, str(broken))
+    local, remote = tmp_path / "local.csv", tmp_path / "remote.csv"
+    assert main(["batch", str(REFERENCE), *files, "-o", str(local)]) == 0
+    address = cluster.scheduler_address
+    before = _tasks_run(cluster)
+    assert main(["batch", str(REFERENCE), *files, "-o", str(remote), "--scheduler", address]) == 0
+    assert _tasks_run(cluster) - before == 5  # 201 epochs in chunks of 50, on the workers
+    err = capsys.readouterr().err
+    assert "broken.csv" in err and "batch 201/201" in err  # progress from the futures
+    assert remote.read_bytes() == local.read_bytes()
+    lines = local.read_text().splitlines()
+    assert len(lines) == 202 and lines[58].startswith(str(broken)) and "missing" in lines[58]
+
+
+def test_the_service_batch_job_on_a_cluster(tmp_path: Path, cluster) -> None:
+    from tests.app.conftest import make_client
+
+    files = _epoch_files(tmp_path, 40)
+    bodies = {}
+    before = _tasks_run(cluster)
+    for scheduler in (None, cluster.scheduler_address):
+        with make_client(
+            tmp_path / str(bool(scheduler)), load_samples=False, dask_scheduler=scheduler
+        ) as client:
+            ids = []
+            # the AUSPOS sites share no station with the reference: an error row
+            for path in [str(REFERENCE), *files, str(DATA / "sinex" / "auspos_str1_excerpt.snx")]:
+                with open(path, "rb") as fh:
+                    r = client.post("/v1/datasets", files=[("files", (Path(path).name, fh))])
+                assert r.status_code == 201, r.text
+                ids.append(r.json()["id"])
+            body = {
+                "reference": {"dataset": ids[0]},
+                "epochs": [{"dataset": i} for i in ids[1:]],
+            }
+            job = client.post("/v1/batches", json=body).json()
+            assert "id" in job, job
+            for _ in range(600):
+                state = client.get(f"/v1/jobs/{job['id']}").json()
+                if state["state"] in ("succeeded", "failed"):
+                    break
+                time.sleep(0.05)
+            assert state["state"] == "succeeded", state
+            bodies[scheduler] = client.get(state["result_url"] + "/results.csv").text
+    assert _tasks_run(cluster) - before == 1  # 41 epochs: one chunk, run by a worker
+    # the dataset ids differ between the two services; every other cell is equal, as text
+    local, remote = ([line.split(",", 1)[1] for line in b.splitlines()] for b in bodies.values())
+    assert remote == local and len(local) == 42
+    assert "only 0 stations are common" in local[-1]
