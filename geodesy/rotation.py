@@ -24,17 +24,14 @@ RAD2MAS = 180.0 / np.pi * 3600.0e3
 """Radians to milliarcseconds."""
 
 
+# [e_k]x for the unit vectors: [v]x = v @ _CROSS, each entry +-1 times one component (exact)
+_CROSS = np.stack([np.cross(e, np.eye(3)).T.reshape(9) for e in np.eye(3)])
+
+
 def _cross_matrix(v: FloatArray) -> FloatArray:
     """``[v]x`` such that ``[v]x @ y == np.cross(v, y)``; ``v`` is (..., 3)."""
-    z = np.zeros_like(v[..., 0])
-    return np.stack(
-        [
-            np.stack([z, -v[..., 2], v[..., 1]], axis=-1),
-            np.stack([v[..., 2], z, -v[..., 0]], axis=-1),
-            np.stack([-v[..., 1], v[..., 0], z], axis=-1),
-        ],
-        axis=-2,
-    )
+    v = np.asarray(v, dtype=float)
+    return (v @ _CROSS).reshape(*v.shape[:-1], 3, 3)
 
 
 def scale_rotation_matrix(q: ArrayLike) -> FloatArray:
@@ -100,10 +97,27 @@ def scale_rotation_minus_identity(dq: ArrayLike) -> FloatArray:
     )
 
 
+def _derivative_matrices_at(q0: float, q1: float, q2: float, q3: float) -> FloatArray:
+    """Eq. (11) written out: ``Q_0 .. Q_3`` at one quaternion (4, 3, 3)."""
+    return np.array(
+        [
+            [[q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]],
+            [[q1, q2, q3], [q2, -q1, -q0], [q3, q0, -q1]],
+            [[-q2, q1, q0], [q1, q2, q3], [-q0, q3, -q2]],
+            [[-q3, -q0, q1], [q0, -q3, q2], [q1, q2, q3]],
+        ]
+    )
+
+
+# Each entry of the Q_i is +-1 times one component of q: Q = q @ _Q_OF_q is exact.
+_Q_OF_q = np.stack([_derivative_matrices_at(*e).reshape(36) for e in np.eye(4)])
+
+
 def quaternion_derivative_matrices(q: ArrayLike) -> FloatArray:
     """The matrices ``Q_i`` with ``dS/dq_i = 2 Q_i`` (eqs. 10-11).
 
-    ``S`` is quadratic in ``q``, so each ``Q_i`` is linear in ``q``.
+    ``S`` is quadratic in ``q``, so each ``Q_i`` is linear in ``q``: one product with a
+    constant (4, 36) matrix of +-1 and 0 for any stack of quaternions.
 
     Parameters
     ----------
@@ -115,14 +129,7 @@ def quaternion_derivative_matrices(q: ArrayLike) -> FloatArray:
         ``Q[..., i, :, :]`` is ``Q_i`` of eq. (11).
     """
     q = np.asarray(q, dtype=float)
-    q0, q1, q2, q3 = (q[..., k] for k in range(4))
-    rows = [
-        [[q0, -q3, q2], [q3, q0, -q1], [-q2, q1, q0]],
-        [[q1, q2, q3], [q2, -q1, -q0], [q3, q0, -q1]],
-        [[-q2, q1, q0], [q1, q2, q3], [-q0, q3, -q2]],
-        [[-q3, -q0, q1], [q0, -q3, q2], [q1, q2, q3]],
-    ]
-    return np.stack([np.stack([np.stack(r, axis=-1) for r in Qi], axis=-2) for Qi in rows], axis=-3)
+    return (q @ _Q_OF_q).reshape(*q.shape[:-1], 4, 3, 3)
 
 
 def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
