@@ -56,7 +56,8 @@ def main() -> None:
         args = make_problem(n, rng)
         repeats = max(3, min(200, 200_000 // (n * 20)))
         base = None
-        for method in METHODS:  # "isotropic" first: the baseline of the ratio column
+        # "isotropic" first: the baseline of the ratio column
+        for method in ("isotropic", *(m for m in METHODS if m != "isotropic")):
             sec, peak, it = measure(args, method, repeats)
             base = sec if base is None else base
             print(
