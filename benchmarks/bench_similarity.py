@@ -2,7 +2,9 @@
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/bench_similarity.py [--sizes 10 1000]``).
 Prints one table; the ratio column is the time of a method over the time of the
-isotropic closed form measured in the same run on the same data.
+isotropic closed form measured in the same run on the same data. Then the two
+references of issue 14: a plain numpy closed-form pass (centroids, SVD) at N = 100,000
+and ``scipy.optimize.least_squares`` minimising the same J at N = 2,000.
 """
 
 from __future__ import annotations
@@ -46,6 +48,41 @@ def measure(args, method: str, repeats: int) -> tuple[float, float, int]:
     return float(np.median(times)), peak / 2**20, res.iterations
 
 
+def plain_closed_form(src: np.ndarray, tgt: np.ndarray) -> np.ndarray:
+    """The least a closed-form answer costs: centroids, the 3x3 cross-covariance, one SVD
+    (no validation, no covariance), as the reference of the ML estimate's cost."""
+    cs, ct = src.mean(axis=0), tgt.mean(axis=0)
+    x, y = src - cs, tgt - ct
+    U, _, Vt = np.linalg.svd(y.T @ x)
+    R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+    s = np.sqrt(np.sum(y * y) / np.sum(x * x))
+    return np.concatenate([ct - s * R @ cs, [s]])
+
+
+def least_squares_fit(src, tgt, cs, ct) -> float:
+    """Seconds of ``scipy.optimize.least_squares`` minimising the same J from the identity:
+    the whitened residual ``L_a^-1 e_a`` with ``L_a`` the Cholesky factor of
+    ``S V_a S^T + V'_a``, in the conditioned coordinates, (dq, tau) as unknowns."""
+    from scipy.optimize import least_squares
+
+    from geodesy.rotation import scale_rotation_minus_identity
+
+    c = src.mean(axis=0)
+    L = np.sqrt(np.mean(np.sum((src - c) ** 2, axis=1)))
+    x, d, vs, vt = (src - c) / L, (tgt - src) / L, cs / L**2, ct / L**2
+
+    def whitened(theta: np.ndarray) -> np.ndarray:
+        s_minus_i = scale_rotation_minus_identity(theta[:4])
+        S = s_minus_i + np.eye(3)
+        e = d - x @ s_minus_i.T - theta[4:]
+        chol = np.linalg.cholesky(S @ vs @ S.T + vt)
+        return np.linalg.solve(chol, e[..., None])[..., 0].ravel()
+
+    t0 = time.perf_counter()
+    least_squares(whitened, np.zeros(7), method="lm", xtol=1e-12, ftol=1e-12)
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 1_000, 100_000])
@@ -63,6 +100,27 @@ def main() -> None:
             print(
                 f"{n:>8} {method:<24} {1e3 * sec:>11.3f} {sec / base:>8.2f} {it:>5} {peak:>11.3f}"
             )
+    # the two references of issue 14, on the same kind of data in the same run
+    src, tgt, cs, ct = make_problem(100_000, rng)
+    plain = min(_seconds(lambda: plain_closed_form(src, tgt)) for _ in range(5))
+    ml = min(_seconds(lambda: estimate_similarity(src, tgt, cs, ct)) for _ in range(3))
+    print(
+        f"N = 100,000: plain numpy closed form {1e3 * plain:.1f} ms, modified Gauss-Helmert "
+        f"{1e3 * ml:.0f} ms: x{ml / plain:.0f}"
+    )
+    src, tgt, cs, ct = make_problem(2_000, rng)
+    lsq = least_squares_fit(src, tgt, cs, ct)
+    ml = min(_seconds(lambda: estimate_similarity(src, tgt, cs, ct)) for _ in range(5))
+    print(
+        f"N = 2,000: scipy least_squares from the identity {1e3 * lsq:.0f} ms, modified "
+        f"Gauss-Helmert {1e3 * ml:.1f} ms: x{lsq / ml:.1f}"
+    )
+
+
+def _seconds(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":
