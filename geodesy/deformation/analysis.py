@@ -507,6 +507,10 @@ def _describe(gt: GlobalTest, n: int) -> str:
     )
 
 
+TIE_RTOL = 1e-9
+"""Station-test p-values within this relative distance of each other count as tied."""
+
+
 def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[str], bool]:
     mask = np.ones(len(ctx.ids), dtype=bool)
     history: list[str] = []
@@ -517,7 +521,11 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
             return mask, history, True
         tests = ctx.station_tests(mask, fit).tests
         p = np.where(mask, tests.p_value, np.inf)
-        worst = int(np.argmin(p))
+        # p-values equal to rounding are a tie (with 3 stations every station test is the
+        # whole 2J): the first of them in input order, not whichever rounding favours
+        smallest = int(np.argmin(p))  # a NaN test (no redundancy) first, as argmin gives
+        tied = p <= p[smallest] * (1.0 + TIE_RTOL)
+        worst = int(np.argmax(tied)) if tied.any() else smallest
         trial = mask.copy()
         trial[worst] = False
         if not ctx.usable(trial):

@@ -87,8 +87,8 @@ class BlockWeights:
         return self.cov @ A
 
     def source_gain(self, u: FloatArray) -> FloatArray:
-        """``(Sigma S~^T - C) u`` (n, 3)."""
-        return np.einsum("nij,nj->ni", self.source_cov @ self.S.T, u)
+        """``(Sigma S~^T - C) u`` (n, 3), as ``Sigma_a (S^T u_a)``."""
+        return np.einsum("nij,nj->ni", self.source_cov, u @ self.S)
 
     def target_gain(self, u: FloatArray) -> FloatArray:
         """``(Sigma' - C^T S~^T) u`` (n, 3)."""
