@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy import stats
+from scipy.spatial.transform import Rotation
 
-from geodesy import estimate_similarity
+from geodesy import estimate_similarity, estimate_similarity_batch
 from geodesy.conditioning import condition
 from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
 from geodesy.similarity._model import design_matrix, evaluate, gradient_rhs, true_source
@@ -92,30 +93,41 @@ def test_parameter_jacobian_matches_finite_differences(rotvec) -> None:
 
 @pytest.fixture(scope="module")
 def monte_carlo():
-    """Seeded trials on one strongly anisotropic network (depth 5x lateral, as stereo)."""
+    """Seeded trials on one strongly anisotropic network (depth 5x lateral, as stereo): the
+    ML estimates of all trials in one estimate_similarity_batch, the isotropic ones looped."""
     rng = np.random.default_rng(MC_SEED)
     net = make_network(rng, n=12, spread_m=2e3, sigma_m=3e-3, anisotropy=5.0)
-    runs = {"modified_gauss_helmert": [], "isotropic": []}
-    costs, angle_err = [], {k: [] for k in runs}
-    predicted = {}
-    for _ in range(MC_TRIALS):
-        src = perturb(rng, net.source_true, net.source_cov)
-        tgt = perturb(rng, net.target_true, net.target_cov)
-        for method, rows in runs.items():
-            r = estimate_similarity(src, tgt, net.source_cov, net.target_cov, method=method)
-            rows.append(r.parameters)
-            predicted.setdefault(method, r.covariance)
-            rel = r.rotation_matrix @ _true_rotation(net).T
-            angle_err[method].append(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1)))
-            if method == "modified_gauss_helmert":
-                costs.append(r.cost)
+    draws = [
+        (
+            perturb(rng, net.source_true, net.source_cov),
+            perturb(rng, net.target_true, net.target_cov),
+        )
+        for _ in range(MC_TRIALS)
+    ]
+    src, tgt = (np.stack(d) for d in zip(*draws, strict=True))
+    covs = (np.broadcast_to(c, (MC_TRIALS, *c.shape)) for c in (net.source_cov, net.target_cov))
+    batch = estimate_similarity_batch(src, tgt, *covs)
+    assert batch.ok.all()
+    loop = [
+        estimate_similarity(s, t, net.source_cov, net.target_cov, method="isotropic")
+        for s, t in draws
+    ]
+    runs = {
+        "modified_gauss_helmert": batch.parameters,
+        "isotropic": np.array([r.parameters for r in loop]),
+    }
+    predicted = {"modified_gauss_helmert": batch.covariance[0], "isotropic": loop[0].covariance}
+    true_rotation = _true_rotation(net)
+    angle_err = {}
+    for method, params in runs.items():
+        rotations = Rotation.from_rotvec(params[:, 3:6] / RAD2MAS).as_matrix()
+        traces = np.trace(rotations @ true_rotation.T, axis1=1, axis2=2)
+        angle_err[method] = np.arccos(np.clip((traces - 1) / 2, -1, 1))
     truth = np.concatenate([net.translation, RAD2MAS * net.rotvec_rad, [1e9 * (net.scale - 1)]])
-    return net, truth, {k: np.array(v) for k, v in runs.items()}, predicted, costs, angle_err
+    return net, truth, runs, predicted, list(batch.cost), angle_err
 
 
 def _true_rotation(net):
-    from scipy.spatial.transform import Rotation
-
     return Rotation.from_rotvec(net.rotvec_rad).as_matrix()
 
 
