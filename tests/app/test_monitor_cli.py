@@ -123,3 +123,38 @@ def test_monitor_help(argv: list[str], capsys) -> None:
         main(["monitor", *argv])
     assert exit_.value.code == 0
     assert "geodesy monitor" in capsys.readouterr().out
+
+
+def test_monitor_reference_webhook_epoch_and_format_flags(
+    tmp_path: Path, database_url: str | None, capsys
+) -> None:
+    """--reference, --webhook-url, --epoch and --format change what they say."""
+    store = [
+        "--data-dir",
+        str(tmp_path / "var"),
+        *(["--database-url", database_url] if database_url else []),
+    ]
+    ref = ["--reference", str(DATA / "sinex" / "istanbul_1997-10.snx")]
+    hook = ["--webhook-url", "http://127.0.0.1:9/hook"]
+    assert main(["monitor", "init", "ist", *ref, *hook, "--alpha", "0.01", *store]) == 0
+    assert "reference epoch: 1997.78630" in capsys.readouterr().out
+    # a CSV without epochs: --epoch gives it; --format names the reader
+    no_epoch = replace(read_stations(DATA / "istanbul_1998-03.csv"), epochs=np.full(5, np.nan))
+    path = tmp_path / "march.txt"
+    write_station_csv(no_epoch, path)
+    assert main(["monitor", "ingest", "ist", str(path), *store]) == 3  # no epoch, no format
+    assert main(["monitor", "ingest", "ist", str(path), "--format", "csv", *store]) == 3
+    assert "gives no epoch" in capsys.readouterr().err
+    argv = ["monitor", "ingest", "ist", str(path), "--format", "csv", "--epoch", "1998.2"]
+    assert main([*argv, *store]) == 0
+    assert "1 epochs ingested" in capsys.readouterr().err
+    quick = {"webhook_attempts": 1, "webhook_backoff_s": 0.01}  # the hook refuses at once
+    with make_client(tmp_path, database_url=database_url, load_samples=False, **quick) as client:
+        (net,) = client.get("/v1/networks").json()
+        assert net["webhook_url"] == "http://127.0.0.1:9/hook"
+        assert net["reference_epoch"] == pytest.approx(1997.786, abs=1e-3)
+        assert net["epochs"] == 2
+        alerts = client.get(f"/v1/networks/{net['id']}/alerts").json()
+        assert {a["delivery"] for a in alerts} <= {"pending", "failed"} and alerts
+        status = client.get(f"/v1/networks/{net['id']}/status").json()
+        assert status["latest_epoch"] == pytest.approx(1998.2)
