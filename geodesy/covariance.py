@@ -352,13 +352,6 @@ class EpochCovariances:
         """Whether correlations between stations (or epochs) are used."""
         return self.source_full is not None
 
-    @property
-    def arguments(self) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """``source_cov, target_cov, cross_cov`` as the estimators take them."""
-        if self.source_full is None or self.target_full is None:
-            return self.source, self.target, None
-        return self.source_full, self.target_full, self.cross
-
     def subset(self, mask: BoolArray) -> EpochCovariances:
         """The covariances of the stations in ``mask`` (sub-matrices: a subset of a
         Gaussian vector has the sub-covariance)."""

@@ -19,7 +19,7 @@ from geodesy.similarity import (
     estimate_similarity,
     estimate_similarity_batch,
 )
-from geodesy.similarity.batch import batch_runs
+from geodesy.similarity.batch import batch_runs, concatenate
 from geodesy.stations import StationSet
 
 
@@ -135,29 +135,20 @@ def estimate_pairs(
     correlated = [
         opts.covariance == "full" and any(c.ndim == 2 for c in p.covariances) for p in pairs
     ]
-    stacked = [b for b, c in enumerate(correlated) if not c] if batch_runs(opts) else []
-    in_batch = set(stacked)
+    runs = batch_runs(opts)
+    stacked = [b for b, c in enumerate(correlated) if runs and not c]
+    singles = [b for b, c in enumerate(correlated) if not (runs and not c)]
     rows: list[SimilarityResult | str] = []
-    for b, pair in enumerate(pairs):
-        if b in in_batch:
-            rows.append("")  # filled from the batch below
-            continue
+    for b in singles:
         try:
-            rows.append(pair.estimate(opts))
+            rows.append(pairs[b].estimate(opts))
         except GeodesyError as err:
             rows.append(str(err))
-    out = SimilarityBatch.of(rows, opts.uncertainty)
+    parts = [SimilarityBatch.of(rows, opts.uncertainty)]
     if stacked:
-        batch = _stacked_estimate([pairs[b] for b in stacked], opts)
-        for k, b in enumerate(stacked):
-            for name, value in batch.row(k).items():
-                if name != "error":
-                    getattr(out, name)[b] = value
-        errors = list(out.errors)
-        for k, b in enumerate(stacked):
-            errors[b] = batch.errors[k]
-        out = replace(out, errors=tuple(errors))
-    return out
+        parts.append(_stacked_estimate([pairs[b] for b in stacked], opts))
+    # the parts hold the pairs singles + stacked: put them back in the pairs' order
+    return concatenate(parts).take(np.argsort(singles + stacked, kind="stable"))
 
 
 def _stacked_estimate(pairs: Sequence[EpochPair], opts: EstimationOptions) -> SimilarityBatch:

@@ -53,8 +53,9 @@ from geodesy.options import (
     Uncertainty,
     resolve,
 )
-from geodesy.similarity import SimilarityResult, estimate_similarity
+from geodesy.similarity import SimilarityResult
 from geodesy.similarity._weights import FullCovariance
+from geodesy.similarity.estimate import estimate_validated, validate_points
 
 _DEFAULT = AnalysisOptions()
 MIN_STATIONS = 3
@@ -277,6 +278,7 @@ def analyze_deformation(
         ids=names,
         context="analyze_deformation: ",
     )
+    src, tgt = validate_points(src, tgt, names)
     ctx = _Context(src, tgt, covs, names, opts, opts.estimation)
     fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
     if opts.detection == "none":
@@ -320,16 +322,8 @@ class _Context:
         covs = self.covs.subset(mask)
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
             covs = covs.inflated(scale[mask])
-        source_cov, target_cov, cross_cov = covs.arguments
-        return estimate_similarity(
-            self.src[mask],
-            self.tgt[mask],
-            source_cov,
-            target_cov,
-            cross_cov=cross_cov,
-            options=self.estimation,
-            ids=[i for i, m in zip(self.ids, mask, strict=True) if m],
-        )
+        ids = [i for i, m in zip(self.ids, mask, strict=True) if m]
+        return estimate_validated(self.src[mask], self.tgt[mask], covs, self.estimation, ids)
 
     def test(self, fit: SimilarityResult) -> GlobalTest:
         o = self.options

@@ -24,22 +24,25 @@ FIXED_PARAMETERS = {"similarity": (), "rigid": (6,), "translation": (3, 4, 5, 6)
 
 
 def parameter_basis(model: str, q: FloatArray) -> FloatArray | None:
-    """Basis ``P`` (7, m) of the updates allowed by ``model`` at quaternion ``q``; ``None`` = I."""
+    """Basis ``P`` (..., 7, m) of the updates allowed by ``model`` at quaternion ``q``
+    (..., 4); ``None`` = I (the similarity)."""
     if model == "similarity":
         return None
+    q = np.asarray(q, dtype=float)
     if model == "translation":
-        return np.vstack([np.zeros((4, 3)), np.eye(3)])
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+        return np.broadcast_to(np.vstack([np.zeros((4, 3)), np.eye(3)]), (*q.shape[:-1], 7, 3))
+    w, x, y, z = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
     # q (x) (0, e_i), i = 1..3: orthonormal, orthogonal to q (rotations about the axes)
-    B = np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
-    P = np.zeros((7, 6))
-    P[:4, :3] = B
-    P[4:, 3:] = np.eye(3)
+    rows = ([-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w])
+    P = np.zeros((*q.shape[:-1], 7, 6))
+    P[..., :4, :3] = np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    P[..., 4:, 3:] = np.eye(3)
     return P
 
 
 def restrict(theta: FloatArray, model: str) -> FloatArray:
-    """``theta`` put back on the model: unit quaternion (rigid) or ``dq = 0`` (translation).
+    """``theta`` (..., 7) put back on the model: unit quaternion (rigid) or ``dq = 0``
+    (translation).
 
     The rigid renormalisation is done on the increment ``dq = (a, v)``: with
     ``|q| = sqrt((1 + a)^2 + |v|^2)``,
@@ -48,13 +51,16 @@ def restrict(theta: FloatArray, model: str) -> FloatArray:
     """
     if model == "similarity":
         return theta
-    out = theta.copy()
+    out = np.array(theta, dtype=float)
     if model == "translation":
-        out[:4] = 0.0
+        out[..., :4] = 0.0
         return out
-    a, v = theta[0], theta[1:4]
-    v2 = float(v @ v)
+    a, v = out[..., 0], out[..., 1:4]
+    v2 = np.sum(v * v, axis=-1)
     norm = np.sqrt((1.0 + a) ** 2 + v2)
-    out[0] = -v2 / ((1.0 + a + norm) * norm) if 1.0 + a >= 0 else (1.0 + a - norm) / norm
-    out[1:4] = v / norm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[..., 0] = np.where(
+            1.0 + a >= 0, -v2 / ((1.0 + a + norm) * norm), (1.0 + a - norm) / norm
+        )
+    out[..., 1:4] = v / norm[..., None]
     return out

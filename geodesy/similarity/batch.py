@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.covariance import block_defects, defect_text, inverse_spd_unchecked
@@ -27,16 +26,21 @@ from geodesy.options import EstimationOptions, Uncertainty
 from geodesy.rotation import (
     RAD2MAS,
     quaternion_derivative_matrices,
-    quaternion_increment,
     quaternion_jacobian,
     rotvec_from_quaternion,
     rotvec_jacobian,
     scale_rotation_minus_identity,
 )
 from geodesy.similarity._iterate import CONDITION_LIMIT, STEP_RTOL
-from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS
+from geodesy.similarity._parameters import (
+    FIXED_PARAMETERS,
+    N_PARAMETERS,
+    parameter_basis,
+    restrict,
+)
 from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import PPB
+from geodesy.similarity.closed_form import closed_form_theta
 from geodesy.similarity.estimate import COLLINEAR_RTOL
 
 BATCH_METHODS = ("modified_gauss_helmert", "gauss_helmert", "gauss_newton")
@@ -124,9 +128,12 @@ class SimilarityBatch:
                 out.converged[b] = r.converged
         return out
 
-    def row(self, b: int) -> dict[str, Any]:
-        """Problem ``b`` as the fields of ``SimilarityBatch`` (NumPy rows, the error)."""
-        return {f: getattr(self, f)[b] for f in _ARRAY_FIELDS} | {"error": self.errors[b]}
+    def take(self, index: Sequence[int] | NDArray[np.int64]) -> SimilarityBatch:
+        """The problems ``index``, in that order."""
+        idx = np.asarray(index, dtype=int)
+        arrays = {f: getattr(self, f)[idx] for f in _ARRAY_FIELDS}
+        errors = tuple(self.errors[i] for i in idx.tolist())
+        return SimilarityBatch(**arrays, errors=errors, uncertainty=self.uncertainty)
 
 
 @dataclass
@@ -143,36 +150,10 @@ class _Batch:
 
 
 def _basis(model: str, q: FloatArray) -> FloatArray:
-    """``parameter_basis`` (:mod:`geodesy.similarity._parameters`) of ``q`` (B, 4): (B, 7, m)."""
-    B = q.shape[0]
-    if model == "similarity":
-        return np.broadcast_to(np.eye(7), (B, 7, 7))
-    if model == "translation":
-        return np.broadcast_to(np.vstack([np.zeros((4, 3)), np.eye(3)]), (B, 7, 3))
-    u = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = u.T
-    P = np.zeros((B, 7, 6))
-    P[:, :4, :3] = np.stack(
-        [np.stack(r, axis=-1) for r in ([-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w])], axis=1
-    )
-    P[:, 4:, 3:] = np.eye(3)
-    return P
-
-
-def _restrict(theta: FloatArray, model: str) -> FloatArray:
-    """:func:`geodesy.similarity._parameters.restrict` for a stack ``theta`` (B, 7)."""
-    if model == "similarity":
-        return theta
-    out = theta.copy()
-    if model == "translation":
-        out[:, :4] = 0.0
-        return out
-    a, v = theta[:, 0], theta[:, 1:4]
-    v2 = np.sum(v * v, axis=1)
-    norm = np.sqrt((1.0 + a) ** 2 + v2)
-    out[:, 0] = np.where(1.0 + a >= 0, -v2 / ((1.0 + a + norm) * norm), (1.0 + a - norm) / norm)
-    out[:, 1:4] = v / norm[:, None]
-    return out
+    """:func:`~geodesy.similarity._parameters.parameter_basis` of ``q`` (B, 4), the
+    identity made explicit: (B, 7, m)."""
+    P = parameter_basis(model, q)
+    return np.broadcast_to(np.eye(7), (q.shape[0], 7, 7)) if P is None else P
 
 
 @dataclass
@@ -246,31 +227,6 @@ def _solve(N: FloatArray, b: FloatArray, P: FloatArray) -> tuple[FloatArray, Boo
     rhs = np.swapaxes(P, 1, 2) @ (b[..., None] if b.ndim == 2 else b)
     x = P @ np.linalg.solve(M, rhs)
     return (x[..., 0] if b.ndim == 2 else x), singular
-
-
-def _isotropic(p: _Batch, model: str) -> FloatArray:
-    """:func:`geodesy.similarity.closed_form.isotropic_theta` for every problem."""
-    count = p.w.sum(axis=1)
-    mean_d = np.einsum("bn,bni->bi", p.w, p.d) / count[:, None]
-    if model == "translation":
-        return np.concatenate([np.zeros((p.w.shape[0], 4)), mean_d], axis=1)
-    mean_x = np.einsum("bn,bni->bi", p.w, p.x) / count[:, None]
-    x = (p.x - mean_x[:, None]) * p.w[..., None]
-    d = (p.d - mean_d[:, None]) * p.w[..., None]
-    sxx = np.einsum("bni,bni->b", x, x)
-    s2_minus_1 = (2.0 * np.einsum("bni,bni->b", x, d) + np.einsum("bni,bni->b", d, d)) / sxx
-    scale_change = np.zeros_like(sxx)
-    if model == "similarity":
-        scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
-    H = np.einsum("bni,bnj->bij", x + d, x)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.broadcast_to(np.eye(3), H.shape).copy()
-    D[:, 2, 2] = np.sign(np.linalg.det(U @ Vt))
-    rotvec = Rotation.from_matrix(U @ D @ Vt).as_rotvec()
-    dq = quaternion_increment(scale_change, rotvec)
-    s_minus_i = scale_rotation_minus_identity(dq)
-    tau = mean_d - np.einsum("bij,bj->bi", s_minus_i, mean_x)
-    return np.concatenate([dq, tau], axis=1)
 
 
 def _step(method: str, p: _Batch, st: _State, r0: FloatArray, model: str):
@@ -369,13 +325,16 @@ def estimate_similarity_batch(
         )
         for k in range(0, B, chunk)
     ]
-    if len(parts) == 1:
-        return parts[0]
+    return parts[0] if len(parts) == 1 else concatenate(parts)
+
+
+def concatenate(parts: Sequence[SimilarityBatch]) -> SimilarityBatch:
+    """The problems of ``parts`` one after the other (the same ``uncertainty``)."""
     arrays: dict[str, Any] = {
         f: np.concatenate([getattr(p, f) for p in parts]) for f in _ARRAY_FIELDS
     }
     errors = tuple(e for p in parts for e in p.errors)
-    return SimilarityBatch(**arrays, errors=errors, uncertainty=opts.uncertainty)
+    return SimilarityBatch(**arrays, errors=errors, uncertainty=parts[0].uncertainty)
 
 
 _ARRAY_FIELDS = (
@@ -426,7 +385,11 @@ def _estimate(
     cs = np.where(present[..., None, None], cs, eye)
     ct = np.where(present[..., None, None], ct, eye)
     problem = _condition(src, tgt, cs, ct, present)
-    theta0 = _isotropic(problem, model) if opts.initial == "isotropic" else np.zeros((B, 7))
+    theta0 = (
+        closed_form_theta(problem.x, problem.d, model, problem.w)
+        if opts.initial == "isotropic"
+        else np.zeros((B, 7))
+    )
     state = _evaluate(problem, theta0)
     fail(state.singular & alive, _COMBINED)
     r0 = problem.x.copy()
@@ -440,7 +403,7 @@ def _estimate(
         delta, r0_new, singular = _step(opts.method, problem, state, r0, model)
         fail(singular & running, _SINGULAR if k == 1 else _DIVERGED)
         running &= ~singular
-        theta = np.where(running[:, None], _restrict(state.theta + delta, model), state.theta)
+        theta = np.where(running[:, None], restrict(state.theta + delta, model), state.theta)
         with np.errstate(over="ignore", invalid="ignore"):
             new = _evaluate(problem, theta)
         fail(new.singular & running, _DIVERGED)

@@ -17,29 +17,44 @@ from geodesy.rotation import quaternion_increment, scale_rotation_minus_identity
 
 
 def isotropic_theta(problem: ConditionedProblem) -> FloatArray:
-    """Isotropic closed-form estimate as ``theta = (dq, tau)`` (conditioned units).
+    """Isotropic closed-form estimate as ``theta = (dq, tau)`` (conditioned units)."""
+    return closed_form_theta(problem.source, problem.displacement, problem.model)
+
+
+def closed_form_theta(
+    x: FloatArray, d: FloatArray, model: str, weights: FloatArray | None = None
+) -> FloatArray:
+    """The closed form of conditioned points ``x`` and displacements ``d`` (..., n, 3):
+    ``theta`` (..., 7), for one problem or a stack of them.
 
     Everything is computed from centred coordinates and centred displacements,
     so that ``s - 1`` and the rotation keep their relative precision. For the
     ``"rigid"`` model the scale is 1 (the Kabsch rotation is then the least-squares
     rigid motion), for ``"translation"`` the motion is the mean displacement.
+    ``weights`` (..., n) of 1 and 0 leave stations out (the batch's masks).
     """
-    if problem.model == "translation":
-        return np.concatenate([np.zeros(4), problem.displacement.mean(axis=0)])
-    x = problem.source - problem.source.mean(axis=0)
-    d = problem.displacement - problem.displacement.mean(axis=0)
-    sxx = float(np.sum(x * x))
+    w = np.ones(x.shape[:-1]) if weights is None else weights
+    count = w.sum(axis=-1)[..., None]
+    mean_d = np.einsum("...n,...ni->...i", w, d) / count
+    if model == "translation":
+        return np.concatenate([np.zeros((*mean_d.shape[:-1], 4)), mean_d], axis=-1)
+    mean_x = np.einsum("...n,...ni->...i", w, x) / count
+    xc = (x - mean_x[..., None, :]) * w[..., None]
+    dc = (d - mean_d[..., None, :]) * w[..., None]
+    sxx = np.sum(xc * xc, axis=(-2, -1))
     # s^2 - 1 = (2 sum x.d + sum d.d) / sum x.x   (eq. 45 without forming s^2 then - 1)
-    s2_minus_1 = (2.0 * float(np.sum(x * d)) + float(np.sum(d * d))) / sxx
-    scale_change = 0.0
-    if problem.model == "similarity":
+    s2_minus_1 = (2.0 * np.sum(xc * dc, axis=(-2, -1)) + np.sum(dc * dc, axis=(-2, -1))) / sxx
+    scale_change = np.zeros_like(sxx)
+    if model == "similarity":
         scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
-    H = (x + d).T @ x  # sum x'_a x_a^T; R maximises tr(R^T H)
+    H = np.swapaxes(xc + dc, -1, -2) @ xc  # sum x'_a x_a^T; R maximises tr(R^T H)
     U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])  # a rotation, not a reflection
-    rotvec = Rotation.from_matrix(U @ D @ Vt).as_rotvec()
+    D = np.broadcast_to(np.eye(3), H.shape).copy()  # a rotation, not a reflection
+    D[..., 2, 2] = np.sign(np.linalg.det(U @ Vt))
+    R = (U @ D @ Vt).reshape(-1, 3, 3)
+    rotvec = Rotation.from_matrix(R).as_rotvec().reshape(*H.shape[:-2], 3)
     dq = quaternion_increment(scale_change, rotvec)
     # tau = mean(x') - S mean(x) = mean(d) - (S - I) mean(x)
     s_minus_i = scale_rotation_minus_identity(dq)
-    tau = problem.displacement.mean(axis=0) - s_minus_i @ problem.source.mean(axis=0)
-    return np.concatenate([dq, tau])
+    tau = mean_d - np.einsum("...ij,...j->...i", s_minus_i, mean_x)
+    return np.concatenate([dq, tau], axis=-1)

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, condition
-from geodesy.covariance import epoch_covariances, propagate, station_label
+from geodesy.covariance import EpochCovariances, epoch_covariances, propagate, station_label
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.options import (
     Covariance,
@@ -202,12 +202,36 @@ def estimate_similarity(
     # the keywords are this function's parameters: the options are built from them (and
     # validated) in one place, geodesy.options
     opts = resolve(options, EstimationOptions.from_mapping(locals()), "estimate_similarity")
-    method, model = opts.method, opts.model
-    src, tgt = _validate_points(source, target, ids, model)
-    n = src.shape[0]
+    src, tgt = validate_points(source, target, ids)
     covs = epoch_covariances(
-        source_cov, target_cov, cross_cov, n, mode=opts.covariance, ids=ids, context=_CONTEXT
+        source_cov,
+        target_cov,
+        cross_cov,
+        src.shape[0],
+        mode=opts.covariance,
+        ids=ids,
+        context=_CONTEXT,
     )
+    return estimate_validated(src, tgt, covs, opts, ids)
+
+
+def estimate_validated(
+    src: FloatArray,
+    tgt: FloatArray,
+    covs: EpochCovariances,
+    opts: EstimationOptions,
+    ids: Sequence[str] | None = None,
+) -> SimilarityResult:
+    """:func:`estimate_similarity` of inputs already validated: finite (n, 3) coordinates
+    (m) and :func:`~geodesy.covariance.epoch_covariances`. The deformation analysis fits
+    subsets of validated stations this way (a sub-matrix of a valid covariance is valid:
+    checking it again would cost a Cholesky factorisation per fit)."""
+    method, model = opts.method, opts.model
+    if src.shape[0] < 3:
+        raise DegenerateGeometryError(
+            f"{_CONTEXT}need at least 3 stations for the {N_PARAMETERS[model]} parameters of "
+            f"the {model} model, got {src.shape[0]}."
+        )
     if model != "translation":
         _check_geometry(src)
     c = None if opts.centre is None else np.array(opts.centre)
@@ -222,9 +246,10 @@ def estimate_similarity(
             ),
         )
 
-    theta0 = isotropic_theta(problem) if opts.initial == "isotropic" else np.zeros(7)
+    isotropic = opts.initial == "isotropic" or method == "isotropic"
+    theta0 = isotropic_theta(problem) if isotropic else np.zeros(7)
     if method == "isotropic":
-        state = evaluate(problem, isotropic_theta(problem), ids=ids)
+        state = evaluate(problem, theta0, ids=ids)
         outcome = IterationOutcome(state, 0, True, (state.cost,), 0.0)
         information = information_matrix(problem, state)
         cov_theta = isotropic_covariance(problem, state)
@@ -266,9 +291,11 @@ def _last_relative_change(outcome: IterationOutcome) -> float:
     return abs(a - b) / a if a else float("inf")
 
 
-def _validate_points(
-    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None, model: TransformModel
+def validate_points(
+    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None
 ) -> tuple[FloatArray, FloatArray]:
+    """The coordinates of both epochs as float arrays (n, 3), m: shapes that match, ids
+    of the right length, finite values within :data:`MAX_COORDINATE`, naming the station."""
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
     if src.ndim != 2 or src.shape[1] != 3:
@@ -293,11 +320,6 @@ def _validate_points(
                 f"{_CONTEXT}`{name}` of {station_label(i, ids)} exceeds {MAX_COORDINATE:g} "
                 "in magnitude."
             )
-    if src.shape[0] < 3:
-        raise DegenerateGeometryError(
-            f"{_CONTEXT}need at least 3 stations for the {N_PARAMETERS[model]} parameters of "
-            f"the {model} model, got {src.shape[0]}."
-        )
     return src, tgt
 
 

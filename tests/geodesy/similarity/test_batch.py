@@ -127,3 +127,31 @@ def test_chunks_give_the_one_pass_result(monkeypatch) -> None:
     for field in ("parameters", "covariance", "cost", "iterations", "dof", "converged"):
         np.testing.assert_array_equal(getattr(cut, field), getattr(whole, field))
     assert cut.errors == whole.errors
+
+
+def test_estimate_pairs_keeps_the_order_of_mixed_pairs() -> None:
+    """Block pairs go into one batch, a pair with correlated covariances and a failing one
+    are estimated singly; every row is that pair's own estimate, in the pairs' order."""
+    from geodesy.pairing import estimate_pairs, pair_epochs
+    from geodesy.stations import StationSet
+
+    src, tgt, cs, _ = regional_batch(np.random.default_rng(8), 4, 6)
+    src[3] = src[3, :1] + np.linspace(0, 1e4, 6)[:, None] * [1.0, 2.0, 3.0]  # collinear
+    ids = tuple(f"P{k}" for k in range(6))
+
+    def pair(b: int, full: bool = False):
+        cov = cs[b]
+        dense = None
+        if full:
+            dense = np.kron(np.eye(6), np.eye(3)) * 1e-5 + 2e-6  # correlated stations
+            cov = np.array([dense[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] for k in range(6)])
+        sets = [StationSet(ids, x, cov, np.full(6, 2020.0), dense) for x in (src[b], tgt[b])]
+        return pair_epochs(*sets)
+
+    pairs = [pair(0), pair(1, full=True), pair(2), pair(3)]
+    out = estimate_pairs(pairs)
+    assert out.errors[3] is not None and "collinear" in out.errors[3]
+    for b in range(3):
+        ref = pairs[b].estimate()
+        assert out.errors[b] is None
+        np.testing.assert_allclose(out.parameters[b], ref.parameters, rtol=1e-12, atol=1e-12)
