@@ -10,6 +10,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import CovarianceError, InputShapeError
@@ -90,39 +91,28 @@ def block_defects(c: FloatArray) -> NDArray[np.int8]:
     """Why each 3x3 block of ``c`` (..., 3, 3) is not a covariance: 0 (it is), or
     :data:`NOT_FINITE`, :data:`TOO_LARGE`, :data:`ASYMMETRIC`, :data:`INDEFINITE`.
 
-    Positive semi-definiteness is checked on all seven principal minors of the
-    symmetric part, each against the block's scale to its power (closed form: a
-    stacked eigen-decomposition costs ten times more).
+    Positive semi-definiteness is checked on all seven principal minors of each
+    block, relative to the block's scale (closed form on packed rows,
+    :mod:`geodesy.packed`: a stacked eigen-decomposition costs ten times more).
     """
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
-    finite = np.isfinite(c).all(axis=(-2, -1))
-    codes[~finite] = NOT_FINITE
+    rows = np.moveaxis(c.reshape(*c.shape[:-2], 9), -1, 0)  # (9, ...) view
     with np.errstate(invalid="ignore"):
-        huge = finite & (np.abs(c) > MAX_VARIANCE).any(axis=(-2, -1))
-    codes[huge] = TOO_LARGE
-    ok = codes == 0
-    m = np.where(ok[..., None, None], c, 0.0)
-    scale = np.abs(np.diagonal(m, axis1=-2, axis2=-1)).max(axis=-1)
-    asym = np.abs(m - np.swapaxes(m, -1, -2)).max(axis=(-2, -1))
-    codes[ok & (asym > SYMMETRY_RTOL * scale)] = ASYMMETRIC
-    ok = codes == 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = 0.5 * (m + np.swapaxes(m, -1, -2)) / np.where(scale > 0, scale, 1.0)[..., None, None]
-    a, b, cc = u[..., 0, 0], u[..., 0, 1], u[..., 0, 2]
-    d, e, f = u[..., 1, 1], u[..., 1, 2], u[..., 2, 2]
-    minors = (
-        a,
-        d,
-        f,
-        a * d - b * b,
-        a * f - cc * cc,
-        d * f - e * e,
-        a * (d * f - e * e) - b * (b * f - cc * e) + cc * (b * e - cc * d),
+        clean = bool(np.isfinite(c).all()) and not bool((np.abs(c) > MAX_VARIANCE).any())
+    if not clean:  # the rare path: find the stations
+        finite = np.isfinite(rows).all(axis=0)
+        codes[~finite] = NOT_FINITE
+        with np.errstate(invalid="ignore"):
+            codes[finite & (np.abs(rows) > MAX_VARIANCE).any(axis=0)] = TOO_LARGE
+        rows = np.where(codes == 0, rows, 0.0)
+    diagonal = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[4])), np.abs(rows[8]))
+    gap = np.maximum(
+        np.maximum(np.abs(rows[1] - rows[3]), np.abs(rows[2] - rows[6])),
+        np.abs(rows[5] - rows[7]),
     )
-    indefinite = np.zeros_like(ok)
-    for minor in minors:
-        indefinite |= minor < -PSD_RTOL
-    codes[ok & indefinite] = INDEFINITE
+    codes[(codes == 0) & (gap > SYMMETRY_RTOL * diagonal)] = ASYMMETRIC
+    upper = rows[list(packed.PACKED)]
+    codes[(codes == 0) & ~packed.leading_minors_ok(upper, PSD_RTOL)] = INDEFINITE
     return codes
 
 
@@ -171,7 +161,14 @@ def inverse_spd(
            [0.  , 0.5 , 0.  ],
            [0.  , 0.  , 1.  ]])
     """
-    inv, bad = inverse_spd_unchecked(cov)
+    return packed.unpack(inverse_spd_rows(packed.pack(cov), ids=ids, context=context))
+
+
+def inverse_spd_rows(
+    rows: FloatArray, *, ids: Sequence[str] | None = None, context: str = ""
+) -> FloatArray:
+    """:func:`inverse_spd` of packed blocks (6, n) (:mod:`geodesy.packed`), packed."""
+    inv, bad = packed.inverse(rows)
     if bad.any():
         i = int(np.argmax(bad))
         raise CovarianceError(
@@ -184,24 +181,8 @@ def inverse_spd(
 def inverse_spd_unchecked(cov: FloatArray) -> tuple[FloatArray, BoolArray]:
     """:func:`inverse_spd` of blocks (..., 3, 3) without raising: the inverses (garbage
     where not positive definite) and the (...,) mask of the blocks that are not."""
-    # Work on each block divided by its largest diagonal element: the minors then
-    # compare with 1 and cannot overflow whatever the unit.
-    scale = np.abs(np.diagonal(cov, axis1=-2, axis2=-1)).max(axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = cov / scale[..., None, None]
-    a, b, c = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
-    d, e, f = m[..., 1, 1], m[..., 1, 2], m[..., 2, 2]
-    # Cofactors of the symmetric matrix [[a, b, c], [b, d, e], [c, e, f]].
-    c11, c12, c13 = d * f - e * e, c * e - b * f, b * e - c * d
-    c22, c23, c33 = a * f - c * c, b * c - a * e, a * d - b * b
-    det = a * c11 + b * c12 + c * c13
-    # Sylvester: leading minors positive (a minor at rounding level counts as zero).
-    tiny = 64 * np.finfo(float).eps
-    bad = ~((a > tiny) & (c33 > tiny) & (det > tiny) & (scale > 0) & np.isfinite(scale))
-    inv = np.stack([c11, c12, c13, c12, c22, c23, c13, c23, c33], axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv /= (det * scale)[..., None]
-    return inv.reshape(*cov.shape[:-2], 3, 3), bad
+    inv, bad = packed.inverse(packed.pack(cov))
+    return packed.unpack(inv), bad
 
 
 def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:

@@ -146,10 +146,14 @@ def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
     -------
     U : (..., n, 3, 4) ndarray
     """
-    # one matrix product for all points and all four Q_i, laid out as (n, 3, 4) already:
-    # M[k, 4 r + i] = 2 Q_i[r, k] (the factor 2 is exact)
-    M = 2.0 * np.swapaxes(Q, -3, -1).reshape(*Q.shape[:-3], 3, 12)
-    return (x @ M).reshape(*x.shape[:-1], 3, 4)
+    # one matrix product for all points and all four Q_i, laid out as (n, 3, 4) already
+    return (x @ quaternion_jacobian_matrix(Q)).reshape(*x.shape[:-1], 3, 4)
+
+
+def quaternion_jacobian_matrix(Q: FloatArray) -> FloatArray:
+    """``M`` (..., 3, 12) with ``M[k, 4 r + i] = 2 Q_i[r, k]``: ``U(x) = (x @ M)`` laid out
+    as (3, 4), linear in the point ``x`` (the factor 2 is exact)."""
+    return 2.0 * np.swapaxes(Q, -3, -1).reshape(*Q.shape[:-3], 3, 12)
 
 
 def quaternion_increment(scale_change: ArrayLike, rotvec: ArrayLike) -> FloatArray:

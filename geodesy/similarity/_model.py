@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -18,10 +19,10 @@ from geodesy.conditioning import ConditionedProblem
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
     quaternion_derivative_matrices,
-    quaternion_jacobian,
     scale_rotation_matrix,
     scale_rotation_minus_identity,
 )
+from geodesy.similarity._design import Design
 from geodesy.similarity._weights import BlockWeights, FullWeights, Weights
 
 
@@ -55,6 +56,11 @@ class ModelState:
     weights: Weights
     weighted_residuals: FloatArray
     cost: float
+
+    @cached_property
+    def source_correction(self) -> FloatArray:
+        """``(Sigma S~^T - C) V^-1 e`` (n, 3): the ML true source positions minus the data."""
+        return self.weights.source_gain(self.weighted_residuals)
 
     @property
     def combined_cov(self) -> FloatArray:
@@ -90,7 +96,7 @@ def evaluate(
         e = problem.target - problem.source @ S.T - tau
     W: Weights
     if problem.full is None:
-        W = BlockWeights.at(problem.source_cov, problem.target_cov, S, ids)
+        W = BlockWeights.at(problem.source_rows, problem.target_rows, S, ids)
     else:
         W = FullWeights.at(problem.full, S)
     u = W.solve(e)
@@ -104,28 +110,10 @@ def true_source(problem: ConditionedProblem, state: ModelState) -> FloatArray:
     ``r0 = r + (Sigma S~^T - C) V^-1 e`` (blocks: ``r0_a = r_a + V[r_a] S^T W_a e_a``),
     conditioned units, (n, 3).
     """
-    return problem.source + state.weights.source_gain(state.weighted_residuals)
+    return problem.source + state.source_correction
 
 
-def true_target(problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """ML estimate of the true target positions, ``r' - (Sigma' - C^T S~^T) V^-1 e``
-    (blocks: ``r'_a - V[r'_a] W_a e_a``, eq. 6), (n, 3)."""
-    return problem.target - state.weights.target_gain(state.weighted_residuals)
-
-
-def design_matrix(state: ModelState, points: FloatArray) -> FloatArray:
-    """Per-station ``A_a = [U_a, I]`` (n, 3, 7), with ``U_a`` built on ``points`` (eq. 16/31)."""
-    U = quaternion_jacobian(state.Q, points)
-    eye = np.broadcast_to(np.eye(3), (points.shape[0], 3, 3))
-    return np.concatenate([U, eye], axis=2)
-
-
-def normal_matrix(A: FloatArray, W: FloatArray) -> FloatArray:
-    """``sum_a A_a^T W_a A_a`` (7, 7) for per-station blocks ``W`` (n, 3, 3)."""
-    WA = W @ A
-    return A.reshape(-1, 7).T @ WA.reshape(-1, 7)
-
-
-def gradient_rhs(A: FloatArray, weighted_residuals: FloatArray) -> FloatArray:
-    """``sum_a A_a^T W_a e_a`` (7,): the right-hand side of eqs. (23), (37), (43)."""
-    return A.reshape(-1, 7).T @ weighted_residuals.reshape(-1)
+def design(state: ModelState, points: FloatArray) -> Design:
+    """The design matrix ``A_a = [U_a, I]`` at ``state``, ``U_a`` built on ``points``
+    (n, 3) (eq. 16/31), implicit (:class:`~geodesy.similarity._design.Design`)."""
+    return Design.of(state.Q, points)

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from geodesy import packed
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
 from geodesy.covariance import propagate
 from geodesy.rotation import RAD2MAS, rotvec_jacobian
+from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import solve_normal_equations
-from geodesy.similarity._model import ModelState, design_matrix, normal_matrix, true_source
+from geodesy.similarity._model import ModelState, design, true_source
 from geodesy.similarity._parameters import parameter_basis
 
 PPB = 1e9
@@ -34,7 +36,7 @@ def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatA
     Its inverse at the optimum is the KCR lower bound of ``theta`` (conditioned
     units), with the covariances taken as absolute.
     """
-    return state.weights.normal(design_matrix(state, true_source(problem, state)))
+    return state.weights.normal(design(state, true_source(problem, state)))
 
 
 def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:
@@ -44,12 +46,18 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
     order, whose covariance under the true (anisotropic) errors is
     ``H^-1 (sum A^T V A) H^-1`` with ``H = sum A^T A``.
     """
-    A = design_matrix(state, problem.source)
-    eye = np.broadcast_to(np.eye(3), (problem.n, 3, 3))
-    P = parameter_basis(problem.model, state.q)
-    H_inv = solve_normal_equations(normal_matrix(A, eye), np.eye(7), P)
+    A = design(state, problem.source).dense()
+    H_inv = _unit_weight_inverse(A, problem, state)
     VA = state.weights.times(A)
     return H_inv @ (A.reshape(-1, 7).T @ VA.reshape(-1, 7)) @ H_inv
+
+
+def _unit_weight_inverse(
+    A: FloatArray, problem: ConditionedProblem, state: ModelState
+) -> FloatArray:
+    """``H^-1`` (7, 7), ``H = sum A^T A`` on the estimated parameters."""
+    flat = A.reshape(-1, 7)
+    return solve_normal_equations(flat.T @ flat, np.eye(7), parameter_basis(problem.model, state.q))
 
 
 def residual_covariance(
@@ -62,17 +70,36 @@ def residual_covariance(
     (``"isotropic"``): the residuals are ``(I - A H^-1 A^T) e``, whose blocks are
     ``V - A H^-1 (V A)^T - (V A) H^-1 A^T + A Sigma A^T`` with the sandwich ``Sigma``.
     """
-    V = state.combined_cov
     if method != "isotropic":
-        A = design_matrix(state, true_source(problem, state))
-        return V - A @ cov_theta @ np.swapaxes(A, 1, 2)
-    A = design_matrix(state, problem.source)
-    eye = np.broadcast_to(np.eye(3), V.shape)
-    H_inv = solve_normal_equations(
-        normal_matrix(A, eye), np.eye(7), parameter_basis(problem.model, state.q)
-    )
-    K = A @ H_inv @ np.swapaxes(state.weights.times(A), 1, 2)  # blocks of A H^-1 A^T V
-    return V - K - np.swapaxes(K, 1, 2) + A @ cov_theta @ np.swapaxes(A, 1, 2)
+        A = design(state, true_source(problem, state))
+        if not state.weights.full:
+            return packed.unpack(state.weights.cov_rows - _fitted_rows(A, cov_theta))
+        A_dense = A.dense()
+        return state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2)
+    V = state.combined_cov
+    A_dense = design(state, problem.source).dense()
+    H_inv = _unit_weight_inverse(A_dense, problem, state)
+    K = A_dense @ H_inv @ np.swapaxes(state.weights.times(A_dense), 1, 2)  # A H^-1 A^T V
+    return V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2)
+
+
+def _fitted_rows(A: Design, cov_theta: FloatArray) -> FloatArray:
+    """Packed blocks (6, n) of ``A_a C A_a^T`` for ``A_a = [U(p_a), I]``, without the stack.
+
+    ``U C_qq U^T`` is quadratic in ``p`` and ``U C_qt`` linear:
+    ``(A C A^T)_rs = sum_km p_k p_m G[k, m, r, s] + sum_k p_k (H + H^T)[k, r, s] + C_tt``
+    with ``G = M C_qq M`` and ``H = M C_qt`` (indices of :mod:`._design`).
+    """
+    M = A.M
+    G = np.einsum("kri,ij,msj->kmrs", M, cov_theta[:4, :4], M).reshape(9, 9)
+    H = np.einsum("kri,is->krs", M, cov_theta[:4, 4:])
+    # pack (k, m) by summing both orders (outer_products keeps one), (r, s) by picking
+    G_rows = (packed.EXPAND.T @ G)[:, list(packed.PACKED)]
+    H_rows = (H + np.swapaxes(H, 1, 2)).reshape(3, 9)[:, list(packed.PACKED)]
+    out = G_rows.T @ packed.outer_products(A.points)
+    out += H_rows.T @ A.points.T
+    out += packed.pack(cov_theta[4:, 4:])[:, None]
+    return out
 
 
 def parameter_jacobian(problem: ConditionedProblem, state: ModelState) -> FloatArray:

@@ -25,13 +25,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 
+from geodesy import packed
 from geodesy._typing import FloatArray
-from geodesy.covariance import blocks_of, cholesky_failure, inverse_spd
+from geodesy.covariance import blocks_of, cholesky_failure, inverse_spd_rows
 from geodesy.exceptions import CovarianceError
+from geodesy.similarity._design import Design
 
 REFINE_RTOL = 1e-15
 """A refinement step below this relative size ends the refinement (rounding level)."""
@@ -47,52 +50,79 @@ def _per_station(M: FloatArray, x: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class BlockWeights:
-    """Block-diagonal ``V`` (n, 3, 3) and its inverse (no cross-station correlation)."""
+    """Block-diagonal ``V`` and its inverse ``W`` (no cross-station correlation), as
+    packed rows (6, n) of symmetric blocks (:mod:`geodesy.packed`).
 
-    cov: FloatArray
-    inv: FloatArray
-    source_cov: FloatArray
-    target_cov: FloatArray
+    ``V_a = S Sigma_a S^T + Sigma'_a`` is one (6, 6) x (6, n) product and ``W_a`` its
+    closed-form inverse: no stacked 3x3 product in the iteration.
+    """
+
+    cov_rows: FloatArray
+    inv_rows: FloatArray
+    source_rows: FloatArray
+    target_rows: FloatArray
     S: FloatArray
     full: bool = False
 
     @classmethod
     def at(
         cls,
-        source_cov: FloatArray,
-        target_cov: FloatArray,
+        source_rows: FloatArray,
+        target_rows: FloatArray,
         S: FloatArray,
         ids: Sequence[str] | None,
     ) -> BlockWeights:
-        V = S @ source_cov @ S.T + target_cov
-        return cls(
-            V, inverse_spd(V, ids=ids, context="estimate_similarity: "), source_cov, target_cov, S
-        )
+        """``V`` and ``W`` at ``S`` from the packed covariances of both epochs (6, n)."""
+        V = packed.congruence_matrix(S) @ source_rows
+        V += target_rows
+        W = inverse_spd_rows(V, ids=ids, context="estimate_similarity: ")
+        return cls(V, W, source_rows, target_rows, S)
 
-    @property
+    @cached_property
     def blocks(self) -> FloatArray:
         """The (n, 3, 3) diagonal blocks of ``V``."""
-        return self.cov
+        return packed.unpack(self.cov_rows)
+
+    @cached_property
+    def inv(self) -> FloatArray:
+        """The (n, 3, 3) blocks of ``W = V^-1``."""
+        return packed.unpack(self.inv_rows)
 
     def solve(self, x: FloatArray) -> FloatArray:
         """``V^-1 x`` for ``x`` (n, 3) or (n, 3, k)."""
+        if x.ndim == 2:
+            return packed.times_vectors(self.inv_rows, x)
         return np.einsum("nij,nj...->ni...", self.inv, x)
 
-    def normal(self, A: FloatArray) -> FloatArray:
-        """``A^T V^-1 A`` (7, 7) for ``A`` (n, 3, 7)."""
-        return A.reshape(-1, 7).T @ (self.inv @ A).reshape(-1, 7)
+    def normal(self, design: Design) -> FloatArray:
+        """``A^T W A`` (7, 7) from moments of the design's points ``p`` (:mod:`._design`).
+
+        With ``U(p)[r, i] = sum_k p_k M[k, r, i]``:
+        ``N_qq = M M : sum_a p p^T (x) W_a``, ``N_qt = M : sum_a p (x) W_a`` and
+        ``N_tt = sum_a W_a``; each moment is one BLAS product over the stations.
+        """
+        p, M, W = design.points, design.M, self.inv_rows
+        # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m W_rs
+        moment2 = packed.EXPAND @ (packed.outer_products(p) @ W.T) @ packed.EXPAND.T
+        moment1 = (p.T @ W.T) @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k W_rs
+        N = np.empty((7, 7))
+        N[:4, :4] = np.einsum("kri,msj,kmrs->ij", M, M, moment2.reshape(3, 3, 3, 3))
+        N[:4, 4:] = np.einsum("kri,krs->is", M, moment1.reshape(3, 3, 3))
+        N[4:, :4] = N[:4, 4:].T
+        N[4:, 4:] = (packed.EXPAND @ W.sum(axis=1)).reshape(3, 3)
+        return 0.5 * (N + N.T)
 
     def times(self, A: FloatArray) -> FloatArray:
         """``V A`` (n, 3, k) for ``A`` (n, 3, k)."""
-        return self.cov @ A
+        return self.blocks @ A
 
     def source_gain(self, u: FloatArray) -> FloatArray:
         """``(Sigma S~^T - C) u`` (n, 3), as ``Sigma_a (S^T u_a)``."""
-        return np.einsum("nij,nj->ni", self.source_cov, u @ self.S)
+        return packed.times_vectors(self.source_rows, u @ self.S)
 
     def target_gain(self, u: FloatArray) -> FloatArray:
         """``(Sigma' - C^T S~^T) u`` (n, 3)."""
-        return np.einsum("nij,nj->ni", self.target_cov, u)
+        return packed.times_vectors(self.target_rows, u)
 
 
 @dataclass(frozen=True)
@@ -215,9 +245,9 @@ class FullWeights:
         flat = x.reshape(x.shape[0] * 3, -1)
         return self._solve(flat).reshape(x.shape)
 
-    def normal(self, A: FloatArray) -> FloatArray:
+    def normal(self, design: Design) -> FloatArray:
         """``A^T V^-1 A`` (7, 7), symmetrised."""
-        flat = A.reshape(-1, 7)
+        flat = design.dense().reshape(-1, 7)
         N = flat.T @ self._solve(flat)
         return 0.5 * (N + N.T)
 

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
-from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, condition
+from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, centroid, condition
 from geodesy.covariance import EpochCovariances, epoch_covariances, propagate, station_label
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.options import (
@@ -33,8 +33,6 @@ from geodesy.similarity._iterate import (
 from geodesy.similarity._model import (
     ModelState,
     evaluate,
-    true_source,
-    true_target,
 )
 from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS
 from geodesy.similarity._result import SimilarityResult
@@ -307,6 +305,8 @@ def validate_points(
     if ids is not None and len(ids) != src.shape[0]:
         raise InputShapeError(f"{_CONTEXT}got {len(ids)} ids for {src.shape[0]} stations.")
     for name, arr in (("source", src), ("target", tgt)):
+        if np.isfinite(arr).all() and np.abs(arr).max(initial=0.0) <= MAX_COORDINATE:
+            continue  # the common case, without per-station reductions
         bad = ~np.isfinite(arr).all(axis=1)
         if bad.any():
             i = int(np.argmax(bad))
@@ -324,7 +324,7 @@ def validate_points(
 
 
 def _check_geometry(src: FloatArray) -> None:
-    sv = np.linalg.svd(src - src.mean(axis=0), compute_uv=False)
+    sv = np.linalg.svd(src - centroid(src), compute_uv=False)
     if not sv[0] > 0:
         raise DegenerateGeometryError(f"{_CONTEXT}all stations coincide.")
     if sv[1] <= COLLINEAR_RTOL * sv[0]:
@@ -349,10 +349,10 @@ def _build_result(
     scale_change = 0.0 if problem.model != "similarity" else 2.0 * dq[0] + float(dq @ dq)
     rotvec_rad = rotvec_from_quaternion(state.q)
     rotvec_mas = RAD2MAS * rotvec_rad
-    centroid = src.mean(axis=0)
+    src_centroid = centroid(src)
     G = parameter_jacobian(problem, state)
     G_centroid = G.copy()  # Molodensky-Badekas: translation of the centroid instead of the origin
-    G_centroid[0:3] = centroid_jacobian(problem, state, centroid)
+    G_centroid[0:3] = centroid_jacobian(problem, state, src_centroid)
     fixed = list(FIXED_PARAMETERS[problem.model])
     cov7, cov_mb = propagate(G, cov_theta), propagate(G_centroid, cov_theta)
     for c in (cov7, cov_mb):
@@ -374,8 +374,8 @@ def _build_result(
         covariance=cov7,
         rotation_axis_covariance=axis_cov,
         rotation_angle_sigma_deg=angle_sigma_deg,
-        centroid=centroid,
-        centroid_displacement=L * tau + state.s_minus_i @ (centroid - problem.centre),
+        centroid=src_centroid,
+        centroid_displacement=L * tau + state.s_minus_i @ (src_centroid - problem.centre),
         centroid_form_covariance=cov_mb,
         cost=state.cost,
         dof=3 * problem.n - N_PARAMETERS[problem.model],
@@ -384,8 +384,10 @@ def _build_result(
         converged=outcome.converged,
         cost_trace=outcome.cost_trace,
         residuals=L * state.residuals,
-        source_adjusted=src + L * (true_source(problem, state) - problem.source),
-        target_adjusted=tgt + L * (true_target(problem, state) - problem.target),
+        # the corrections of eq. (6)/(39) added to the data in metres, not differences
+        # of conditioned positions
+        source_adjusted=src + L * state.source_correction,
+        target_adjusted=tgt - L * state.weights.target_gain(state.weighted_residuals),
         combined_covariance=L**2 * state.combined_cov,
         residual_covariance=L**2 * residual_covariance(problem, state, cov_theta, opts.method),
         normal_matrix_condition=condition_number,

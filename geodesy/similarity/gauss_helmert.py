@@ -19,8 +19,7 @@ from geodesy.exceptions import DegenerateGeometryError, OptionError
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
-    design_matrix,
-    gradient_rhs,
+    design,
     true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
@@ -38,14 +37,14 @@ def gauss_helmert_step(
     problem: ConditionedProblem, state: ModelState, r0: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """One reduced Gauss-Helmert step (eq. 37); ``r0`` starts at the data (step 1)."""
-    A = design_matrix(state, r0)
+    A = design(state, r0)
     delta = solve_normal_equations(
         state.weights.normal(A),
-        gradient_rhs(A, state.weighted_residuals),
+        A.transpose_apply(state.weighted_residuals),
         parameter_basis(problem.model, state.q),
     )
     # eq. (36): lambda = V^-1 (U0 dq + dt - e)
-    lam = state.weights.solve(A @ delta - state.residuals)
+    lam = state.weights.solve(A.apply(delta) - state.residuals)
     return delta, _updated_true_source(problem, state, lam)
 
 
@@ -66,7 +65,8 @@ def gauss_helmert_full_step(
         )
     n = problem.n
     P = parameter_basis(problem.model, state.q)
-    A_full = design_matrix(state, r0).reshape(3 * n, 7)
+    A_design = design(state, r0)
+    A_full = A_design.dense().reshape(3 * n, 7)
     A = A_full if P is None else A_full @ P
     # Symmetric diagonal scaling D K D: V is of the size of the covariances (tiny),
     # A of the coordinates; unscaled, the KKT matrix loses ~8 digits to rounding.
@@ -94,7 +94,7 @@ def gauss_helmert_full_step(
         sol = np.full(3 * n + 7, np.nan)
     if not np.all(np.isfinite(sol)):
         # Same diagnosis as the reduced form, whose normal matrix is the Schur complement.
-        solve_normal_equations(state.weights.normal(A_full.reshape(n, 3, 7)), np.zeros(7), P)
+        solve_normal_equations(state.weights.normal(A_design), np.zeros(7), P)
         raise DegenerateGeometryError(
             "estimate_similarity: the sparse factorisation of the (3n + 7) system of eq. (34) "
             "failed although its Schur complement is regular; use method='gauss_helmert'."
@@ -107,10 +107,10 @@ def modified_gauss_helmert_step(
     problem: ConditionedProblem, state: ModelState, memory: None
 ) -> tuple[FloatArray, None]:
     """One modified Gauss-Helmert step (eqs. 42-44): ``r0`` from the current (q, t)."""
-    A = design_matrix(state, true_source(problem, state))
+    A = design(state, true_source(problem, state))
     delta = solve_normal_equations(
         state.weights.normal(A),
-        gradient_rhs(A, state.weighted_residuals),
+        A.transpose_apply(state.weighted_residuals),
         parameter_basis(problem.model, state.q),
     )
     return delta, memory

@@ -9,8 +9,7 @@ from geodesy.conditioning import ConditionedProblem
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
-    design_matrix,
-    gradient_rhs,
+    design,
     true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
@@ -27,6 +26,6 @@ def gauss_newton_step(
     whole right-hand side is ``U(r0)^T W e`` with the ML true positions
     ``r0 = r + V S^T W e`` (eqs. 39-41).
     """
-    N = state.weights.normal(design_matrix(state, problem.source))
-    b = gradient_rhs(design_matrix(state, true_source(problem, state)), state.weighted_residuals)
+    N = state.weights.normal(design(state, problem.source))
+    b = design(state, true_source(problem, state)).transpose_apply(state.weighted_residuals)
     return solve_normal_equations(N, b, parameter_basis(problem.model, state.q)), memory

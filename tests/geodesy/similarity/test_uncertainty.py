@@ -8,9 +8,10 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from geodesy import estimate_similarity, estimate_similarity_batch
+from geodesy.conditioning import centroid as source_centroid
 from geodesy.conditioning import condition
 from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
-from geodesy.similarity._model import design_matrix, evaluate, gradient_rhs, true_source
+from geodesy.similarity._model import design, evaluate, true_source
 from geodesy.similarity._uncertainty import (
     centroid_jacobian,
     information_matrix,
@@ -46,7 +47,7 @@ def test_right_hand_side_is_minus_the_gradient_of_j(rotvec) -> None:
     # only ~1e-5 absolute digits, so smaller steps drown in rounding).
     theta = theta0 + 3.0 * sigma * np.array([1, -2, 3, 1, 0.5, -0.5, 2])
     state = evaluate(problem, theta)
-    rhs = gradient_rhs(design_matrix(state, true_source(problem, state)), state.weighted_residuals)
+    rhs = design(state, true_source(problem, state)).transpose_apply(state.weighted_residuals)
     h = 1e-2 * sigma
     grad = np.array(
         [
@@ -77,7 +78,7 @@ def test_parameter_jacobian_matches_finite_differences(rotvec) -> None:
     num = _numeric_jacobian(lambda th: _reported(problem, th), theta, 1e-7)
     np.testing.assert_allclose(parameter_jacobian(problem, state), num, rtol=1e-6, atol=1e-3)
 
-    centroid = src.mean(axis=0)
+    centroid = source_centroid(src)  # the centre of the conditioning, as the estimate uses
 
     def displacement(th):
         st = evaluate(problem, th)

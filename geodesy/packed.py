@@ -1,0 +1,109 @@
+"""Stacks of symmetric 3x3 matrices packed as six contiguous rows.
+
+A stack of per-station blocks ``(..., 3, 3)`` is held as ``(6, ...)``: the rows are the
+elements ``xx, xy, xz, yy, yz, zz`` of every block. Elementwise arithmetic on these
+rows runs on contiguous memory, where the same arithmetic on ``blocks[..., i, j]``
+strides over the stack and numpy's stacked 3x3 products pay a per-matrix overhead:
+the closed-form inverse below takes a fifth of the time of the strided form, and the
+congruence ``S X S^T`` of a whole stack is one (6, 6) matrix product.
+
+Packing takes the upper triangle: the blocks must be symmetric (validated ones are).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geodesy._typing import BoolArray, FloatArray
+
+PACKED = (0, 1, 2, 4, 5, 8)
+"""Flat indices (row-major) of ``xx, xy, xz, yy, yz, zz`` in a 3x3 block."""
+UNPACK = (0, 1, 2, 1, 3, 4, 2, 4, 5)
+"""The packed row of each of the nine elements of a block (row-major)."""
+EXPAND = np.eye(6)[list(UNPACK)]
+"""(9, 6): the full row-major block from its packed elements."""
+_TINY = 64 * np.finfo(float).eps
+"""A leading minor of a block divided by its largest diagonal element at or below this
+counts as zero (rounding level)."""
+
+
+def pack(blocks: FloatArray) -> FloatArray:
+    """``(6, ...)`` contiguous rows of the symmetric blocks ``(..., 3, 3)``."""
+    lead = blocks.shape[:-2]
+    return np.moveaxis(blocks.reshape(*lead, 9), -1, 0)[list(PACKED)]
+
+
+def unpack(rows: FloatArray) -> FloatArray:
+    """The ``(..., 3, 3)`` blocks of packed ``rows`` (6, ...), C-contiguous."""
+    return np.ascontiguousarray(np.moveaxis(rows[list(UNPACK)], 0, -1)).reshape(
+        *rows.shape[1:], 3, 3
+    )
+
+
+def congruence_matrix(S: FloatArray) -> FloatArray:
+    """``K`` (6, 6) with ``pack(S X S^T) = K @ pack(X)`` for every symmetric ``X``.
+
+    Row-major, ``(S X S^T)_rs = sum_kl S_rk S_sl X_kl``: the Kronecker product
+    ``S (x) S`` restricted to the packed rows and applied to the expanded block.
+    """
+    return np.kron(S, S)[list(PACKED)] @ EXPAND
+
+
+def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
+    """``X_a x_a`` per station: packed ``rows`` (6, n), ``x`` (n, 3) -> (n, 3)."""
+    xx, xy, xz, yy, yz, zz = rows
+    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
+    out = np.empty((3, x.shape[0]))
+    np.multiply(xx, x0, out=out[0])
+    out[0] += xy * x1
+    out[0] += xz * x2
+    np.multiply(xy, x0, out=out[1])
+    out[1] += yy * x1
+    out[1] += yz * x2
+    np.multiply(xz, x0, out=out[2])
+    out[2] += yz * x1
+    out[2] += zz * x2
+    return out.T
+
+
+def outer_products(x: FloatArray) -> FloatArray:
+    """Packed ``x_a x_a^T`` (6, n) of points ``x`` (n, 3)."""
+    out = np.empty((6, x.shape[0]))
+    for row, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        np.multiply(x[:, i], x[:, j], out=out[row])
+    return out
+
+
+def inverse(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """Closed-form inverses of packed symmetric blocks (6, ...) and the (...,) mask of the
+    blocks that are not positive definite (their inverse is garbage).
+
+    Each block is divided by its largest diagonal element first, so that the minors
+    compare with 1 and cannot overflow whatever the unit; positive definiteness is
+    Sylvester's criterion on the leading minors, which the adjugate computes anyway.
+    """
+    scale = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b, c, d, e, f = rows / scale
+        # cofactors of [[a, b, c], [b, d, e], [c, e, f]]
+        c11, c12, c13 = d * f - e * e, c * e - b * f, b * e - c * d
+        c22, c23, c33 = a * f - c * c, b * c - a * e, a * d - b * b
+        det = a * c11 + b * c12 + c * c13
+        bad = ~((a > _TINY) & (c33 > _TINY) & (det > _TINY) & np.isfinite(scale))
+        out = np.stack([c11, c12, c13, c22, c23, c33])
+        out /= det * scale
+    return out, bad
+
+
+def leading_minors_ok(rows: FloatArray, tol: float) -> BoolArray:
+    """Whether every principal minor of each packed block (6, ...), divided by the
+    block's largest diagonal element, is at least ``-tol`` (positive semi-definite)."""
+    scale = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b, c, d, e, f = rows / np.where(scale > 0, scale, 1.0)
+    ok = (a >= -tol) & (d >= -tol) & (f >= -tol)
+    df_ee = d * f - e * e
+    for minor in (a * d - b * b, a * f - c * c, df_ee):
+        ok &= minor >= -tol
+    ok &= a * df_ee - b * (b * f - c * e) + c * (b * e - c * d) >= -tol
+    return ok
