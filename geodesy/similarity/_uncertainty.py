@@ -19,6 +19,7 @@ from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import ModelState, design, true_source
 from geodesy.similarity._parameters import parameter_basis
+from geodesy.similarity._weights import BlockWeights
 
 PPB = 1e9
 
@@ -72,7 +73,7 @@ def residual_covariance(
     """
     if method != "isotropic":
         A = design(state, true_source(problem, state))
-        if not state.weights.full:
+        if isinstance(state.weights, BlockWeights):
             return packed.unpack(state.weights.cov_rows - _fitted_rows(A, cov_theta))
         A_dense = A.dense()
         return state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2)
