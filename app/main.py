@@ -38,6 +38,7 @@ from app.security import api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
+from geodesy.allocator import keep_freed_memory
 from geodesy.samples import (
     SAMPLE_DATASETS,
     SYNTHETIC_NETWORK,
@@ -78,6 +79,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # the collector's full passes, which otherwise walk it during large responses (a
         # 3,650-point series: p50 58 -> 4x ms over HTTP, bench_monitoring.py)
         gc.freeze()
+        keep_freed_memory()  # large estimates reuse freed memory (geodesy.allocator)
         yield
         app.state.jobs.shutdown()
 

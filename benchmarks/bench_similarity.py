@@ -4,12 +4,16 @@ Run: ``make bench`` (or ``.venv/bin/python benchmarks/bench_similarity.py [--siz
 Prints one table; the ratio column is the time of a method over the time of the
 isotropic closed form measured in the same run on the same data. Then the two
 references of issue 14: a plain numpy closed-form pass (centroids, SVD) at N = 100,000
-and ``scipy.optimize.least_squares`` minimising the same J at N = 2,000.
+and ``scipy.optimize.least_squares`` minimising the same J at N = 2,000, first with the
+default allocator and then with :func:`geodesy.allocator.keep_freed_memory` (as the CLI
+and the service run).
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 import tracemalloc
 
@@ -17,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from geodesy import METHODS, estimate_similarity
+from geodesy.allocator import keep_freed_memory
 
 SEED = 2026
 SIGMA_M = 5e-3
@@ -86,7 +91,11 @@ def least_squares_fit(src, tgt, cs, ct) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 1_000, 100_000])
+    parser.add_argument("--references", choices=["default", "keep_freed_memory"])
     opts = parser.parse_args()
+    if opts.references:
+        references(opts.references)
+        return
     rng = np.random.default_rng(SEED)
     print(f"{'N':>8} {'method':<24} {'time [ms]':>11} {'ratio':>8} {'iter':>5} {'peak [MiB]':>11}")
     for n in opts.sizes:
@@ -100,20 +109,38 @@ def main() -> None:
             print(
                 f"{n:>8} {method:<24} {1e3 * sec:>11.3f} {sec / base:>8.2f} {it:>5} {peak:>11.3f}"
             )
-    # the two references of issue 14, on the same kind of data in the same run
-    src, tgt, cs, ct = make_problem(100_000, rng)
-    plain = min(_seconds(lambda: plain_closed_form(src, tgt)) for _ in range(5))
-    ml = min(_seconds(lambda: estimate_similarity(src, tgt, cs, ct)) for _ in range(3))
+    # the two references of issue 14, each in a fresh process (the allocator adapts to what
+    # a process has freed before): with the default allocator, and as the CLI and the
+    # service run (geodesy.allocator)
+    for allocator in ("default", "keep_freed_memory"):
+        out = subprocess.run(
+            [sys.executable, __file__, "--references", allocator],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        print(out.stdout, end="")
+
+
+def references(allocator: str) -> None:
+    """Print the ratios of issue 14 for one allocator setting (in its own process)."""
+    if allocator == "keep_freed_memory" and not keep_freed_memory():
+        print("keep_freed_memory(): not available on this platform")
+        return
+    rng = np.random.default_rng(SEED + 1)
+    big, small = make_problem(100_000, rng), make_problem(2_000, rng)
+    estimate_similarity(*make_problem(10, rng))  # imports
+    plain = min(_seconds(lambda: plain_closed_form(*big[:2])) for _ in range(5))
+    ml = min(_seconds(lambda: estimate_similarity(*big)) for _ in range(5))
     print(
-        f"N = 100,000: plain numpy closed form {1e3 * plain:.1f} ms, modified Gauss-Helmert "
-        f"{1e3 * ml:.0f} ms: x{ml / plain:.0f}"
+        f"{allocator} allocator: N = 100,000: plain numpy closed form {1e3 * plain:.1f} ms, "
+        f"modified Gauss-Helmert {1e3 * ml:.0f} ms: x{ml / plain:.1f}"
     )
-    src, tgt, cs, ct = make_problem(2_000, rng)
-    lsq = least_squares_fit(src, tgt, cs, ct)
-    ml = min(_seconds(lambda: estimate_similarity(src, tgt, cs, ct)) for _ in range(5))
+    lsq = least_squares_fit(*small)
+    ml = min(_seconds(lambda: estimate_similarity(*small)) for _ in range(5))
     print(
-        f"N = 2,000: scipy least_squares from the identity {1e3 * lsq:.0f} ms, modified "
-        f"Gauss-Helmert {1e3 * ml:.1f} ms: x{lsq / ml:.1f}"
+        f"{allocator} allocator: N = 2,000: scipy least_squares from the identity "
+        f"{1e3 * lsq:.0f} ms, modified Gauss-Helmert {1e3 * ml:.1f} ms: x{lsq / ml:.1f}"
     )
 
 

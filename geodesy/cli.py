@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesy.allocator import keep_freed_memory
 from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
 from geodesy.io import FORMATS, read_stations
 from geodesy.options import (
@@ -522,6 +523,7 @@ def _plugins() -> dict[str, EntryPoint]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    keep_freed_memory()
     plugins = _plugins()
     try:
         if argv and argv[0] in plugins:
