@@ -95,6 +95,12 @@ def parser() -> argparse.ArgumentParser:
     ingest.add_argument("files", metavar="FILE", nargs="+")
     ingest.add_argument("--format", choices=FORMATS, help="default: detected from the content")
     ingest.add_argument("--epoch", help="epoch of a file that gives none (one FILE only)")
+    ingest.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask.distributed scheduler (tcp://host:8786) that runs the analyses "
+        "(default: GEODESY_DASK_SCHEDULER; unset: in this process)",
+    )
     status = sub.add_parser("status", parents=[store], help="the latest state of every station")
     status.add_argument("name", metavar="NAME")
     status.add_argument("--json", action="store_true", help="the service's status document")
@@ -166,32 +172,36 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
     networks, store = _service(args)
     net = networks.by_name(args.name)
     failed = skipped = 0
-    bar = progress(len(args.files), "ingest")
+    bar = progress(2 * len(args.files), "ingest")  # each file: analysed, then written
     try:
-        for path in args.files:
-            try:
-                out = networks.ingest(
-                    net.id, partial(_add_file, store, path, args.format), args.epoch
-                )
-            except (OSError, GeodesyError) as err:
-                failed += 1
-                print(f"geodesy monitor: {path}: {err}", file=sys.stderr)
-            except ProblemError as err:
-                if err.status == 409:  # a re-run over the same files skips what is there
-                    skipped += 1
-                    print(f"geodesy monitor: {path}: skipped: {err.detail}", file=sys.stderr)
-                else:
-                    failed += 1
-                    print(f"geodesy monitor: {path}: {err.detail}", file=sys.stderr)
-            else:
-                for a in out.alerts:
-                    print(
-                        f"{out.epoch:.5f} {a.station}: {a.previous_state} -> {a.state}",
-                        file=sys.stderr,
-                    )
-            bar.update(1)
+        outcomes = networks.ingest_many(
+            net.id,
+            [partial(_add_file, store, path, args.format) for path in args.files],
+            args.epoch,
+            scheduler=args.scheduler or Settings().dask_scheduler,
+            progress=bar.update,
+        )
     finally:
         bar.close()
+    for path, out in zip(args.files, outcomes, strict=True):
+        if isinstance(out, (OSError, GeodesyError)):
+            failed += 1
+            print(f"geodesy monitor: {path}: {out}", file=sys.stderr)
+        elif isinstance(out, ProblemError):
+            if out.status == 409:  # a re-run over the same files skips what is there
+                skipped += 1
+                print(f"geodesy monitor: {path}: skipped: {out.detail}", file=sys.stderr)
+            else:
+                failed += 1
+                print(f"geodesy monitor: {path}: {out.detail}", file=sys.stderr)
+        elif isinstance(out, Exception):
+            raise out
+        else:
+            for a in out.alerts:
+                print(
+                    f"{out.epoch:.5f} {a.station}: {a.previous_state} -> {a.state}",
+                    file=sys.stderr,
+                )
     done = len(args.files) - failed - skipped
     print(
         f"geodesy monitor: {done} epochs ingested, {skipped} already there, {failed} failed",

@@ -36,8 +36,14 @@ def problem_fields(exc: ProblemError) -> dict[str, Any]:
 
 def library_problem(exc: GeodesyError) -> dict[str, Any]:
     """A library error as a 422 problem: the library's message names station, file, line."""
-    title = "Did not converge" if isinstance(exc, ConvergenceError) else "Invalid data"
-    return {"title": title, "status": 422, "detail": str(exc), "error": type(exc).__name__}
+    return named_library_problem(type(exc).__name__, str(exc))
+
+
+def named_library_problem(error_type: str, detail: str) -> dict[str, Any]:
+    """:func:`library_problem` of an error known by its class name and message (one that
+    came back from another process)."""
+    title = "Did not converge" if error_type == ConvergenceError.__name__ else "Invalid data"
+    return {"title": title, "status": 422, "detail": detail, "error": error_type}
 
 
 def problem_response(

@@ -7,6 +7,9 @@ the other, or as the tasks of a ``dask.distributed`` cluster (``scheduler=``), s
 results are identical, digit for digit. An epoch that cannot be read or estimated is
 an error row; the others go on.
 
+:func:`analyze_epochs` runs the deformation analysis of each epoch the same way (a
+monitoring network's backfill).
+
 Dask is an optional dependency (``pip install geodesy[dask]``); without a scheduler
 nothing of it is imported.
 """
@@ -15,10 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 from geodesy._typing import FloatArray
+from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError
-from geodesy.options import EstimationOptions
+from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.stations import StationSet
 
@@ -137,11 +142,77 @@ def reprocess(
         ``scheduler`` given and Dask not installed (``pip install geodesy[dask]``).
     """
     opts = options or EstimationOptions()
+    return _run_chunks(estimate_chunk, reference, keys, read, opts, select, scheduler, progress)
+
+
+@dataclass(frozen=True)
+class EpochAnalysis:
+    """The deformation analysis of one epoch against the reference, or why there is none."""
+
+    key: str
+    result: DeformationResult | None
+    error: str | None = None
+    error_type: str | None = None
+    """The class name of the error (the exception itself may not pickle)."""
+
+
+def analyze_chunk(
+    reference: StationSet,
+    keys: Sequence[str],
+    read: Reader,
+    options: AnalysisOptions,
+    select: Selector | None = None,
+) -> list[EpochAnalysis]:
+    """Read, pair and analyse the epochs ``keys`` (one task of :func:`analyze_epochs`)."""
+    out = []
+    for key in keys:
+        try:
+            pair = pair_epochs(reference, read(key))
+            pair = pair if select is None else select(pair)
+            out.append(EpochAnalysis(key, pair.analyze(options)))
+        except (GeodesyError, OSError) as err:
+            out.append(EpochAnalysis(key, None, str(err), type(err).__name__))
+    return out
+
+
+def analyze_epochs(
+    reference: StationSet,
+    keys: Sequence[str],
+    read: Reader,
+    options: AnalysisOptions | None = None,
+    *,
+    scheduler: str | None = None,
+    progress: Callable[[int], object] | None = None,
+) -> list[EpochAnalysis]:
+    """The deformation analysis (:func:`~geodesy.deformation.analyze_deformation`) of every
+    epoch of ``keys`` against ``reference``, in the order of ``keys``: a monitoring
+    network's backfill. Chunks, ``read``, ``scheduler`` and ``progress`` as
+    :func:`reprocess`; each analysis is independent of the others, so the results are
+    those of analysing the epochs one by one."""
+    opts = options or AnalysisOptions()
+    return _run_chunks(analyze_chunk, reference, keys, read, opts, None, scheduler, progress)
+
+
+Row = TypeVar("Row")
+
+
+def _run_chunks(
+    work: Callable[..., list[Row]],
+    reference: StationSet,
+    keys: Sequence[str],
+    read: Reader,
+    options: object,
+    select: Selector | None,
+    scheduler: str | None,
+    progress: Callable[[int], object] | None,
+) -> list[Row]:
+    """``work(reference, chunk, read, options, select)`` over the chunks of ``keys``, here
+    or as the tasks of the Dask ``scheduler``; the rows in the order of ``keys``."""
     chunks = [list(keys[k : k + CHUNK_EPOCHS]) for k in range(0, len(keys), CHUNK_EPOCHS)]
     if scheduler is None:
-        rows: list[EpochEstimate] = []
+        rows: list[Row] = []
         for chunk in chunks:
-            rows += estimate_chunk(reference, chunk, read, opts, select)
+            rows += work(reference, chunk, read, options, select)
             if progress is not None:
                 progress(len(chunk))
         return rows
@@ -154,8 +225,7 @@ def reprocess(
     with Client(scheduler) as client:
         ref = client.scatter(reference, broadcast=True)
         futures = [
-            client.submit(estimate_chunk, ref, chunk, read, opts, select, pure=False)
-            for chunk in chunks
+            client.submit(work, ref, chunk, read, options, select, pure=False) for chunk in chunks
         ]
         sizes = {f.key: len(c) for f, c in zip(futures, chunks, strict=True)}
         done = {}

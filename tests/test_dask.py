@@ -110,3 +110,41 @@ def test_the_service_batch_job_on_a_cluster(tmp_path: Path, cluster) -> None:
     local, remote = ([line.split(",", 1)[1] for line in b.splitlines()] for b in bodies.values())
     assert remote == local and len(local) == 42
     assert "only 0 stations are common" in local[-1]
+
+
+def test_monitor_backfill_on_a_cluster_equals_the_in_process_run(
+    tmp_path: Path, cluster, capsys
+) -> None:
+    """``geodesy monitor ingest --scheduler``: the analyses of the 60-day slope run as chunks
+    on the workers; the stored states, series and alerts equal the in-process run."""
+    import json
+
+    from tests.app.slope import DAYS, slope_epochs
+    from tests.app.test_monitor_cli import _write_files
+
+    files = [str(p) for p in _write_files(slope_epochs(), tmp_path / "epochs")]
+    bad = tmp_path / "epochs" / "bad.csv"
+    bad.write_text("station,x_m,y_m,z_m\nA,1,2\n")
+    files.insert(30, str(bad))
+    prefix = "analyze_chunk"
+    counts = cluster.scheduler.task_prefixes
+    before = 0 if prefix not in counts else counts[prefix].state_counts["memory"]
+    documents = {}
+    for name, extra in (("local", []), ("remote", ["--scheduler", cluster.scheduler_address])):
+        store = ["--data-dir", str(tmp_path / name)]
+        assert main(["monitor", "init", "slope", "--alpha", "1e-4", *store]) == 0
+        assert main(["monitor", "ingest", "slope", *files, *store, *extra]) == 3
+        err = capsys.readouterr().err
+        assert f"{DAYS} epochs ingested, 0 already there, 1 failed" in err, err
+        assert "bad.csv, line 1: missing column" in err
+        assert f"ingest {2 * len(files)}/{2 * len(files)}" in err  # analysed and written
+        assert main(["monitor", "status", "slope", "--json", *store]) == 0
+        status = json.loads(capsys.readouterr().out)
+        report = tmp_path / f"{name}.html"
+        assert main(["monitor", "report", "slope", "-o", str(report), *store]) == 0
+        capsys.readouterr()
+        documents[name] = (status["stations"], status.get("alerts"), report.stat().st_size)
+    # the reference goes first, the bad file fails on storing: 59 analyses in 2 chunks
+    assert counts[prefix].state_counts["memory"] - before == 2
+    assert documents["remote"] == documents["local"]
+    assert {s["state"] for s in documents["local"][0]} == {"ok", "alarm"}

@@ -24,7 +24,7 @@ from app.db import Database, Dataset
 from app.errors import ProblemError
 from app.schemas import DatasetOut
 from geodesy.epochs import EpochLike
-from geodesy.exceptions import GeodesyError
+from geodesy.exceptions import GeodesyError, StationFileError
 from geodesy.frames import ecef2geodetic, local_axes
 from geodesy.io import (
     FORMATS,
@@ -109,6 +109,24 @@ def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet
         raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
     notes = tuple(_uploaded_names(n, ds.folder, files, original) for n in sset.notes)
     return replace(sset, source=f"dataset {ds.name!r}", notes=notes)
+
+
+def read_stored_epoch(
+    epochs: dict[str, tuple[DatasetFiles, str | None]], max_stations: int, key: str
+) -> StationSet:
+    """The epoch ``key`` of ``epochs`` (dataset files, epoch) as a batch job or a backfill
+    reads it (in this process or as a Dask task: picklable with partial): a dataset's
+    stations, a bad one as the library's file error (an error row, not a failure)."""
+    files, epoch = epochs[key]
+    try:
+        sset = read_dataset(files, epoch)
+    except ProblemError as err:
+        raise StationFileError(err.detail) from None
+    if len(sset) > max_stations:
+        raise StationFileError(
+            f"dataset {files.id}: {len(sset)} stations, the limit is {max_stations}"
+        )
+    return sset
 
 
 class DatasetStore:

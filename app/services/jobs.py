@@ -30,11 +30,16 @@ from app.schemas import (
     JobState,
     SimilarityResponse,
 )
-from app.services.datasets import NOT_GEOCENTRIC, DatasetFiles, DatasetStore, read_dataset
+from app.services.datasets import (
+    NOT_GEOCENTRIC,
+    DatasetFiles,
+    DatasetStore,
+    read_stored_epoch,
+)
 from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.similarity import compute
-from geodesy.exceptions import GeodesyError, StationFileError
+from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.reprocess import reprocess
@@ -227,7 +232,7 @@ class JobRunner:
         estimates = reprocess(
             reference,
             list(epochs),
-            partial(_read_epoch, epochs, self.settings.max_stations),
+            partial(read_stored_epoch, epochs, self.settings.max_stations),
             options,
             scheduler=self.settings.dask_scheduler,
             progress=advance,
@@ -382,20 +387,3 @@ def post_json(url: str, body: dict[str, Any]) -> str | None:
         return f"HTTP {err.code}"
     except (urllib.error.URLError, OSError) as err:
         return f"{type(err).__name__}: {err}"[:300]
-
-
-def _read_epoch(
-    epochs: dict[str, tuple[DatasetFiles, str | None]], max_stations: int, key: str
-) -> StationSet:
-    """One epoch of a batch job (run in the job's thread or as a Dask task): a dataset's
-    stations, a bad one as the library's file error (an error row, not a failed job)."""
-    files, epoch = epochs[key]
-    try:
-        sset = read_dataset(files, epoch)
-    except ProblemError as err:
-        raise StationFileError(err.detail) from None
-    if len(sset) > max_stations:
-        raise StationFileError(
-            f"dataset {files.id}: {len(sset)} stations, the limit is {max_stations}"
-        )
-    return sset

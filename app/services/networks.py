@@ -15,6 +15,7 @@ import csv
 import io
 import uuid
 from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 from typing import Any, cast
 
 import numpy as np
@@ -23,7 +24,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, StationSummary, now
-from app.errors import ProblemError, library_problem
+from app.errors import ProblemError, library_problem, named_library_problem
 from app.schemas import (
     AlertOut,
     EpochIngestOut,
@@ -38,7 +39,7 @@ from app.schemas import (
     StationStatusOut,
     StatusOut,
 )
-from app.services.datasets import DatasetStore, _utc
+from app.services.datasets import DatasetStore, _utc, read_stored_epoch
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
@@ -56,6 +57,7 @@ from geodesy.monitoring import (
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
 from geodesy.report.monitoring import AlertRecord, MonitoringReport, StationStatus
+from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
@@ -182,7 +184,73 @@ class NetworkService:
             self.store.delete(dataset)
             raise
 
-    def _ingest(self, net: Network, dataset: str, epoch_text: str | None) -> EpochIngestOut:
+    def ingest_many(
+        self,
+        network_id: str,
+        add_datasets: Sequence[Callable[[], str]],
+        epoch_text: str | None,
+        *,
+        scheduler: str | None = None,
+        progress: Callable[[int], object] | None = None,
+    ) -> list[EpochIngestOut | Exception]:
+        """:meth:`ingest` of several epochs (a backfill): for each, what ingest returns or
+        the error it raised, in the order given.
+
+        Until the network has a reference the epochs go one by one (the first becomes
+        it). The rest are stored, then analysed as chunks of
+        :func:`geodesy.reprocess.analyze_epochs`, as the tasks of the Dask ``scheduler``
+        when one is given; the writes (states, alerts, series) then go in the order
+        given, exactly as ingesting the epochs one by one would. ``progress`` is called
+        with a count of steps done: two per epoch, its analysis and its write.
+        """
+        outcomes: list[EpochIngestOut | Exception | None] = [None] * len(add_datasets)
+        tick = progress or (lambda count: None)
+        k = 0
+        while k < len(add_datasets) and self.get(network_id).reference_epoch is None:
+            outcomes[k] = _outcome(partial(self.ingest, network_id, add_datasets[k], epoch_text))
+            tick(2)
+            k += 1
+        stored: dict[str, str] = {}
+        for i in range(k, len(add_datasets)):
+            try:
+                stored[str(i)] = add_datasets[i]()
+            except Exception as err:
+                outcomes[i] = err
+                tick(2)
+        with self.db.session() as s:
+            net = self._row(s, network_id)
+        try:
+            reference = self._reference(net)
+            epochs = {key: (self.store.files(ds), epoch_text) for key, ds in stored.items()}
+            analyses = analyze_epochs(
+                reference,
+                list(epochs),
+                partial(read_stored_epoch, epochs, self.max_stations),
+                AnalysisOptions.from_mapping(net.options),
+                scheduler=scheduler,
+                progress=tick,
+            )
+        except BaseException:
+            for ds in stored.values():
+                self.store.delete(ds)
+            raise
+        for analysis in analyses:
+            ds = stored[analysis.key]
+            try:
+                outcomes[int(analysis.key)] = self._ingest(net, ds, epoch_text, analysis)
+            except Exception as err:
+                self.store.delete(ds)
+                outcomes[int(analysis.key)] = err
+            tick(1)
+        return [o for o in outcomes if o is not None]
+
+    def _ingest(
+        self,
+        net: Network,
+        dataset: str,
+        epoch_text: str | None,
+        analysis: EpochAnalysis | None = None,
+    ) -> EpochIngestOut:
         sset = self.store.stations(dataset, epoch_text)
         if len(sset) > self.max_stations:
             raise ProblemError(
@@ -199,7 +267,14 @@ class NetworkService:
         if net.reference_dataset is None:  # the first epoch becomes the reference
             self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
             return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
-        result = self._analyze(net, sset)
+        if analysis is None:
+            result = self._analyze(net, sset)
+        elif analysis.result is None:
+            raise ProblemError(
+                **named_library_problem(analysis.error_type or "", analysis.error or "")
+            )
+        else:
+            result = analysis.result
         states = station_states(result, _thresholds(net.thresholds))
         sim = result.similarity
         parameters = {
@@ -330,10 +405,14 @@ class NetworkService:
         net.reference_dataset, net.reference_epoch = dataset, epoch
         s.add(NetworkEpoch(network_id=network_id, epoch_key=key, epoch=epoch, dataset_id=dataset))
 
-    def _analyze(self, net: Network, sset: StationSet) -> DeformationResult:
+    def _reference(self, net: Network) -> StationSet:
+        """The stations of the network's reference epoch."""
         row = self.store.get_row(net.reference_dataset or "")
         ref_epoch = str(net.reference_epoch) if row.format in TIME_SERIES_FORMATS else None
-        reference = self.store.stations(row.id, ref_epoch)
+        return self.store.stations(row.id, ref_epoch)
+
+    def _analyze(self, net: Network, sset: StationSet) -> DeformationResult:
+        reference = self._reference(net)
         try:
             pair = pair_epochs(reference, sset)
             return pair.analyze(AnalysisOptions.from_mapping(net.options))
@@ -507,6 +586,14 @@ class NetworkService:
                 for a in self.alerts(network_id)
             ],
         )
+
+
+def _outcome(ingest: Callable[[], EpochIngestOut]) -> EpochIngestOut | Exception:
+    """What ``ingest()`` returns, or the error it raised."""
+    try:
+        return ingest()
+    except Exception as err:
+        return err
 
 
 def _vector(v: Sequence[float | None] | None) -> FloatArray | None:
