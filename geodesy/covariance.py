@@ -96,10 +96,14 @@ def block_defects(c: FloatArray) -> NDArray[np.int8]:
     :mod:`geodesy.packed`: a stacked eigen-decomposition costs ten times more).
     """
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
-    rows = np.moveaxis(c.reshape(*c.shape[:-2], 9), -1, 0)  # (9, ...) view
     with np.errstate(invalid="ignore"):
         clean = bool(np.isfinite(c).all()) and not bool((np.abs(c) > MAX_VARIANCE).any())
-    if not clean:  # the rare path: find the stations
+    # (9, ...) rows: contiguous for a clean stack (the arithmetic below then runs on
+    # contiguous memory), a strided view on the rare path that searches the stations
+    rows = np.moveaxis(c.reshape(*c.shape[:-2], 9), -1, 0)
+    if clean:
+        rows = np.ascontiguousarray(rows)
+    else:
         finite = np.isfinite(rows).all(axis=0)
         codes[~finite] = NOT_FINITE
         with np.errstate(invalid="ignore"):

@@ -87,7 +87,9 @@ def evaluate(
     if problem.exact:
         s_minus_i = scale_rotation_minus_identity(dq)
         # e = d - (S - I) x - tau: every term is of the size of the motion.
-        e = problem.displacement - problem.source @ s_minus_i.T - tau
+        e = problem.source @ -s_minus_i.T
+        e += problem.displacement
+        e -= tau
         S = s_minus_i + np.eye(3)
     else:
         # The seed's plain form on raw coordinates: S from eq. (3), e = r' - S r - t.

@@ -33,21 +33,34 @@ def closed_form_theta(
     rigid motion), for ``"translation"`` the motion is the mean displacement.
     ``weights`` (..., n) of 1 and 0 leave stations out (the batch's masks).
     """
-    w = np.ones(x.shape[:-1]) if weights is None else weights
-    count = w.sum(axis=-1)[..., None]
-    mean_d = np.einsum("...n,...ni->...i", w, d) / count
+    if weights is None:
+        count = np.full((*x.shape[:-2], 1), float(x.shape[-2]))
+        mean_d = np.einsum("...ni->...i", d) / count
+    else:
+        count = weights.sum(axis=-1)[..., None]
+        mean_d = np.einsum("...n,...ni->...i", weights, d) / count
     if model == "translation":
         return np.concatenate([np.zeros((*mean_d.shape[:-1], 4)), mean_d], axis=-1)
-    mean_x = np.einsum("...n,...ni->...i", w, x) / count
-    xc = (x - mean_x[..., None, :]) * w[..., None]
-    dc = (d - mean_d[..., None, :]) * w[..., None]
-    sxx = np.sum(xc * xc, axis=(-2, -1))
+    if weights is None:
+        mean_x = np.einsum("...ni->...i", x) / count
+        xc, dc = x - mean_x[..., None, :], d - mean_d[..., None, :]
+    else:
+        mean_x = np.einsum("...n,...ni->...i", weights, x) / count
+        xc = (x - mean_x[..., None, :]) * weights[..., None]
+        dc = (d - mean_d[..., None, :]) * weights[..., None]
+    # the 3x3 moments, one product each: sum x x^T, sum d x^T, sum d d^T
+    xx = np.swapaxes(xc, -1, -2) @ xc
+    dx = np.swapaxes(dc, -1, -2) @ xc
+    dd = np.swapaxes(dc, -1, -2) @ dc
+    sxx = np.trace(xx, axis1=-2, axis2=-1)
     # s^2 - 1 = (2 sum x.d + sum d.d) / sum x.x   (eq. 45 without forming s^2 then - 1)
-    s2_minus_1 = (2.0 * np.sum(xc * dc, axis=(-2, -1)) + np.sum(dc * dc, axis=(-2, -1))) / sxx
+    s2_minus_1 = (
+        2.0 * np.trace(dx, axis1=-2, axis2=-1) + np.trace(dd, axis1=-2, axis2=-1)
+    ) / sxx
     scale_change = np.zeros_like(sxx)
     if model == "similarity":
         scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
-    H = np.swapaxes(xc + dc, -1, -2) @ xc  # sum x'_a x_a^T; R maximises tr(R^T H)
+    H = xx + dx  # sum x'_a x_a^T; R maximises tr(R^T H)
     U, _, Vt = np.linalg.svd(H)
     D = np.broadcast_to(np.eye(3), H.shape).copy()  # a rotation, not a reflection
     D[..., 2, 2] = np.sign(np.linalg.det(U @ Vt))
