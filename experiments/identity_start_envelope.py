@@ -3,7 +3,8 @@
 Run: ``.venv/bin/python experiments/identity_start_envelope.py``. For each method,
 scale and rotation angle, 10 seeded 8-station networks (5 km across, on the
 Earth's surface, 5 mm errors 5x larger along a random direction) are estimated
-from the identity and from the isotropic start; a failure is an error or a
+from the identity and from the isotropic start (each as one
+``estimate_similarity_batch`` of the 10 networks); a failure is an error or a
 rotation more than 1e-8 from the isotropic-start optimum. Prints
 ``failures / mean iterations`` per cell.
 """
@@ -13,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from geodesy import GeodesyError, estimate_similarity
+from geodesy import EstimationOptions, SimilarityBatch, estimate_similarity_batch
+from geodesy.rotation import RAD2MAS
 
 ANGLES_RAD = (0.0, 0.3, 1.0, 2.0, 3.0)
 SCALES = (1.0, 1.3)
@@ -43,21 +45,32 @@ def _network(seed: int, angle: float, scale: float, centre_m: float):
 
 
 def cell(method: str, angle: float, scale: float, centre_m: float) -> str:
+    """The ``TRIALS`` networks of a cell as one batch from each start."""
+    src, tgt, cs, ct = (
+        np.stack(a)
+        for a in zip(*(_network(s, angle, scale, centre_m) for s in range(TRIALS)), strict=True)
+    )
+    ref = estimate_similarity_batch(src, tgt, cs, ct, options=EstimationOptions(method=method))
+    run = estimate_similarity_batch(
+        src,
+        tgt,
+        cs,
+        ct,
+        options=EstimationOptions(method=method, initial="identity", max_iter=200),
+    )
     failures, iterations = 0, []
-    for seed in range(TRIALS):
-        args = _network(seed, angle, scale, centre_m)
-        ref = estimate_similarity(*args, method=method)
-        try:
-            r = estimate_similarity(*args, method=method, initial="identity", max_iter=200)
-        except GeodesyError:
-            failures += 1
-            continue
-        if np.abs(r.rotation_matrix - ref.rotation_matrix).max() > 1e-8:
+    for k in range(TRIALS):
+        if run.errors[k] is not None or np.abs(_rotation(run, k) - _rotation(ref, k)).max() > 1e-8:
             failures += 1
         else:
-            iterations.append(r.iterations)
+            iterations.append(int(run.iterations[k]))
     mean = f"{np.mean(iterations):.0f}" if iterations else "-"
     return f"{failures}/{mean}"
+
+
+def _rotation(batch: SimilarityBatch, k: int) -> np.ndarray:
+    """The rotation matrix of problem ``k`` (its rotation vector is in mas)."""
+    return Rotation.from_rotvec(batch.parameters[k, 3:6] / RAD2MAS).as_matrix()
 
 
 def main() -> None:
