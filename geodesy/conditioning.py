@@ -20,11 +20,11 @@ is dimensionless and unchanged by the scaling.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from geodesy import packed
 from geodesy._typing import FloatArray
 
 if TYPE_CHECKING:  # the estimators attach it; conditioning itself never builds one
@@ -89,6 +89,11 @@ class ConditionedProblem:
         """Number of stations."""
         return self.source.shape[0]
 
+    @cached_property
+    def source_and_ones(self) -> FloatArray:
+        """``[x, 1]`` (n, 4): the residual ``-(S - I) x - tau`` as one matrix product."""
+        return np.hstack([self.source, np.ones((self.n, 1))])
+
     def translation_to_origin(self, tau: FloatArray, s_minus_i: FloatArray) -> FloatArray:
         """Origin translation ``t = L tau - (S - I) c`` (m) from the conditioned one."""
         return self.length * tau - s_minus_i @ self.centre
@@ -101,8 +106,8 @@ class ConditionedProblem:
 def condition(
     source: FloatArray,
     target: FloatArray,
-    source_cov: FloatArray,
-    target_cov: FloatArray,
+    source_rows: FloatArray,
+    target_rows: FloatArray,
     *,
     centre: FloatArray | None = None,
     enabled: bool = True,
@@ -114,8 +119,9 @@ def condition(
     ----------
     source, target : (n, 3) ndarray
         ECEF coordinates of epochs 1 and 2 (m).
-    source_cov, target_cov : (n, 3, 3) ndarray
-        Covariances (m^2).
+    source_rows, target_rows : (6, n) ndarray
+        The per-station covariances as packed rows (:mod:`geodesy.packed`), m^2 (not
+        modified: the problem holds scaled copies).
     centre : (3,) ndarray, optional
         Reference point for centring (m); default the source centroid. The
         estimate does not depend on it.
@@ -127,7 +133,6 @@ def condition(
     ConditionedProblem
     """
     displacement = target - source  # exact for nearby doubles (Sterbenz)
-    source_rows, target_rows = packed.pack(source_cov), packed.pack(target_cov)
     if not enabled:
         return ConditionedProblem(
             source=source,
@@ -148,14 +153,12 @@ def condition(
     x /= length
     d = displacement
     d /= length
-    source_rows *= length**-2  # packed copies: scaled in place
-    target_rows *= length**-2
     return ConditionedProblem(
         source=x,
         displacement=d,
         target=x + d,
-        source_rows=source_rows,
-        target_rows=target_rows,
+        source_rows=source_rows * length**-2,
+        target_rows=target_rows * length**-2,
         centre=c,
         length=length,
         exact=True,

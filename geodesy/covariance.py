@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -70,17 +70,24 @@ def validate_covariances(
     >>> validate_covariances(np.eye(3)[None] * 1e-6, 1, name="cov").shape
     (1, 3, 3)
     """
+    return _validated_blocks(cov, n, name=name, ids=ids, context=context)[0]
+
+
+def _validated_blocks(
+    cov: ArrayLike, n: int, *, name: str, ids: Sequence[str] | None, context: str
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`validate_covariances` and the packed rows (6, n) of the blocks."""
     c = np.asarray(cov, dtype=float)
     if c.shape != (n, 3, 3):
         raise InputShapeError(
             f"{context}Expected `{name}` to have shape ({n}, 3, 3), got {c.shape}."
         )
-    codes = block_defects(c)
+    codes, rows = defects_and_rows(c)
     if codes.any():
         i = int(np.argmax(codes > 0))
         error = InputShapeError if codes[i] in (NOT_FINITE, TOO_LARGE) else CovarianceError
         raise error(f"{context}`{name}` of {station_label(i, ids)} {defect_text(c[i], codes[i])}.")
-    return c
+    return c, rows
 
 
 NOT_FINITE, TOO_LARGE, ASYMMETRIC, INDEFINITE = 1, 2, 3, 4
@@ -95,29 +102,38 @@ def block_defects(c: FloatArray) -> NDArray[np.int8]:
     block, relative to the block's scale (closed form on packed rows,
     :mod:`geodesy.packed`: a stacked eigen-decomposition costs ten times more).
     """
+    return defects_and_rows(c)[0]
+
+
+def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
+    """:func:`block_defects` and the packed rows (6, ...) of ``c``'s upper triangles, which
+    the check computes anyway (the estimators work on them)."""
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
+    flat = c.reshape(*c.shape[:-2], 9)
+    upper = packed.pack(c)
     with np.errstate(invalid="ignore"):
-        clean = bool(np.isfinite(c).all()) and not bool((np.abs(c) > MAX_VARIANCE).any())
-    # (9, ...) rows: contiguous for a clean stack (the arithmetic below then runs on
-    # contiguous memory), a strided view on the rare path that searches the stations
-    rows = np.moveaxis(c.reshape(*c.shape[:-2], 9), -1, 0)
-    if clean:
-        rows = np.ascontiguousarray(rows)
-    else:
-        finite = np.isfinite(rows).all(axis=0)
+        clean = bool(np.isfinite(upper).all()) and not bool((np.abs(upper) > MAX_VARIANCE).any())
+    lower = np.moveaxis(flat[..., [3, 6, 7]], -1, 0)  # yx, zx, zy
+    with np.errstate(invalid="ignore"):
+        clean = (
+            clean and bool(np.isfinite(lower).all()) and not (np.abs(lower) > MAX_VARIANCE).any()
+        )
+    rows = upper
+    if not clean:  # the rare path: find the stations
+        finite = np.isfinite(flat).all(axis=-1)
         codes[~finite] = NOT_FINITE
         with np.errstate(invalid="ignore"):
-            codes[finite & (np.abs(rows) > MAX_VARIANCE).any(axis=0)] = TOO_LARGE
-        rows = np.where(codes == 0, rows, 0.0)
-    diagonal = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[4])), np.abs(rows[8]))
+            codes[finite & (np.abs(flat) > MAX_VARIANCE).any(axis=-1)] = TOO_LARGE
+        rows = np.where(codes == 0, upper, 0.0)
+        lower = np.where(codes == 0, lower, 0.0)
+    diagonal = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
     gap = np.maximum(
-        np.maximum(np.abs(rows[1] - rows[3]), np.abs(rows[2] - rows[6])),
-        np.abs(rows[5] - rows[7]),
+        np.maximum(np.abs(rows[1] - lower[0]), np.abs(rows[2] - lower[1])),
+        np.abs(rows[4] - lower[2]),
     )
     codes[(codes == 0) & (gap > SYMMETRY_RTOL * diagonal)] = ASYMMETRIC
-    upper = rows[list(packed.PACKED)]
-    codes[(codes == 0) & ~packed.leading_minors_ok(upper, PSD_RTOL)] = INDEFINITE
-    return codes
+    codes[(codes == 0) & ~packed.leading_minors_ok(rows, PSD_RTOL)] = INDEFINITE
+    return codes, upper
 
 
 def defect_text(block: FloatArray, code: int) -> str:
@@ -331,6 +347,14 @@ class EpochCovariances:
     source_full: FloatArray | None = None
     target_full: FloatArray | None = None
     cross: FloatArray | None = None
+    rows: tuple[FloatArray, FloatArray] | None = field(default=None, compare=False, repr=False)
+    """The packed rows (6, n) of ``source`` and ``target`` when validation made them."""
+
+    def packed_rows(self) -> tuple[FloatArray, FloatArray]:
+        """``source`` and ``target`` as packed rows (6, n) (:mod:`geodesy.packed`), m^2."""
+        if self.rows is not None:
+            return self.rows
+        return packed.pack(self.source), packed.pack(self.target)
 
     @property
     def full(self) -> bool:
@@ -381,15 +405,19 @@ def epoch_covariances(
     stations and epochs dropped); ``"full"`` keeps the full matrices when any is given.
     """
     blocks: list[FloatArray] = []
+    rows: list[FloatArray] = []
     fulls: list[FloatArray | None] = []
     for name, given in (("source_cov", source_cov), ("target_cov", target_cov)):
         arr = np.asarray(given, dtype=float)
         if arr.ndim == 2:
             f = validate_full_covariance(arr, n, name=name, ids=ids, context=context)
             blocks.append(blocks_of(f))
+            rows.append(packed.pack(blocks[-1]))
             fulls.append(f)
         else:
-            blocks.append(validate_covariances(arr, n, name=name, ids=ids, context=context))
+            b, r = _validated_blocks(arr, n, name=name, ids=ids, context=context)
+            blocks.append(b)
+            rows.append(r)
             fulls.append(None)
     cross = None
     if cross_cov is not None:
@@ -397,8 +425,8 @@ def epoch_covariances(
             cross_cov, n, name="cross_cov", ids=ids, context=context, symmetric=False
         )
     if mode == "blocks" or (cross is None and all(f is None for f in fulls)):
-        return EpochCovariances(blocks[0], blocks[1])
+        return EpochCovariances(blocks[0], blocks[1], rows=(rows[0], rows[1]))
     source, target = (
         block_diagonal(b) if f is None else f for b, f in zip(blocks, fulls, strict=True)
     )
-    return EpochCovariances(blocks[0], blocks[1], source, target, cross)
+    return EpochCovariances(blocks[0], blocks[1], source, target, cross, rows=(rows[0], rows[1]))

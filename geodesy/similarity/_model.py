@@ -47,6 +47,8 @@ class ModelState:
         ``V^-1 e``.
     cost : float
         ``J = 1/2 e^T V^-1 e`` (eq. 9), dimensionless.
+    source : (n, 3) ndarray
+        The source positions of the data, conditioned (what :attr:`true_source` corrects).
     """
 
     theta: FloatArray
@@ -56,11 +58,20 @@ class ModelState:
     weights: Weights
     weighted_residuals: FloatArray
     cost: float
+    source: FloatArray
 
     @cached_property
     def source_correction(self) -> FloatArray:
         """``(Sigma S~^T - C) V^-1 e`` (n, 3): the ML true source positions minus the data."""
         return self.weights.source_gain(self.weighted_residuals)
+
+    @cached_property
+    def true_source(self) -> FloatArray:
+        """ML estimate of the true source positions at the current ``(q, t)`` (eqs. 39, 42):
+        ``r0 = r + (Sigma S~^T - C) V^-1 e`` (blocks: ``r0_a = r_a + V[r_a] S^T W_a e_a``),
+        conditioned units, (n, 3); computed once per state (the step, the KCR information
+        and the residual covariance all use it)."""
+        return self.source + self.source_correction
 
     @property
     def combined_cov(self) -> FloatArray:
@@ -87,9 +98,9 @@ def evaluate(
     if problem.exact:
         s_minus_i = scale_rotation_minus_identity(dq)
         # e = d - (S - I) x - tau: every term is of the size of the motion.
-        e = problem.source @ -s_minus_i.T
+        # one product [x, 1] @ [-(S - I)^T; -tau^T]: a (3,) broadcast over (n, 3) costs more
+        e = problem.source_and_ones @ np.vstack([-s_minus_i.T, -tau])
         e += problem.displacement
-        e -= tau
         S = s_minus_i + np.eye(3)
     else:
         # The seed's plain form on raw coordinates: S from eq. (3), e = r' - S r - t.
@@ -103,16 +114,7 @@ def evaluate(
         W = FullWeights.at(problem.full, S)
     u = W.solve(e)
     cost = 0.5 * float(np.einsum("ni,ni->", e, u))
-    return ModelState(theta, q, s_minus_i, e, W, u, cost)
-
-
-def true_source(problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """ML estimate of the true source positions at the current ``(q, t)`` (eqs. 39, 42).
-
-    ``r0 = r + (Sigma S~^T - C) V^-1 e`` (blocks: ``r0_a = r_a + V[r_a] S^T W_a e_a``),
-    conditioned units, (n, 3).
-    """
-    return problem.source + state.source_correction
+    return ModelState(theta, q, s_minus_i, e, W, u, cost, problem.source)
 
 
 def design(state: ModelState, points: FloatArray) -> Design:

@@ -17,7 +17,7 @@ from geodesy.covariance import propagate
 from geodesy.rotation import RAD2MAS, rotvec_jacobian
 from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import solve_normal_equations
-from geodesy.similarity._model import ModelState, design, true_source
+from geodesy.similarity._model import ModelState, design
 from geodesy.similarity._parameters import parameter_basis
 from geodesy.similarity._weights import BlockWeights
 
@@ -37,7 +37,7 @@ def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatA
     Its inverse at the optimum is the KCR lower bound of ``theta`` (conditioned
     units), with the covariances taken as absolute.
     """
-    return state.weights.normal(design(state, true_source(problem, state)))
+    return state.weights.normal(design(state, state.true_source))
 
 
 def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:
@@ -62,26 +62,33 @@ def _unit_weight_inverse(
 
 
 def residual_covariance(
-    problem: ConditionedProblem, state: ModelState, cov_theta: FloatArray, method: str
+    problem: ConditionedProblem,
+    state: ModelState,
+    cov_theta: FloatArray,
+    method: str,
+    scale: float = 1.0,
 ) -> FloatArray:
-    """Per-station blocks (n, 3, 3) of the covariance of the fitted residuals, conditioned
-    units (the diagonal blocks of the full ``Q_e`` when ``V`` is full).
+    """Per-station blocks (n, 3, 3) of the covariance of the fitted residuals (the diagonal
+    blocks of the full ``Q_e`` when ``V`` is full), times ``scale`` (``L^2`` gives m^2;
+    1, conditioned units).
 
     ML (weights ``W = V^-1``): ``V - A Sigma A^T``. Unit-weight least squares
     (``"isotropic"``): the residuals are ``(I - A H^-1 A^T) e``, whose blocks are
     ``V - A H^-1 (V A)^T - (V A) H^-1 A^T + A Sigma A^T`` with the sandwich ``Sigma``.
     """
     if method != "isotropic":
-        A = design(state, true_source(problem, state))
+        A = design(state, state.true_source)
         if isinstance(state.weights, BlockWeights):
-            return packed.unpack(state.weights.cov_rows - _fitted_rows(A, cov_theta))
+            rows = state.weights.cov_rows - _fitted_rows(A, cov_theta)
+            rows *= scale
+            return packed.unpack(rows)
         A_dense = A.dense()
-        return state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2)
+        return scale * (state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
     V = state.combined_cov
     A_dense = design(state, problem.source).dense()
     H_inv = _unit_weight_inverse(A_dense, problem, state)
     K = A_dense @ H_inv @ np.swapaxes(state.weights.times(A_dense), 1, 2)  # A H^-1 A^T V
-    return V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2)
+    return scale * (V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
 
 
 def _fitted_rows(A: Design, cov_theta: FloatArray) -> FloatArray:

@@ -88,6 +88,10 @@ class BlockWeights:
         """The (n, 3, 3) blocks of ``W = V^-1``."""
         return packed.unpack(self.inv_rows)
 
+    def scaled_blocks(self, factor: float) -> FloatArray:
+        """The (n, 3, 3) blocks of ``factor V`` (scaled on the packed rows)."""
+        return packed.unpack(factor * self.cov_rows)
+
     def solve(self, x: FloatArray) -> FloatArray:
         """``V^-1 x`` for ``x`` (n, 3) or (n, 3, k)."""
         if x.ndim == 2:
@@ -104,7 +108,7 @@ class BlockWeights:
         p, M, W = design.points, design.M, self.inv_rows
         # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m W_rs
         moment2 = packed.EXPAND @ (packed.outer_products(p) @ W.T) @ packed.EXPAND.T
-        moment1 = (p.T @ W.T) @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k W_rs
+        moment1 = (W @ p).T @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k W_rs
         N = np.empty((7, 7))
         N[:4, :4] = np.einsum("kri,msj,kmrs->ij", M, M, moment2.reshape(3, 3, 3, 3))
         N[:4, 4:] = np.einsum("kri,krs->is", M, moment1.reshape(3, 3, 3))
@@ -210,6 +214,10 @@ class FullWeights:
     @property
     def blocks(self) -> FloatArray:
         return self.full_cov.blocks(self.S)
+
+    def scaled_blocks(self, factor: float) -> FloatArray:
+        """The (n, 3, 3) diagonal blocks of ``factor V``."""
+        return factor * self.blocks
 
     def _solve(self, b: FloatArray) -> FloatArray:
         """``V(S)^-1 b`` for ``b`` (3n, k): refinement on the factor at ``S0``.

@@ -54,9 +54,7 @@ def closed_form_theta(
     dd = np.swapaxes(dc, -1, -2) @ dc
     sxx = np.trace(xx, axis1=-2, axis2=-1)
     # s^2 - 1 = (2 sum x.d + sum d.d) / sum x.x   (eq. 45 without forming s^2 then - 1)
-    s2_minus_1 = (
-        2.0 * np.trace(dx, axis1=-2, axis2=-1) + np.trace(dd, axis1=-2, axis2=-1)
-    ) / sxx
+    s2_minus_1 = (2.0 * np.trace(dx, axis1=-2, axis2=-1) + np.trace(dd, axis1=-2, axis2=-1)) / sxx
     scale_change = np.zeros_like(sxx)
     if model == "similarity":
         scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))

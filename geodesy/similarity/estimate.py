@@ -234,7 +234,7 @@ def estimate_validated(
         _check_geometry(src)
     c = None if opts.centre is None else np.array(opts.centre)
     problem = condition(
-        src, tgt, covs.source, covs.target, centre=c, enabled=opts.conditioning, model=model
+        src, tgt, *covs.packed_rows(), centre=c, enabled=opts.conditioning, model=model
     )
     if covs.source_full is not None and covs.target_full is not None:
         problem = replace(
@@ -388,8 +388,8 @@ def _build_result(
         # of conditioned positions
         source_adjusted=src + L * state.source_correction,
         target_adjusted=tgt - L * state.weights.target_gain(state.weighted_residuals),
-        combined_covariance=L**2 * state.combined_cov,
-        residual_covariance=L**2 * residual_covariance(problem, state, cov_theta, opts.method),
+        combined_covariance=state.weights.scaled_blocks(L**2),
+        residual_covariance=residual_covariance(problem, state, cov_theta, opts.method, L**2),
         normal_matrix_condition=condition_number,
         conditioned=problem.exact,
         uncertainty=opts.uncertainty,

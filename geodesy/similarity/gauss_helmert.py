@@ -20,7 +20,6 @@ from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
     design,
-    true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
 
@@ -107,7 +106,7 @@ def modified_gauss_helmert_step(
     problem: ConditionedProblem, state: ModelState, memory: None
 ) -> tuple[FloatArray, None]:
     """One modified Gauss-Helmert step (eqs. 42-44): ``r0`` from the current (q, t)."""
-    A = design(state, true_source(problem, state))
+    A = design(state, state.true_source)
     delta = solve_normal_equations(
         state.weights.normal(A),
         A.transpose_apply(state.weighted_residuals),

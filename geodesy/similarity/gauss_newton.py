@@ -10,7 +10,6 @@ from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import (
     ModelState,
     design,
-    true_source,
 )
 from geodesy.similarity._parameters import parameter_basis
 
@@ -27,5 +26,5 @@ def gauss_newton_step(
     ``r0 = r + V S^T W e`` (eqs. 39-41).
     """
     N = state.weights.normal(design(state, problem.source))
-    b = design(state, true_source(problem, state)).transpose_apply(state.weighted_residuals)
+    b = design(state, state.true_source).transpose_apply(state.weighted_residuals)
     return solve_normal_equations(N, b, parameter_basis(problem.model, state.q)), memory

@@ -10,8 +10,9 @@ from scipy.spatial.transform import Rotation
 from geodesy import estimate_similarity, estimate_similarity_batch
 from geodesy.conditioning import centroid as source_centroid
 from geodesy.conditioning import condition
+from geodesy.packed import pack
 from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
-from geodesy.similarity._model import design, evaluate, true_source
+from geodesy.similarity._model import design, evaluate
 from geodesy.similarity._uncertainty import (
     centroid_jacobian,
     information_matrix,
@@ -29,7 +30,7 @@ def _problem(seed: int = 3, **kwargs):
     net = make_network(rng, n=8, **kwargs)
     src = perturb(rng, net.source_true, net.source_cov)
     tgt = perturb(rng, net.target_true, net.target_cov)
-    return condition(src, tgt, net.source_cov, net.target_cov), src
+    return condition(src, tgt, pack(net.source_cov), pack(net.target_cov)), src
 
 
 def _numeric_jacobian(f, x, h):
@@ -47,7 +48,7 @@ def test_right_hand_side_is_minus_the_gradient_of_j(rotvec) -> None:
     # only ~1e-5 absolute digits, so smaller steps drown in rounding).
     theta = theta0 + 3.0 * sigma * np.array([1, -2, 3, 1, 0.5, -0.5, 2])
     state = evaluate(problem, theta)
-    rhs = design(state, true_source(problem, state)).transpose_apply(state.weighted_residuals)
+    rhs = design(state, state.true_source).transpose_apply(state.weighted_residuals)
     h = 1e-2 * sigma
     grad = np.array(
         [
