@@ -323,8 +323,20 @@ def validate_points(
     return src, tgt
 
 
+GRAM_CLEAR_RATIO = 1e-12
+"""Eigenvalue ratio of the centred scatter matrix above which the stations are clearly not
+collinear (singular-value ratio 1e-6, far above :data:`COLLINEAR_RTOL`)."""
+
+
 def _check_geometry(src: FloatArray) -> None:
-    sv = np.linalg.svd(src - centroid(src), compute_uv=False)
+    x = src - centroid(src)
+    # The 3x3 scatter matrix settles the common case with one product: its eigenvalues are
+    # the squared singular values, exact to ~1e-16 of the largest. Only a network near the
+    # collinearity threshold needs the SVD of the (n, 3) array, whose squares would drown.
+    eig = np.linalg.eigvalsh(x.T @ x)
+    if eig[2] > 0 and eig[1] > GRAM_CLEAR_RATIO * eig[2]:
+        return
+    sv = np.linalg.svd(x, compute_uv=False)
     if not sv[0] > 0:
         raise DegenerateGeometryError(f"{_CONTEXT}all stations coincide.")
     if sv[1] <= COLLINEAR_RTOL * sv[0]:

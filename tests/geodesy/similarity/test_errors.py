@@ -108,6 +108,25 @@ def test_collinear_stations(data) -> None:
         estimate_similarity(line, line + 0.01, cs, ct)
 
 
+@pytest.mark.parametrize(("offset_m", "collinear"), [(3e-4, False), (1e-8, True)])
+def test_nearly_collinear_stations_are_decided_on_the_singular_values(
+    data, offset_m: float, collinear: bool
+) -> None:
+    """Off a 500 m line by 0.3 mm (singular-value ratio 7e-7) the rotation about the line is
+    still determined; by 10 nm (~1e-11, below COLLINEAR_RTOL) it is not. Both are below the
+    ratio the 3x3 scatter matrix can resolve, so the SVD decides."""
+    src, _tgt, cs, ct = data
+    line = src[0] + np.outer(np.arange(6.0), [100.0, 50.0, -20.0])
+    line[::2] += offset_m * np.array([1.0, -2.0, 0.0]) / np.sqrt(5.0)  # off the line
+    sv = np.linalg.svd(line - line.mean(axis=0), compute_uv=False)
+    assert sv[1] / sv[0] < 1e-6  # beyond the scatter matrix's resolution
+    if collinear:
+        with pytest.raises(DegenerateGeometryError, match="collinear"):
+            estimate_similarity(line, line + 0.01, cs, ct, model="rigid")
+    else:
+        assert estimate_similarity(line, line + 0.01, cs, ct, model="rigid").converged
+
+
 def test_coincident_stations(data) -> None:
     src, _tgt, cs, ct = data
     same = np.broadcast_to(src[0], src.shape)
