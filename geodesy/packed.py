@@ -78,21 +78,37 @@ def inverse(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
     """Closed-form inverses of packed symmetric blocks (6, ...) and the (...,) mask of the
     blocks that are not positive definite (their inverse is garbage).
 
-    Each block is divided by its largest diagonal element first, so that the minors
-    compare with 1 and cannot overflow whatever the unit; positive definiteness is
-    Sylvester's criterion on the leading minors, which the adjugate computes anyway.
+    Positive definiteness is Sylvester's criterion on the leading minors, which the
+    adjugate computes anyway, each against the block's largest diagonal element to its
+    power (a minor at rounding level counts as zero). The minors are formed unscaled:
+    with elements between 1e-100 and :data:`geodesy.covariance.MAX_VARIANCE` (1e24) a
+    determinant stays within float64.
     """
-    scale = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+    a, b, c, d, e, f = rows
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(d)), np.abs(f))
+    out = np.empty_like(rows)
+    # cofactors of [[a, b, c], [b, d, e], [c, e, f]]
+    for k, (p, q, r, s) in enumerate(_COFACTORS):
+        np.multiply(rows[p], rows[q], out=out[k])
+        out[k] -= rows[r] * rows[s]
+    det = a * out[0]
+    det += b * out[1]
+    det += c * out[2]
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad = ~(
+            (a > _TINY * scale)
+            & (out[5] > _TINY * scale**2)
+            & (det > _TINY * scale**3)
+            & np.isfinite(det)
+        )
     with np.errstate(divide="ignore", invalid="ignore"):
-        a, b, c, d, e, f = rows / scale
-        # cofactors of [[a, b, c], [b, d, e], [c, e, f]]
-        c11, c12, c13 = d * f - e * e, c * e - b * f, b * e - c * d
-        c22, c23, c33 = a * f - c * c, b * c - a * e, a * d - b * b
-        det = a * c11 + b * c12 + c * c13
-        bad = ~((a > _TINY) & (c33 > _TINY) & (det > _TINY) & np.isfinite(scale))
-        out = np.stack([c11, c12, c13, c22, c23, c33])
-        out /= det * scale
+        out /= det
     return out, bad
+
+
+_COFACTORS = ((3, 5, 4, 4), (2, 4, 1, 5), (1, 4, 2, 3), (0, 5, 2, 2), (1, 2, 0, 4), (0, 3, 1, 1))
+"""Cofactor ``k`` of a packed block is ``rows[p] rows[q] - rows[r] rows[s]``: d f - e e,
+c e - b f, b e - c d, a f - c c, b c - a e, a d - b b."""
 
 
 def leading_minors_ok(rows: FloatArray, tol: float) -> BoolArray:
