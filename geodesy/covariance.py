@@ -111,13 +111,12 @@ def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
     flat = c.reshape(*c.shape[:-2], 9)
     upper = packed.pack(c)
-    with np.errstate(invalid="ignore"):
-        clean = bool(np.isfinite(upper).all()) and not bool((np.abs(upper) > MAX_VARIANCE).any())
     lower = np.moveaxis(flat[..., [3, 6, 7]], -1, 0)  # yx, zx, zy
-    with np.errstate(invalid="ignore"):
-        clean = (
-            clean and bool(np.isfinite(lower).all()) and not (np.abs(lower) > MAX_VARIANCE).any()
-        )
+    # finite and within bounds, without temporaries: NaN fails both comparisons
+    clean = upper.size == 0 or all(
+        bool(part.max() <= MAX_VARIANCE) and bool(part.min() >= -MAX_VARIANCE)
+        for part in (upper, lower)
+    )
     rows = upper
     if not clean:  # the rare path: find the stations
         finite = np.isfinite(flat).all(axis=-1)

@@ -84,7 +84,7 @@ def inverse(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
     with elements between 1e-100 and :data:`geodesy.covariance.MAX_VARIANCE` (1e24) a
     determinant stays within float64.
     """
-    a, b, c, d, e, f = rows
+    a, b, c, d, f = rows[0], rows[1], rows[2], rows[3], rows[5]
     scale = np.maximum(np.maximum(np.abs(a), np.abs(d)), np.abs(f))
     out = np.empty_like(rows)
     # cofactors of [[a, b, c], [b, d, e], [c, e, f]]
