@@ -34,10 +34,10 @@ def pack(blocks: FloatArray) -> FloatArray:
 
 
 def unpack(rows: FloatArray) -> FloatArray:
-    """The ``(..., 3, 3)`` blocks of packed ``rows`` (6, ...), C-contiguous."""
-    return np.ascontiguousarray(np.moveaxis(rows[list(UNPACK)], 0, -1)).reshape(
-        *rows.shape[1:], 3, 3
-    )
+    """The ``(..., 3, 3)`` blocks of packed ``rows`` (6, ...): a new array, laid out as the
+    gather from the rows leaves it (the element index slowest in memory; making it
+    C-contiguous would cost four times the gather)."""
+    return np.moveaxis(rows, 0, -1)[..., list(UNPACK)].reshape(*rows.shape[1:], 3, 3)
 
 
 def congruence_matrix(S: FloatArray) -> FloatArray:
