@@ -43,7 +43,7 @@ from geodesy.similarity._uncertainty import PPB
 from geodesy.similarity.closed_form import closed_form_theta
 from geodesy.similarity.estimate import COLLINEAR_RTOL
 
-BATCH_METHODS = ("modified_gauss_helmert", "gauss_helmert", "gauss_newton")
+BATCH_METHODS = ("modified_gauss_helmert", "gauss_helmert", "gauss_newton", "isotropic")
 
 
 def batch_runs(options: EstimationOptions) -> bool:
@@ -385,9 +385,10 @@ def _estimate(
     cs = np.where(present[..., None, None], cs, eye)
     ct = np.where(present[..., None, None], ct, eye)
     problem = _condition(src, tgt, cs, ct, present)
+    isotropic = opts.method == "isotropic"
     theta0 = (
         closed_form_theta(problem.x, problem.d, model, problem.w)
-        if opts.initial == "isotropic"
+        if opts.initial == "isotropic" or isotropic
         else np.zeros((B, 7))
     )
     state = _evaluate(problem, theta0)
@@ -397,6 +398,8 @@ def _estimate(
     iterations = np.zeros(B, dtype=np.int64)
     converged = np.zeros(B, dtype=bool)
     running = alive & ~state.singular
+    if isotropic:  # the closed form is the estimate (no iteration)
+        converged, running = running.copy(), np.zeros(B, dtype=bool)
     for k in range(1, opts.max_iter + 1):
         if not running.any():
             break
@@ -430,7 +433,7 @@ def _estimate(
         running &= ~done & np.isfinite(state.cost)
         trace_prev = np.where(running, state.cost, trace_prev)
     fail(running, f"did not converge in {opts.max_iter} iterations")
-    out = _results(problem, state, model, errors, iterations, converged, present)
+    out = _results(problem, state, opts.method, model, errors, iterations, converged, present)
     return replace(out, uncertainty=opts.uncertainty)
 
 
@@ -488,13 +491,21 @@ def _condition(src, tgt, cs, ct, present) -> _Batch:
     )
 
 
-def _results(p, st, model, errors, iterations, converged, present) -> SimilarityBatch:
-    """Parameters, KCR covariance and centroid displacement of every problem."""
+def _results(p, st, method, model, errors, iterations, converged, present) -> SimilarityBatch:
+    """Parameters, covariance and centroid displacement of every problem: the KCR bound,
+    or for ``"isotropic"`` the sandwich ``H^-1 (sum A^T V A) H^-1``, ``H = sum A^T A``
+    (:func:`geodesy.similarity._uncertainty.isotropic_covariance`)."""
     B = st.theta.shape[0]
-    A = _design(st, _true_source(p, st))
-    cov_theta, singular = _solve(
-        _normal(A, st.W), np.broadcast_to(np.eye(7), (B, 7, 7)), _basis(model, st.q)
-    )
+    eye7 = np.broadcast_to(np.eye(7), (B, 7, 7))
+    if method == "isotropic":
+        A = _design(st, p.x)
+        unit = p.w[..., None, None] * np.eye(3)
+        V = (st.S[:, None] @ p.vs @ np.swapaxes(st.S, 1, 2)[:, None] + p.vt) * p.w[..., None, None]
+        H_inv, singular = _solve(_normal(A, unit), eye7, _basis(model, st.q))
+        cov_theta = H_inv @ _normal(A, V) @ H_inv
+    else:
+        A = _design(st, _true_source(p, st))
+        cov_theta, singular = _solve(_normal(A, st.W), eye7, _basis(model, st.q))
     dead = np.array([e is not None for e in errors]) | singular
     for b in np.flatnonzero(singular):
         errors[b] = errors[b] or _DIVERGED

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from geodesy import estimate_similarity, estimate_similarity_batch
 from geodesy.exceptions import GeodesyError, OptionError
 from geodesy.options import EstimationOptions
+from geodesy.rotation import RAD2MAS
 from geodesy.similarity.batch import BATCH_METHODS
 from tests.networks import regional_batch
 
@@ -28,8 +29,22 @@ def _assert_equal_to_the_loop(batch, args, mask=None, options=None) -> None:
             continue
         assert batch.errors[b] is None, (b, batch.errors[b])
         tol = 1e-12 * (np.abs(ref.parameters) + ref.sigmas)
+        cost_rtol = 1e-12
+        if options is not None and options.method == "isotropic":
+            # The closed form takes its rotation from a 3x3 SVD: absolute rounding of ~eps
+            # rad (not relative, as the iterations' dq), which the origin translation
+            # inherits times the distance to the geocentre; the batch's masked means
+            # round differently from the loop's.
+            eps = np.finfo(float).eps
+            rounding = (
+                2 * eps * np.r_[np.full(3, np.linalg.norm(ref.centroid)), RAD2MAS * np.ones(3), 0]
+            )
+            tol = tol + rounding
+            # J is taken off the ML optimum there, so it moves to first order with that
+            # rounding (by ~1e-11 relative in these networks)
+            cost_rtol = 1e-9
         assert np.all(np.abs(batch.parameters[b] - ref.parameters) <= tol), b
-        assert batch.cost[b] == pytest.approx(ref.cost, rel=1e-12)
+        assert batch.cost[b] == pytest.approx(ref.cost, rel=cost_rtol)
         scale = np.sqrt(np.outer(np.diag(ref.covariance), np.diag(ref.covariance)))
         assert np.all(np.abs(batch.covariance[b] - ref.covariance) <= 1e-11 * scale + 1e-300)
         np.testing.assert_allclose(
@@ -92,7 +107,11 @@ def test_bad_problems_fail_alone_with_their_reason() -> None:
 
 def test_unsupported_options_are_refused() -> None:
     args = regional_batch(np.random.default_rng(5), 2, 5)
-    for options in (EstimationOptions(method="isotropic"), EstimationOptions(conditioning=False)):
+    for options in (
+        EstimationOptions(method="gauss_helmert_full"),
+        EstimationOptions(conditioning=False),
+        EstimationOptions(centre=(0.0, 0.0, 0.0)),
+    ):
         with pytest.raises(OptionError, match="estimate_similarity_batch"):
             estimate_similarity_batch(*args, options=options)
 

@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 from scipy.spatial.transform import Rotation
 
-from geodesy import estimate_similarity, estimate_similarity_batch
+from geodesy import EstimationOptions, estimate_similarity_batch
 from geodesy.conditioning import centroid as source_centroid
 from geodesy.conditioning import condition
 from geodesy.packed import pack
@@ -96,7 +96,7 @@ def test_parameter_jacobian_matches_finite_differences(rotvec) -> None:
 @pytest.fixture(scope="module")
 def monte_carlo():
     """Seeded trials on one strongly anisotropic network (depth 5x lateral, as stereo): the
-    ML estimates of all trials in one estimate_similarity_batch, the isotropic ones looped."""
+    ML and the isotropic estimates of all trials, each as one estimate_similarity_batch."""
     rng = np.random.default_rng(MC_SEED)
     net = make_network(rng, n=12, spread_m=2e3, sigma_m=3e-3, anisotropy=5.0)
     draws = [
@@ -107,18 +107,14 @@ def monte_carlo():
         for _ in range(MC_TRIALS)
     ]
     src, tgt = (np.stack(d) for d in zip(*draws, strict=True))
-    covs = (np.broadcast_to(c, (MC_TRIALS, *c.shape)) for c in (net.source_cov, net.target_cov))
+    covs = [np.broadcast_to(c, (MC_TRIALS, *c.shape)) for c in (net.source_cov, net.target_cov)]
     batch = estimate_similarity_batch(src, tgt, *covs)
-    assert batch.ok.all()
-    loop = [
-        estimate_similarity(s, t, net.source_cov, net.target_cov, method="isotropic")
-        for s, t in draws
-    ]
-    runs = {
-        "modified_gauss_helmert": batch.parameters,
-        "isotropic": np.array([r.parameters for r in loop]),
-    }
-    predicted = {"modified_gauss_helmert": batch.covariance[0], "isotropic": loop[0].covariance}
+    closed = estimate_similarity_batch(
+        src, tgt, *covs, options=EstimationOptions(method="isotropic")
+    )
+    assert batch.ok.all() and closed.ok.all()
+    runs = {"modified_gauss_helmert": batch.parameters, "isotropic": closed.parameters}
+    predicted = {"modified_gauss_helmert": batch.covariance[0], "isotropic": closed.covariance[0]}
     true_rotation = _true_rotation(net)
     angle_err = {}
     for method, params in runs.items():
