@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 import tracemalloc
+from functools import partial
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -128,14 +129,22 @@ def references(allocator: str) -> None:
         print("keep_freed_memory(): not available on this platform")
         return
     rng = np.random.default_rng(SEED + 1)
-    big, small = make_problem(100_000, rng), make_problem(2_000, rng)
+    small = make_problem(2_000, rng)
     estimate_similarity(*make_problem(10, rng))  # imports
-    plain = min(_seconds(lambda: plain_closed_form(*big[:2])) for _ in range(5))
-    ml = min(_seconds(lambda: estimate_similarity(*big)) for _ in range(5))
-    print(
-        f"{allocator} allocator: N = 100,000: plain numpy closed form {1e3 * plain:.1f} ms, "
-        f"modified Gauss-Helmert {1e3 * ml:.0f} ms: x{ml / plain:.1f}"
-    )
+    for n in (100_000, 10_000, 1_000):
+        data = make_problem(n, rng)
+        repeats = max(5, 200_000 // n)
+        plain = min(_seconds(partial(plain_closed_form, *data[:2])) for _ in range(repeats))
+        ml = min(_seconds(partial(estimate_similarity, *data)) for _ in range(repeats))
+        tracemalloc.start()
+        estimate_similarity(*data)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        print(
+            f"{allocator} allocator: N = {n:,}: plain numpy closed form {1e3 * plain:.2f} ms, "
+            f"modified Gauss-Helmert {1e3 * ml:.1f} ms: x{ml / plain:.1f}; "
+            f"peak {peak / n:.0f} bytes per station"
+        )
     lsq = least_squares_fit(*small)
     ml = min(_seconds(lambda: estimate_similarity(*small)) for _ in range(5))
     print(
