@@ -46,7 +46,8 @@ def congruence_matrix(S: FloatArray) -> FloatArray:
     Row-major, ``(S X S^T)_rs = sum_kl S_rk S_sl X_kl``: the Kronecker product
     ``S (x) S`` restricted to the packed rows and applied to the expanded block.
     """
-    return np.kron(S, S)[list(PACKED)] @ EXPAND
+    kron = (S[:, None, :, None] * S[None, :, None, :]).reshape(9, 9)  # S (x) S, as np.kron
+    return kron[list(PACKED)] @ EXPAND
 
 
 def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:

@@ -454,6 +454,11 @@ class _Context:
         m_enu = np.einsum("nij,nj->ni", enu, motion)
         mq_enu = enu @ motion_cov @ np.swapaxes(enu, 1, 2)
         ellipses = horizontal_ellipses(q_enu)
+        # every array once for all stations; the loop only hands out rows
+        sigma = np.sqrt(np.clip(np.diagonal(q_enu, axis1=1, axis2=2), 0, None))
+        motion_sigma = np.sqrt(np.clip(np.diagonal(mq_enu, axis1=1, axis2=2), 0, None))
+        statistic, dof, p_value = (a.tolist() for a in (t.statistic, t.dof, t.p_value))
+        significant = (t.p_value < self.options.alpha).tolist()
         records = tuple(
             StationRecord(
                 id=sid,
@@ -462,18 +467,18 @@ class _Context:
                 displacement_ecef_m=d[a],
                 displacement_enu_m=d_enu[a],
                 covariance_enu_m2=q_enu[a],
-                sigma_enu_m=np.sqrt(np.clip(np.diag(q_enu[a]), 0, None)),
+                sigma_enu_m=sigma[a],
                 ellipse=ellipses[a],
-                statistic=float(t.statistic[a]),
-                dof=float(t.dof[a]),
-                p_value=float(t.p_value[a]),
-                significant=bool(t.p_value[a] < self.options.alpha),
+                statistic=statistic[a],
+                dof=dof[a],
+                p_value=p_value[a],
+                significant=significant[a],
                 w_enu=t.w_enu[a],
                 redundancy_enu=t.redundancy_enu[a],
                 mdb_enu_m=t.mdb_enu_m[a],
                 motion_enu_m=m_enu[a],
                 motion_covariance_enu_m2=mq_enu[a],
-                motion_sigma_enu_m=np.sqrt(np.clip(np.diag(mq_enu[a]), 0, None)),
+                motion_sigma_enu_m=motion_sigma[a],
             )
             for a, sid in enumerate(self.ids)
         )

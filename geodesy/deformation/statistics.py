@@ -93,20 +93,24 @@ def global_test(
     (True, 0.465)
     """
     vf = two_j / dof
+    # the distributions' methods with their parameters, not frozen distributions: freezing
+    # builds a new distribution object (its docstrings and argument parsers) per call
+    dist: stats.rv_continuous
+    shapes: tuple[float, ...]
     if variance_known or not np.isfinite(prior_dof):
-        dist = stats.chi2(dof)
+        dist, shapes = stats.chi2, (dof,)
         statistic = two_j / prior_variance
         name = f"chi2({dof})"
     else:
-        dist = stats.f(dof, prior_dof)
+        dist, shapes = stats.f, (dof, prior_dof)
         statistic = vf / prior_variance
         name = f"F({dof}, {prior_dof:g})"
-    p = float(dist.sf(statistic))
+    p = float(dist.sf(statistic, *shapes))
     return GlobalTest(
         statistic=float(statistic),
         distribution=name,
         dof=dof,
-        critical_value=float(dist.ppf(1 - alpha)),
+        critical_value=float(dist.ppf(1 - alpha, *shapes)),
         p_value=p,
         alpha=alpha,
         passed=p >= alpha,
