@@ -146,15 +146,16 @@ class StationEpoch(Base):
 
 
 class StationSummary(Base):
-    """What status needs of a station without reading its series: the latest epoch and the
-    weighted sums of the velocity fit (``geodesy.monitoring.trend_from_sums``), in the
-    order sw, swt, swtt, swy, swyt, swyy, three components each; ``t`` in years from the
-    network's reference epoch."""
+    """What status needs of a station without reading its series: the latest epoch, the
+    state there, and the weighted sums of the velocity fit
+    (``geodesy.monitoring.trend_from_sums``), in the order sw, swt, swtt, swy, swyt, swyy,
+    three components each; ``t`` in years from the network's reference epoch."""
 
     __tablename__ = "station_summaries"
     network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
     station: Mapped[str] = mapped_column(String(64), primary_key=True)
     latest_key: Mapped[int] = mapped_column(BigInteger)
+    latest_state: Mapped[str] = mapped_column(String(16), server_default="ok")
     count: Mapped[int] = mapped_column(Integer)
     t_min: Mapped[float] = mapped_column(Float)
     t_max: Mapped[float] = mapped_column(Float)

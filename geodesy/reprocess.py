@@ -154,6 +154,10 @@ class EpochAnalysis:
     error: str | None = None
     error_type: str | None = None
     """The class name of the error (the exception itself may not pickle)."""
+    n_stations: int = 0
+    """Stations in the epoch as read (not only those common with the reference)."""
+    epoch: float | None = None
+    """The epoch the data give (decimal year), if any."""
 
 
 def analyze_chunk(
@@ -167,9 +171,11 @@ def analyze_chunk(
     out = []
     for key in keys:
         try:
-            pair = pair_epochs(reference, read(key))
+            stations = read(key)
+            pair = pair_epochs(reference, stations)
             pair = pair if select is None else select(pair)
-            out.append(EpochAnalysis(key, pair.analyze(options)))
+            result = pair.analyze(options)
+            out.append(EpochAnalysis(key, result, None, None, len(stations), stations.epoch))
         except (GeodesyError, OSError) as err:
             out.append(EpochAnalysis(key, None, str(err), type(err).__name__))
     return out

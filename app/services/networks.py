@@ -99,7 +99,7 @@ class NetworkService:
         ref_dataset = ref_epoch = None
         if req.reference is not None:
             sset = self.store.stations(req.reference.dataset, req.reference.epoch)
-            ref_epoch = _epoch_of(sset, req.reference.epoch, "reference")
+            ref_epoch = _epoch_of(sset.epoch, req.reference.epoch, "reference")
             ref_dataset = req.reference.dataset
         net = Network(
             id=uuid.uuid4().hex,
@@ -251,12 +251,17 @@ class NetworkService:
         epoch_text: str | None,
         analysis: EpochAnalysis | None = None,
     ) -> EpochIngestOut:
-        sset = self.store.stations(dataset, epoch_text)
-        if len(sset) > self.max_stations:
+        if analysis is not None and analysis.result is not None:
+            # read and checked by the analysis (read_stored_epoch): no second parse
+            count, data_epoch = analysis.n_stations, analysis.epoch
+        else:
+            sset = self.store.stations(dataset, epoch_text)
+            count, data_epoch = len(sset), sset.epoch
+        if count > self.max_stations:
             raise ProblemError(
-                422, "Too many stations", f"{len(sset)} stations, the limit is {self.max_stations}"
+                422, "Too many stations", f"{count} stations, the limit is {self.max_stations}"
             )
-        epoch = _epoch_of(sset, epoch_text, "epoch")
+        epoch = _epoch_of(data_epoch, epoch_text, "epoch")
         key = epoch_key(epoch)
         with self.db.session() as s:
             taken = s.get(NetworkEpoch, (net.id, key)) is not None
@@ -304,9 +309,8 @@ class NetworkService:
             if backfill:  # the nearest earlier epoch is somewhere in the series
                 earlier = _neighbours(s, net.id, key, ids, later=False)
                 previous = {r.station: r.state for r in earlier}
-            else:  # in order: each station's latest epoch, one row each
-                latest_rows = _latest_rows(s, net.id, summaries.values())
-                previous = {r.station: r.state for r in latest_rows}
+            else:  # in order: each station's state at its latest epoch, from its summary
+                previous = {x.station: x.latest_state for x in summaries.values()}
             s.add(
                 NetworkEpoch(
                     network_id=net.id,
@@ -339,7 +343,7 @@ class NetworkService:
                 before = previous.get(st.id, "ok")
                 if st.state != before:
                     alerts.append(new_alert(st.id, epoch, st.state, before, d.tolist()))
-                _accumulate(summaries, s, net, st.id, key, epoch - origin, d, sd)
+                _accumulate(summaries, s, net, st.id, key, st.state, epoch - origin, d, sd)
             s.add_all(alerts)
             if not backfill:
                 return alerts
@@ -623,10 +627,11 @@ def _reference_has_row(s: Session, net: Network) -> bool:
     return s.get(NetworkEpoch, (net.id, epoch_key(net.reference_epoch))) is not None
 
 
-def _epoch_of(sset: StationSet, given: str | None, label: str) -> float:
+def _epoch_of(data_epoch: float | None, given: str | None, label: str) -> float:
+    """The epoch ``given`` (text), else the one the data give (decimal year)."""
     if given is not None:
         return parse_epoch(given)
-    epoch = sset.epoch
+    epoch = data_epoch
     if epoch is None:
         raise ProblemError(
             422,
@@ -680,11 +685,13 @@ def _accumulate(
     net: Network,
     station: str,
     key: int,
+    state: str,
     t: float,
     d: np.ndarray,
     sd: np.ndarray,
 ) -> None:
-    """Add one epoch (``t`` yr from the reference, d and sd in mm) to a station's summary."""
+    """Add one epoch (``t`` yr from the reference, d and sd in mm, the station's ``state``
+    there) to a station's summary."""
     w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0) ** 2, 0.0)  # no weight for sigma 0
     add = np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d])
     x = summaries.get(station)
@@ -693,6 +700,7 @@ def _accumulate(
             network_id=net.id,
             station=station,
             latest_key=key,
+            latest_state=state,
             count=0,
             t_min=t,
             t_max=t,
@@ -703,7 +711,8 @@ def _accumulate(
     x.sums = (np.asarray(x.sums) + add).tolist()
     x.count += 1
     x.t_min, x.t_max = min(x.t_min, t), max(x.t_max, t)
-    x.latest_key = max(x.latest_key, key)
+    if key >= x.latest_key:
+        x.latest_key, x.latest_state = key, state
 
 
 def _d(r: StationEpoch) -> list[float]:

@@ -154,7 +154,8 @@ def _numeric(
 ) -> FloatArray:
     out = np.empty((len(table), len(columns)))
     for k, col in enumerate(columns):
-        parsed = pd.to_numeric(table[col].str.strip(), errors="coerce").to_numpy(dtype=float)
+        # to_numeric takes surrounding blanks itself (a str.strip pass costs as much again)
+        parsed = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
         bad = ~np.isfinite(parsed)
         if bad.any():
             row = int(np.argmax(bad))

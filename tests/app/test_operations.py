@@ -51,7 +51,7 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
             {"t": now()},
         )
     db.upgrade()
-    assert db.revision() == "0003"
+    assert db.revision() == "0004"
     columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
     assert {"payload", "attempts", "worker", "lease_expires"} <= columns
     with db.session() as s:
@@ -59,6 +59,45 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
     assert job is not None and job.state == "succeeded" and job.attempts == 0
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT name FROM datasets")).scalar() == "n"
+    db.engine.dispose()
+
+
+def test_the_summaries_of_a_0003_database_get_their_latest_state(
+    tmp_path: Path, database_url
+) -> None:
+    """0004 fills each summary's latest state from the row of its latest epoch."""
+    db = Database(_url(tmp_path, database_url))
+    with db.engine.connect() as conn:
+        cfg = Config()
+        cfg.set_main_option("script_location", str(MIGRATIONS))
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "0003")
+        conn.commit()
+    with db.engine.begin() as conn:
+        for station, key, state in (("A", 1, "ok"), ("A", 2, "alarm"), ("B", 1, "warning")):
+            conn.execute(
+                text(
+                    "INSERT INTO station_epochs (network_id, station, epoch_key, epoch, state, "
+                    "d1_mm, d2_mm, d3_mm, s1_mm, s2_mm, s3_mm, p_value) "
+                    "VALUES ('n', :s, :k, 2025.0, :state, 0, 0, 0, 1, 1, 1, 0.5)"
+                ),
+                {"s": station, "k": key, "state": state},
+            )
+        for station, key in (("A", 2), ("B", 1), ("C", 7)):  # C: no row (counts as ok)
+            conn.execute(
+                text(
+                    "INSERT INTO station_summaries (network_id, station, latest_key, count, "
+                    "t_min, t_max, sums) VALUES ('n', :s, :k, 1, 0, 0, '[]')"
+                ),
+                {"s": station, "k": key},
+            )
+    db.upgrade()
+    assert db.revision() == "0004"
+    with db.engine.connect() as conn:
+        rows = conn.execute(
+            text("SELECT station, latest_state FROM station_summaries ORDER BY station")
+        ).all()
+    assert [tuple(r) for r in rows] == [("A", "alarm"), ("B", "warning"), ("C", "ok")]
     db.engine.dispose()
 
 
@@ -88,7 +127,7 @@ def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
         )
         conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
     db.upgrade()
-    assert db.revision() == "0003"
+    assert db.revision() == "0004"
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
     db.engine.dispose()
@@ -105,7 +144,7 @@ def test_migrating_from_the_command_line(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "database at revision 0003" in proc.stdout
+    assert "database at revision 0004" in proc.stdout
 
 
 def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:
