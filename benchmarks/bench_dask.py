@@ -21,6 +21,7 @@ import contextlib
 import io
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import distributed
@@ -30,14 +31,15 @@ from geodesy.io import write_station_csv
 from geodesy.samples import synthetic_monitoring_epochs
 
 
-def timed_batch(files: list[str], out: Path, scheduler: str | None) -> float:
+def timed_batch(files: list[str], out: Path, scheduler: str | None) -> tuple[float, bytes]:
+    """Seconds of ``geodesy batch`` of ``files``, and the CSV it wrote."""
     argv = ["batch", files[0], *files[1:], "-o", str(out)]
     if scheduler:
         argv += ["--scheduler", scheduler]
     t0 = time.perf_counter()
     with contextlib.redirect_stderr(io.StringIO()):
         assert geodesy(argv) == 0
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, out.read_bytes()
 
 
 def timed_backfill(files: list[str], store: Path, scheduler: str | None) -> tuple[float, str]:
@@ -72,31 +74,20 @@ def main() -> None:
             write_station_csv(sset, path)
             files.append(str(path))
         if opts.monitor:
-            return backfill(files, folder, opts)
-        results = {"in process": timed_batch(files, folder / "local.csv", None)}
-        for workers in (1, 2):
-            with distributed.LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                silence_logs=40,
-            ) as cluster:
-                out = folder / f"dask{workers}.csv"
-                results[f"dask, {workers} worker(s)"] = timed_batch(
-                    files, out, cluster.scheduler_address
-                )
-                assert out.read_bytes() == (folder / "local.csv").read_bytes()
-        base = results["in process"]
-        print(f"{opts.files} epoch files of {opts.stations} stations (CSV), 2-core machine")
-        for label, seconds in results.items():
-            print(f"{label:<20} {seconds:7.2f} s   x{base / seconds:.2f} of in process")
+            title = f"backfill of {opts.files} epochs of {opts.stations} stations (CSV, SQLite)"
+            compare(title, lambda label, address: timed_backfill(files, folder / label, address))
+        else:
+            title = f"{opts.files} epoch files of {opts.stations} stations (CSV), 2-core machine"
+            compare(
+                title,
+                lambda label, address: timed_batch(files, folder / f"{label}.csv", address),
+            )
 
 
-def backfill(files: list[str], folder: Path, opts: argparse.Namespace) -> None:
-    """The ``--monitor`` runs: in process, then on clusters of 1 and 2 workers."""
-    seconds, local = timed_backfill(files, folder / "local", None)
+def compare(title: str, run: Callable[[str, str | None], tuple[float, object]]) -> None:
+    """``run(label, scheduler)`` in process, then on ``LocalCluster``s of 1 and 2 workers;
+    checks that every run gives the in-process output and prints the times."""
+    seconds, expected = run("local", None)
     results = {"in process": seconds}
     for workers in (1, 2):
         with distributed.LocalCluster(
@@ -107,21 +98,13 @@ def backfill(files: list[str], folder: Path, opts: argparse.Namespace) -> None:
             dashboard_address=None,
             silence_logs=40,
         ) as cluster:
-            seconds, status = timed_backfill(
-                files, folder / f"dask{workers}", cluster.scheduler_address
-            )
-            assert status == local.replace(_network_id(local), _network_id(status))
-            results[f"dask, {workers} worker(s)"] = seconds
+            seconds, output = run(f"dask{workers}", cluster.scheduler_address)
+        assert output == expected
+        results[f"dask, {workers} worker(s)"] = seconds
     base = results["in process"]
-    print(f"backfill of {opts.files} epochs of {opts.stations} stations (CSV, SQLite)")
+    print(title)
     for label, seconds in results.items():
         print(f"{label:<20} {seconds:7.2f} s   x{base / seconds:.2f} of in process")
-
-
-def _network_id(status_json: str) -> str:
-    import json
-
-    return str(json.loads(status_json).get("network", {}).get("id", ""))
 
 
 if __name__ == "__main__":

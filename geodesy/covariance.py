@@ -125,7 +125,7 @@ def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
             codes[finite & (np.abs(flat) > MAX_VARIANCE).any(axis=-1)] = TOO_LARGE
         rows = np.where(codes == 0, upper, 0.0)
         lower = np.where(codes == 0, lower, 0.0)
-    diagonal = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+    diagonal = packed.diagonal_scale(rows)
     gap = np.maximum(
         np.maximum(np.abs(rows[1] - lower[0]), np.abs(rows[2] - lower[1])),
         np.abs(rows[4] - lower[2]),

@@ -75,6 +75,11 @@ def outer_products(x: FloatArray) -> FloatArray:
     return out
 
 
+def diagonal_scale(rows: FloatArray) -> FloatArray:
+    """The largest absolute diagonal element of each packed block (6, ...) -> (...)."""
+    return np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+
+
 def inverse(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
     """Closed-form inverses of packed symmetric blocks (6, ...) and the (...,) mask of the
     blocks that are not positive definite (their inverse is garbage).
@@ -85,8 +90,8 @@ def inverse(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
     with elements between 1e-100 and :data:`geodesy.covariance.MAX_VARIANCE` (1e24) a
     determinant stays within float64.
     """
-    a, b, c, d, f = rows[0], rows[1], rows[2], rows[3], rows[5]
-    scale = np.maximum(np.maximum(np.abs(a), np.abs(d)), np.abs(f))
+    a, b, c = rows[0], rows[1], rows[2]
+    scale = diagonal_scale(rows)
     out = np.empty_like(rows)
     # cofactors of [[a, b, c], [b, d, e], [c, e, f]]
     for k, (p, q, r, s) in enumerate(_COFACTORS):
@@ -115,7 +120,7 @@ c e - b f, b e - c d, a f - c c, b c - a e, a d - b b."""
 def leading_minors_ok(rows: FloatArray, tol: float) -> BoolArray:
     """Whether every principal minor of each packed block (6, ...), divided by the
     block's largest diagonal element, is at least ``-tol`` (positive semi-definite)."""
-    scale = np.maximum(np.maximum(np.abs(rows[0]), np.abs(rows[3])), np.abs(rows[5]))
+    scale = diagonal_scale(rows)
     with np.errstate(divide="ignore", invalid="ignore"):
         a, b, c, d, e, f = rows / np.where(scale > 0, scale, 1.0)
     ok = (a >= -tol) & (d >= -tol) & (f >= -tol)

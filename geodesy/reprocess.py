@@ -175,7 +175,7 @@ def analyze_chunk(
             pair = pair_epochs(reference, stations)
             pair = pair if select is None else select(pair)
             result = pair.analyze(options)
-            out.append(EpochAnalysis(key, result, None, None, len(stations), stations.epoch))
+            out.append(EpochAnalysis(key, result, n_stations=len(stations), epoch=stations.epoch))
         except (GeodesyError, OSError) as err:
             out.append(EpochAnalysis(key, None, str(err), type(err).__name__))
     return out

@@ -179,14 +179,17 @@ def _evaluate(p: _Batch, theta: FloatArray) -> _State:
     """Residuals, weights and cost of every problem (eqs. 8, 9, 12), displacement form."""
     s_minus_i = scale_rotation_minus_identity(theta[:, :4])
     e = p.d - np.einsum("bij,bnj->bni", s_minus_i, p.x) - theta[:, None, 4:]
-    S = s_minus_i + np.eye(3)
-    V = S[:, None] @ p.vs @ np.swapaxes(S, 1, 2)[:, None] + p.vt
-    W, bad = inverse_spd_unchecked(V)
+    W, bad = inverse_spd_unchecked(_combined(p, s_minus_i + np.eye(3)))
     present = p.w > 0
     W = np.where(present[..., None, None], W, 0.0)
     u = np.einsum("bnij,bnj->bni", W, e)
     cost = 0.5 * np.einsum("bni,bni->b", e, u)
     return _State(theta, s_minus_i, e, W, u, cost, np.asarray((bad & present).any(axis=1)))
+
+
+def _combined(p: _Batch, S: FloatArray) -> FloatArray:
+    """``V_a = S V[r_a] S^T + V[r'_a]`` (B, n, 3, 3) of every problem (eq. 12)."""
+    return S[:, None] @ p.vs @ np.swapaxes(S, 1, 2)[:, None] + p.vt
 
 
 def _true_source(p: _Batch, st: _State) -> FloatArray:
@@ -500,7 +503,7 @@ def _results(p, st, method, model, errors, iterations, converged, present) -> Si
     if method == "isotropic":
         A = _design(st, p.x)
         unit = p.w[..., None, None] * np.eye(3)
-        V = (st.S[:, None] @ p.vs @ np.swapaxes(st.S, 1, 2)[:, None] + p.vt) * p.w[..., None, None]
+        V = _combined(p, st.S) * p.w[..., None, None]
         H_inv, singular = _solve(_normal(A, unit), eye7, _basis(model, st.q))
         cov_theta = H_inv @ _normal(A, V) @ H_inv
     else:

@@ -23,16 +23,21 @@ def _url(tmp_path: Path, database_url: str | None) -> str:
     return database_url or f"sqlite:///{tmp_path / 'geodesy.db'}"
 
 
-def test_a_database_of_the_first_migration_upgrades_with_its_data(
-    tmp_path: Path, database_url
-) -> None:
-    db = Database(_url(tmp_path, database_url))
+def _upgrade_to(db: Database, revision: str) -> None:
+    """Migrate ``db`` to ``revision`` only (an older schema, as an earlier release left it)."""
     with db.engine.connect() as conn:
         cfg = Config()
         cfg.set_main_option("script_location", str(MIGRATIONS))
         cfg.attributes["connection"] = conn
-        command.upgrade(cfg, "0001")
+        command.upgrade(cfg, revision)
         conn.commit()
+
+
+def test_a_database_of_the_first_migration_upgrades_with_its_data(
+    tmp_path: Path, database_url
+) -> None:
+    db = Database(_url(tmp_path, database_url))
+    _upgrade_to(db, "0001")
     assert db.revision() == "0001"
     with db.engine.begin() as conn:  # a job and a dataset as the first schema stored them
         conn.execute(
@@ -67,12 +72,7 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
 ) -> None:
     """0004 fills each summary's latest state from the row of its latest epoch."""
     db = Database(_url(tmp_path, database_url))
-    with db.engine.connect() as conn:
-        cfg = Config()
-        cfg.set_main_option("script_location", str(MIGRATIONS))
-        cfg.attributes["connection"] = conn
-        command.upgrade(cfg, "0003")
-        conn.commit()
+    _upgrade_to(db, "0003")
     with db.engine.begin() as conn:
         for station, key, state in (("A", 1, "ok"), ("A", 2, "alarm"), ("B", 1, "warning")):
             conn.execute(
