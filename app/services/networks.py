@@ -217,6 +217,8 @@ class NetworkService:
             except Exception as err:
                 outcomes[i] = err
                 tick(2)
+        if not stored:  # every file went one by one, or failed to be stored
+            return [o for o in outcomes if o is not None]
         with self.db.session() as s:
             net = self._row(s, network_id)
         try:

@@ -110,6 +110,22 @@ def test_monitor_commands_on_the_service_store(
     assert not blank(png)
 
 
+def test_ingesting_only_bad_files_into_a_new_network_reports_each(tmp_path: Path, capsys) -> None:
+    """No file becomes the reference: each is reported with its line, exit 3, no reference."""
+    store = ["--data-dir", str(tmp_path / "var")]
+    assert main(["monitor", "init", "empty", *store]) == 0
+    bad = [tmp_path / "a.csv", tmp_path / "b.csv"]
+    for path in bad:
+        path.write_text("station,x_m\nA,1\n")
+    assert main(["monitor", "ingest", "empty", *map(str, bad), *store]) == 3
+    err = capsys.readouterr().err
+    assert "a.csv, line 1: missing column" in err and "b.csv, line 1: missing column" in err
+    assert "0 epochs ingested, 0 already there, 2 failed" in err
+    assert main(["monitor", "status", "empty", "--json", *store]) == 0
+    status = json.loads(capsys.readouterr().out)
+    assert status["reference_epoch"] is None and status["stations"] == []
+
+
 def test_monitor_init_has_every_analysis_option() -> None:
     sub = next(a for a in parser()._actions if a.dest == "command")
     actions = {a.dest: a for a in sub.choices["init"]._actions}
