@@ -1,7 +1,8 @@
-"""SINEX 1.x/2.x solutions: station coordinates, velocities and their full covariance.
+"""SINEX 0.05, 1.x and 2.x solutions: station coordinates, velocities, full covariance.
 
-Parsed by the fixed column positions of the format (IERS SINEX 2.02, 0-based
-half-open slices):
+From version 1.00 on, SINEX is "strictly fixed format" (the change list of 1.00,
+item 2) and is parsed by its column positions (IERS SINEX 2.02, 0-based half-open
+slices):
 
 * ``SOLUTION/ESTIMATE``: INDEX [1:6], TYPE [7:13], CODE [14:18], PT [19:21],
   SOLN [22:26], REF_EPOCH [27:39], UNIT [40:44], S [45:46], VALUE [47:68],
@@ -14,6 +15,16 @@ half-open slices):
   START [16:28], END [29:41], MEAN [42:54].
 * ``SITE/ID``: CODE [1:5], PT [6:8], DOMES [9:18], T [19:20], DESCRIPTION [21:43].
 * ``SOLUTION/STATISTICS``: label [1:31], value from column 31 (any numeric format).
+
+Version 0.05 (the IGS densification pilot's weekly files of 1995-1996) fixed the
+order of the fields but not their columns: in the real IfAG file of GPS week 845
+TYPE is 4 characters (``STAX``, columns [7:11]), every later field sits 2 columns
+to the left of 1.00's, VALUE and STD_DEV are 20 and 14 characters wide
+(``.41219485842170E+07``, no leading zero) and units are upper case (``M``).
+Its SOLUTION/ESTIMATE, SOLUTION/EPOCHS and matrix lines are therefore read as
+blank-separated fields in the order above (every field of those lines is
+filled, so nothing is lost); SITE/ID keeps its columns (its description holds
+blanks, and its columns are those of 1.00).
 
 Epochs are ``YY:DDD:SSSSS`` (YY <= 50 means 20YY) or ``YYYY:DDD:SSSSS``;
 ``00:000:00000`` means unset. A site is (CODE, PT, SOLN).
@@ -28,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from geodesy._typing import FloatArray
 from geodesy.covariance import blocks_of
@@ -43,6 +55,127 @@ _POSITION = ("STAX", "STAY", "STAZ")
 _VELOCITY = ("VELX", "VELY", "VELZ")
 _UNITS = {"STA": "m", "VEL": "m/y"}
 _EPOCH_RE = re.compile(r"^(\d{2}|\d{4}):(\d{3}):(\d{5})$")
+_VERSION_RE = re.compile(r"0\.0[45]|[12]\.\d\d")
+
+
+@dataclass(frozen=True)
+class _Column:
+    """A field of a data line: its name and its 0-based half-open columns (1.00 on)."""
+
+    name: str
+    start: int
+    stop: int
+    required: bool = True
+
+
+_ESTIMATE_COLUMNS = (
+    _Column("INDEX", 1, 6),
+    _Column("TYPE", 7, 13),
+    _Column("CODE", 14, 18),
+    _Column("PT", 19, 21, required=False),
+    _Column("SOLN", 22, 26, required=False),
+    _Column("REF_EPOCH", 27, 39),
+    _Column("UNIT", 40, 44, required=False),
+    _Column("S", 45, 46, required=False),
+    _Column("VALUE", 47, 68),
+    _Column("STD_DEV", 69, 80, required=False),
+)
+_EPOCHS_COLUMNS = (
+    _Column("CODE", 1, 5, required=False),
+    _Column("PT", 6, 8, required=False),
+    _Column("SOLN", 9, 13, required=False),
+    _Column("T", 14, 15, required=False),
+    _Column("DATA_START", 16, 28),
+    _Column("DATA_END", 29, 41),
+    _Column("MEAN_EPOCH", 42, 54),
+)
+_CELLS = ((13, 34), (35, 56), (57, 78))
+"""Columns of the three values of a MATRIX_ESTIMATE line (1.00 on)."""
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """How one version's data lines are cut into fields: by column or by blanks."""
+
+    version: str
+
+    @property
+    def fixed_columns(self) -> bool:
+        """SINEX 1.00 made the format "strictly fixed"; 0.05 fixed only the order."""
+        return not self.version.startswith("0.")
+
+    def fields(
+        self, text: str, columns: tuple[_Column, ...], path: str, line: int, block: str
+    ) -> dict[str, str]:
+        """The fields of one data line by name, as text (not stripped in fixed columns)."""
+        if self.fixed_columns:
+            out = {}
+            for c in columns:
+                if c.required and len(text) < c.stop and not text[c.start :].strip():
+                    raise file_error(
+                        path,
+                        "the line ends before this field.",
+                        line=line,
+                        block=block,
+                        field=c.name,
+                    )
+                out[c.name] = text[c.start : c.stop]
+            return out
+        tokens = text.split()
+        if len(tokens) != len(columns):
+            names = " ".join(c.name for c in columns)
+            missing = columns[len(tokens)].name if len(tokens) < len(columns) else columns[-1].name
+            raise file_error(
+                path,
+                f"SINEX {self.version} lines of this block hold {len(columns)} blank-separated "
+                f"fields ({names}); this one has {len(tokens)}.",
+                line=line,
+                block=block,
+                field=missing,
+            )
+        return {c.name: t for c, t in zip(columns, tokens, strict=True)}
+
+    def unit(self, text: str) -> str:
+        """The unit as 1.00 spells it (0.05 writes ``M`` for metres)."""
+        return text.strip() if self.fixed_columns else text.strip().lower()
+
+    def matrix_line(self, text: str) -> tuple[str, str, list[str]]:
+        """PARA1, PARA2 and the three value cells of a matrix line ('' where empty)."""
+        if self.fixed_columns:
+            return text[1:6], text[7:12], [text[a:b] for a, b in _CELLS]
+        tokens = [*text.split(), "", "", "", "", ""]
+        return tokens[0], tokens[1], tokens[2:5]
+
+    def matrix_columns(
+        self, data: list[str]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], list[NDArray[Any]]]:
+        """PARA1, PARA2 and the three value cells of every line, vectorised; ValueError if odd."""
+        if self.fixed_columns:
+            width = 78
+            raw = "".join([text[:width].ljust(width) for text in data]).encode("ascii")
+            grid = np.frombuffer(raw, dtype=np.uint8).reshape(len(data), width)
+            row = np.ascontiguousarray(grid[:, 1:6]).view("S5").ravel().astype(np.int64)
+            col = np.ascontiguousarray(grid[:, 7:12]).view("S5").ravel().astype(np.int64)
+            cells = [
+                np.char.strip(np.ascontiguousarray(grid[:, a:b]).view(f"S{b - a}").ravel())
+                for a, b in _CELLS
+            ]
+            return row, col, cells
+        tokens = [text.split() for text in data]
+        if any(not 3 <= len(t) <= 5 for t in tokens):
+            raise ValueError("a matrix line without 1-3 values")
+        table = np.array([t + [""] * (5 - len(t)) for t in tokens])
+        return table[:, 0].astype(np.int64), table[:, 1].astype(np.int64), list(table[:, 2:].T)
+
+
+def _layout_of(version: str, path: str) -> _Layout:
+    if not _VERSION_RE.fullmatch(version):
+        raise file_error(
+            path,
+            f"unsupported SINEX version {version!r} (this reader reads 0.04, 0.05, 1.xx and 2.xx).",
+            line=1,
+        )
+    return _Layout(version)
 
 
 @dataclass(frozen=True)
@@ -180,19 +313,13 @@ def read_sinex(path: str | Path) -> SinexSolution:
         raise file_error(name, "not a SINEX file (the first line must start with '%=SNX').", line=1)
     header_line = lines[0]
     version = header_line[6:10].strip()
-    if not re.fullmatch(r"[12]\.\d\d", version):
-        raise file_error(
-            name,
-            f"unsupported SINEX version {version!r} (this reader reads 1.xx "
-            "and 2.xx; older layouts have other column positions).",
-            line=1,
-        )
+    layout = _layout_of(version, name)
     header = _parse_header(header_line, name)
     blocks = _split_blocks(lines, name)
 
-    estimates = _parse_estimates(blocks.get("SOLUTION/ESTIMATE"), name)
+    estimates = _parse_estimates(blocks.get("SOLUTION/ESTIMATE"), layout, name)
     statistics = _parse_statistics(blocks.get("SOLUTION/STATISTICS"), name)
-    covariance, matrix_form = _parse_matrix(blocks, len(estimates), estimates, name)
+    covariance, matrix_form = _parse_matrix(blocks, len(estimates), layout, name)
     warnings = _check_std_dev(estimates, covariance)
     if header["n_estimates"] != len(estimates):
         warnings.insert(
@@ -209,7 +336,7 @@ def read_sinex(path: str | Path) -> SinexSolution:
         matrix_form=matrix_form,
         statistics=statistics,
         sites=_parse_sites(blocks.get("SITE/ID")),
-        epochs=_parse_epochs(blocks.get("SOLUTION/EPOCHS"), name),
+        epochs=_parse_epochs(blocks.get("SOLUTION/EPOCHS"), layout, name),
         frame=_parse_frame(blocks.get("FILE/REFERENCE")),
         warnings=tuple(warnings),
     )
@@ -326,43 +453,30 @@ def _no_stray_data(lines: list[str], start: int, stop: int, path: str) -> None:
             raise file_error(path, "data line outside any block.", line=i + 1)
 
 
-def _field(text: str, start: int, stop: int, path: str, line: int, block: str, name: str) -> str:
-    if len(text) < stop and not text[start:].strip():
-        raise file_error(
-            path, "the line ends before this field.", line=line, block=block, field=name
-        )
-    return text[start:stop]
-
-
-def _parse_estimates(block: _Block | None, path: str) -> list[Estimate]:
+def _parse_estimates(block: _Block | None, layout: _Layout, path: str) -> list[Estimate]:
     if block is None:
         raise file_error(path, "no SOLUTION/ESTIMATE block.")
     name = "SOLUTION/ESTIMATE"
     out: list[Estimate] = []
     seen: dict[tuple[str, str, str, str], int] = {}
     for number, text in block:
+        f = layout.fields(text, _ESTIMATE_COLUMNS, path, number, name)
         try:
-            index = int(_field(text, 1, 6, path, number, name, "INDEX"))
+            index = int(f["INDEX"])
         except ValueError:
             raise file_error(
                 path,
-                f"expected an integer, got {text[1:6].strip()!r}.",
+                f"expected an integer, got {f['INDEX'].strip()!r}.",
                 line=number,
                 block=name,
                 field="INDEX",
             ) from None
-        ptype = _field(text, 7, 13, path, number, name, "TYPE").strip()
-        code = _field(text, 14, 18, path, number, name, "CODE").strip()
-        pt = text[19:21].strip()
-        soln = text[22:26].strip()
-        ref = parse_sinex_epoch(
-            _field(text, 27, 39, path, number, name, "REF_EPOCH"), path, number, "REF_EPOCH", name
-        )
-        unit = text[40:44].strip()
-        value = parse_float(
-            _field(text, 47, 68, path, number, name, "VALUE"), path, number, "VALUE", name
-        )
-        std_text = text[69:80]
+        ptype, code = f["TYPE"].strip(), f["CODE"].strip()
+        pt, soln = f["PT"].strip(), f["SOLN"].strip()
+        ref = parse_sinex_epoch(f["REF_EPOCH"], path, number, "REF_EPOCH", name)
+        unit = layout.unit(f["UNIT"])
+        value = parse_float(f["VALUE"], path, number, "VALUE", name)
+        std_text = f["STD_DEV"]
         std = parse_float(std_text, path, number, "STD_DEV", name) if std_text.strip() else 0.0
         if index != len(out) + 1:
             raise file_error(
@@ -392,9 +506,7 @@ def _parse_estimates(block: _Block | None, path: str) -> list[Estimate]:
             )
         seen[key] = number
         out.append(
-            Estimate(
-                index, ptype, code, pt, soln, ref, unit, text[45:46].strip(), value, std, number
-            )
+            Estimate(index, ptype, code, pt, soln, ref, unit, f["S"].strip(), value, std, number)
         )
     return out
 
@@ -424,23 +536,18 @@ def _parse_sites(block: _Block | None) -> dict[tuple[str, str], dict[str, str]]:
 
 
 def _parse_epochs(
-    block: _Block | None, path: str
+    block: _Block | None, layout: _Layout, path: str
 ) -> dict[tuple[str, str, str], tuple[float | None, float | None, float | None]]:
     out: dict[tuple[str, str, str], tuple[float | None, float | None, float | None]] = {}
     if block is None:
         return out
     name = "SOLUTION/EPOCHS"
     for number, text in block:
-        key = (text[1:5].strip(), text[6:8].strip(), text[9:13].strip())
+        f = layout.fields(text, _EPOCHS_COLUMNS, path, number, name)
+        key = (f["CODE"].strip(), f["PT"].strip(), f["SOLN"].strip())
         out[key] = tuple(  # type: ignore[assignment]
-            parse_sinex_epoch(
-                _field(text, a, b, path, number, name, label), path, number, label, name
-            )
-            for a, b, label in (
-                (16, 28, "DATA_START"),
-                (29, 41, "DATA_END"),
-                (42, 54, "MEAN_EPOCH"),
-            )
+            parse_sinex_epoch(f[label], path, number, label, name)
+            for label in ("DATA_START", "DATA_END", "MEAN_EPOCH")
         )
     return out
 
@@ -455,7 +562,7 @@ def _parse_frame(block: _Block | None) -> str | None:
 
 
 def _parse_matrix(
-    blocks: dict[str, _Block], p: int, estimates: list[Estimate], path: str
+    blocks: dict[str, _Block], p: int, layout: _Layout, path: str
 ) -> tuple[FloatArray | None, str | None]:
     names = [b for b in blocks if b == "SOLUTION/MATRIX_ESTIMATE"]
     if not names:
@@ -473,9 +580,9 @@ def _parse_matrix(
     storage, kind = parts[1], parts[2]
     block = f"SOLUTION/MATRIX_ESTIMATE {storage} {kind}"
     try:
-        M = _matrix_fast(matrix.data_lines(), p, storage)
+        M = _matrix_fast(matrix.data_lines(), p, storage, layout)
     except ValueError:
-        M = _matrix_checked(list(matrix), p, storage, path, block)  # names the bad field
+        M = _matrix_checked(list(matrix), p, storage, layout, path, block)  # names the bad field
     M = np.tril(M) + np.tril(M, -1).T if storage == "L" else np.triu(M) + np.triu(M, 1).T
     if kind == "CORR":
         d = np.diag(M).copy()
@@ -497,22 +604,14 @@ def _parse_matrix(
     return M, f"{storage} {kind}"
 
 
-_CELLS = ((13, 34), (35, 56), (57, 78))
-
-
-def _matrix_fast(data: list[str], p: int, storage: str) -> FloatArray:
+def _matrix_fast(data: list[str], p: int, storage: str, layout: _Layout) -> FloatArray:
     """Vectorised parse of the matrix lines; ValueError on anything unexpected."""
     M = np.zeros((p, p))
     if not data:
         return M
-    width = 78
-    raw = "".join([text[:width].ljust(width) for text in data]).encode("ascii")
-    grid = np.frombuffer(raw, dtype=np.uint8).reshape(len(data), width)
-    row = np.ascontiguousarray(grid[:, 1:6]).view("S5").ravel().astype(np.int64)
-    col = np.ascontiguousarray(grid[:, 7:12]).view("S5").ravel().astype(np.int64)
-    for k, (a, b) in enumerate(_CELLS):
-        cells = np.ascontiguousarray(grid[:, a:b]).view(f"S{b - a}").ravel()
-        used = np.char.strip(cells) != b""
+    row, col, cells = layout.matrix_columns(data)
+    for k, cell in enumerate(cells):
+        used = cell != cell.dtype.type()  # b"" or ""
         c = col[used] + k
         r = row[used]
         if r.size == 0:
@@ -521,7 +620,7 @@ def _matrix_fast(data: list[str], p: int, storage: str) -> FloatArray:
             raise ValueError("index out of range")
         if (storage == "L" and np.any(c > r)) or (storage == "U" and np.any(c < r)):
             raise ValueError("wrong triangle")
-        values = cells[used].astype(float)
+        values = cell[used].astype(float)
         if not np.all(np.isfinite(values)):
             raise ValueError("non-finite value")
         M[r - 1, c - 1] = values
@@ -529,15 +628,16 @@ def _matrix_fast(data: list[str], p: int, storage: str) -> FloatArray:
 
 
 def _matrix_checked(
-    data: list[tuple[int, str]], p: int, storage: str, path: str, block: str
+    data: list[tuple[int, str]], p: int, storage: str, layout: _Layout, path: str, block: str
 ) -> FloatArray:
     """Line-by-line parse that names the first bad line and field."""
     M = np.zeros((p, p))
     for number, text in data:
+        row_text, col_text, cells = layout.matrix_line(text)
         try:
-            row = int(text[1:6])
-            col = int(text[7:12])
-        except ValueError:
+            row = int(row_text)
+            col = int(col_text)
+        except (TypeError, ValueError):
             raise file_error(
                 path,
                 "expected integer PARA1 and PARA2.",
@@ -545,8 +645,15 @@ def _matrix_checked(
                 block=block,
                 field="PARA1/PARA2",
             ) from None
-        for k, (a, b) in enumerate(_CELLS):
-            cell = text[a:b]
+        if not layout.fixed_columns and len(text.split()) > 5:
+            raise file_error(
+                path,
+                "more than three values on a matrix line.",
+                line=number,
+                block=block,
+                field="PARA2+2",
+            )
+        for k, cell in enumerate(cells):
             if not cell.strip():
                 continue
             c = col + k

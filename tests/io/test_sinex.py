@@ -15,6 +15,8 @@ from tests.sinex_text import random_cov, sinex_text
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 AUSPOS = DATA / "sinex" / "auspos_str1_excerpt.snx"
+BKG = DATA / "sinex" / "BKG08457.SNX"  # SINEX 0.05, GPS week 845 (1996-03)
+COE = DATA / "sinex" / "COE08827.SNX"  # SINEX 1.00, GPS week 882 (1996-12)
 XYZ_M = np.array([[4.0e6, 3.0e6, 3.5e6], [4.01e6, 2.99e6, 3.49e6], [3.99e6, 3.01e6, 3.51e6]])
 CODES = ["AAAA", "BBBB", "CCCC"]
 
@@ -59,16 +61,101 @@ def test_real_geodepy_malformed_file_is_rejected(tmp_path: Path) -> None:
         read_sinex(bad)
 
 
-def test_real_version_005_file_is_rejected_clearly(tmp_path: Path) -> None:
-    """BKG08457.SNX (IfAG, Bernese 4.0, 1996) uses the SINEX 0.05 column layout."""
-    head = (
-        "%=SNX 0.05 IFG 96:098:40500 IFG 96:077:00000 96:083:86369 P 00039 0 X    \n"
-        "+SOLUTION/ESTIMATE\n"
-        "     1 STAX ANKR  A    1 96:080:43184 M    2  .41219485842170E+07  .10114195E-02\n"
-        "-SOLUTION/ESTIMATE\n%ENDSNX\n"
-    )
-    with pytest.raises(StationFileError, match=r"unsupported SINEX version '0.05'"):
-        read_sinex(_write(tmp_path, head))
+def _std_dev_and_sigma(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    solution = read_sinex(path)
+    printed = np.array([e.std_dev for e in solution.estimates])
+    return printed, np.sqrt(np.diag(solution.covariance))
+
+
+def test_real_version_005_layout() -> None:
+    """BKG08457.SNX (IfAG, Bernese 4.0, GPS week 845): SINEX 0.05, read on blanks."""
+    s = read_stations(BKG)
+    assert s.metadata["version"] == "0.05"
+    assert s.ids == (
+        "ANKR", "METS", "BRUS", "KOSG", "GRAZ", "MATE", "HERS",
+        "MADR", "ONSA", "POTS", "REYK", "WETT", "ZWEN",
+    )  # fmt: skip
+    # values as printed ('.41219485842170E+07', no leading zero), unit 'M' taken as metres
+    np.testing.assert_array_equal(s.xyz[0], [4121948.5842170, 2652187.9728088, 4069023.6622593])
+    np.testing.assert_array_equal(s.xyz[7, 1], -360329.11959499)  # MADR STAY, negative
+    assert s.epochs[0] == pytest.approx(1996 + (79 + 43184 / 86400) / 366)  # 96:080:43184
+    assert s.full_cov.shape == (39, 39)
+    # matrix lines: the first element, and one of the last line (row 39, columns 37-39)
+    assert s.full_cov[0, 0] == 0.10229693657125e-05
+    assert s.full_cov[38, 37] == 0.43239190149952e-06 == s.full_cov[37, 38]
+    np.linalg.cholesky(s.full_cov)
+    # the covariance is the one STD_DEV describes (8 printed digits)
+    printed, sigma = _std_dev_and_sigma(BKG)
+    np.testing.assert_allclose(sigma, printed, rtol=5e-8)
+    assert s.notes == ()
+
+
+def test_real_version_100_layout() -> None:
+    """COE08827.SNX (CODE, Bernese 4.1, GPS week 882): SINEX 1.00, fixed columns."""
+    s = read_stations(COE)
+    assert s.metadata["version"] == "1.00" and len(s) == 37
+    np.testing.assert_array_equal(s.xyz[0], [4121948.58482513, 2652187.96254889, 4069023.64555811])
+    assert s.full_cov.shape == (111, 111)
+    assert s.metadata["statistics"]["VARIANCE FACTOR(S)"] == 0.2160999937e-02
+    printed, sigma = _std_dev_and_sigma(COE)
+    np.testing.assert_allclose(sigma, printed, rtol=5e-5)  # STD_DEV has 5 digits
+    assert s.notes == ()
+
+
+def _bkg_lines() -> list[str]:
+    return BKG.read_text().splitlines()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        # a field lost from an ESTIMATE line: named by the first field that is missing
+        (
+            lambda t: t.replace(
+                "96:080:43184 M    2  .41219485842170E+07", "96:080:43184 M  .41219485842170E+07", 1
+            ),
+            r"line 157, block SOLUTION/ESTIMATE, field 'STD_DEV': SINEX 0.05 lines of this "
+            r"block hold 10 blank-separated fields \(INDEX TYPE .* STD_DEV\); this one has 9",
+        ),
+        (
+            lambda t: t.replace(".10114195E-02", "1.0114195E-02x", 1),
+            r"line 157, block SOLUTION/ESTIMATE, field 'STD_DEV': expected a number",
+        ),
+        (
+            lambda t: t.replace(
+                "     2     1  .58232756085234E-06  .42383421090258E-06",
+                "     2     1  .58232756085234E-06  .42383421090258E-06 1.0E-06 1.0E-06",
+                1,
+            ),
+            r"line 243, block SOLUTION/MATRIX_ESTIMATE L COVA, field 'PARA2\+2': more than "
+            r"three values",
+        ),
+        (
+            lambda t: t.replace(
+                "     2     1  .58232756085234E-06", "     2     3  .58232756085234E-06", 1
+            ),
+            r"line 243, .* element \(2, 3\) is not in the L triangle",
+        ),
+        (
+            lambda t: t.replace(
+                " ANKR  A    1 P 96:077:00000 96:083:86369 96:080:43184",
+                " ANKR  A    1 P 96:077:00000 96:083:86369",
+                1,
+            ),
+            r"line 140, block SOLUTION/EPOCHS, field 'MEAN_EPOCH'",
+        ),
+        (
+            lambda t: t.replace("%=SNX 0.05", "%=SNX 0.03", 1),
+            r"line 1: unsupported SINEX version '0.03'",
+        ),
+    ],
+    ids=["missing-field", "bad-number", "four-values", "wrong-triangle", "epochs", "version"],
+)
+def test_version_005_errors_name_line_and_field(tmp_path: Path, edit, message: str) -> None:
+    text = edit(BKG.read_text())
+    assert text != BKG.read_text()
+    with pytest.raises(StationFileError, match=message):
+        read_stations(_write(tmp_path, text))
 
 
 # --- epochs ------------------------------------------------------------------------------
