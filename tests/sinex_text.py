@@ -18,9 +18,14 @@ def sinex_text(
     segments: list[tuple[str, str]] | None = None,
     frame: str | None = None,
     statistics: dict[str, str] | None = None,
+    apriori: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> str:
     """A SINEX 2.02 text; ``cov`` covers all parameters in ESTIMATE order (positions, then
-    the velocities of each site right after its position when ``velocities`` is given)."""
+    the velocities of each site right after its position when ``velocities`` is given).
+
+    ``apriori`` = (values (p,), covariance of the constraints (p, p), zero where a
+    parameter is free) adds SOLUTION/APRIORI and SOLUTION/MATRIX_APRIORI L COVA and
+    gives the constrained parameters constraint code 0."""
     solns = solns or ["1"] * len(codes)
     segments = segments or [("24:001:00000", "24:001:86370")] * len(codes)
     types = ["STAX", "STAY", "STAZ"] + (["VELX", "VELY", "VELZ"] if velocities is not None else [])
@@ -47,12 +52,31 @@ def sinex_text(
         seen.add((code, solns[a]))
         s, e = segments[a]
         out.append(f" {code:<4}  A {solns[a]:>4} P {s} {e} {s}")
+    codes_s = ["2"] * p
+    if apriori is not None:
+        codes_s = ["0" if apriori[1][i, i] > 0 else "2" for i in range(p)]
     out += ["-SOLUTION/EPOCHS", "+SOLUTION/ESTIMATE"]
     for i, (t, code, soln, unit, value) in enumerate(rows, start=1):
         out.append(
-            f" {i:5d} {t:<6} {code:<4}  A {soln:>4} {epoch} {unit} 2 {value:21.14E} {sd[i - 1]:11.5E}"
+            f" {i:5d} {t:<6} {code:<4}  A {soln:>4} {epoch} {unit} {codes_s[i - 1]} "
+            f"{value:21.14E} {sd[i - 1]:11.5E}"
         )
     out += ["-SOLUTION/ESTIMATE"]
+    if apriori is not None:
+        values, constraint = apriori
+        out += ["+SOLUTION/APRIORI"]
+        for i, (t, code, soln, unit, _) in enumerate(rows, start=1):
+            out.append(
+                f" {i:5d} {t:<6} {code:<4}  A {soln:>4} {epoch} {unit} {codes_s[i - 1]} "
+                f"{values[i - 1]:21.14E} {np.sqrt(constraint[i - 1, i - 1]):11.5E}"
+            )
+        out += ["-SOLUTION/APRIORI", "+SOLUTION/MATRIX_APRIORI L COVA"]
+        for r in range(p):
+            for c0 in range(0, r + 1, 3):
+                cells = constraint[r, c0 : min(c0 + 3, r + 1)]
+                if np.any(cells):
+                    out.append(f" {r + 1:5d} {c0 + 1:5d} " + " ".join(f"{v:21.14E}" for v in cells))
+        out += ["-SOLUTION/MATRIX_APRIORI L COVA"]
     if kind == "CORR":
         M = cov / np.outer(sd, sd)
         np.fill_diagonal(M, sd)

@@ -15,6 +15,7 @@ from geodesy.io.ngl import record_epochs as ngl_record_epochs
 from geodesy.io.pbo import read_pos
 from geodesy.io.pbo import record_epochs as pos_record_epochs
 from geodesy.io.sinex import read_sinex, sinex_stations, write_sinex
+from geodesy.io.sinex_constraints import SINEX_CONSTRAINTS, SinexConstraints, remove_constraints
 from geodesy.stations import StationSet
 
 FORMATS = ("sinex", "csv", "tenv3", "txyz2", "pos")
@@ -25,11 +26,13 @@ __all__ = [
     "CSV_COLUMNS",
     "FORMATS",
     "SIGMA_CSV_COLUMNS",
+    "SINEX_CONSTRAINTS",
     "TIME_SERIES_FORMATS",
     "detect_format",
     "read_sinex",
     "read_station_csv",
     "read_stations",
+    "remove_constraints",
     "sinex_stations",
     "time_series_epochs",
     "write_sinex",
@@ -104,6 +107,7 @@ def read_stations(
     format: str | None = None,
     epoch: EpochLike | None = None,
     frame: str | None = None,
+    constraints: SinexConstraints = "keep",
 ) -> StationSet:
     """Read one epoch of station coordinates with covariances from file(s).
 
@@ -121,6 +125,10 @@ def read_stations(
     frame : str, optional
         Reference frame of files that do not name one; must agree with a frame
         a file names.
+    constraints : {"keep", "remove"}
+        SINEX only: ``"remove"`` takes the solution of the data alone, without its
+        a-priori datum constraints (:func:`remove_constraints`); other formats carry
+        none and are read as they are.
 
     Returns
     -------
@@ -136,18 +144,29 @@ def read_stations(
     paths = [path] if isinstance(path, str | Path) else list(path)
     if not paths:
         raise StationFileError("read_stations: no file given.")
-    sets = [_read_one(p, format, epoch, frame) for p in paths]
+    if constraints not in SINEX_CONSTRAINTS:
+        raise StationFileError(
+            f"read_stations: constraints must be one of {SINEX_CONSTRAINTS}, got {constraints!r}."
+        )
+    sets = [_read_one(p, format, epoch, frame, constraints) for p in paths]
     return sets[0] if len(sets) == 1 else _join(sets)
 
 
 def _read_one(
-    path: str | Path, format: str | None, epoch: EpochLike | None, frame: str | None
+    path: str | Path,
+    format: str | None,
+    epoch: EpochLike | None,
+    frame: str | None,
+    constraints: SinexConstraints,
 ) -> StationSet:
     fmt = format or detect_format(path)
     if fmt not in FORMATS:
         raise StationFileError(f"{path}: unknown format {fmt!r}; expected one of {FORMATS}.")
     if fmt == "sinex":
-        return sinex_stations(read_sinex(path), epoch=epoch, frame=frame)
+        solution = read_sinex(path)
+        if constraints == "remove":
+            solution = remove_constraints(solution)
+        return sinex_stations(solution, epoch=epoch, frame=frame)
     if fmt == "csv":
         return read_station_csv(path, frame=frame)
     reader = {"tenv3": read_tenv3, "txyz2": read_txyz2, "pos": read_pos}[fmt]

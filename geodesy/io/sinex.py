@@ -93,6 +93,14 @@ _CELLS = ((13, 34), (35, 56), (57, 78))
 """Columns of the three values of a MATRIX_ESTIMATE line (1.00 on)."""
 
 
+def covariance_of_correlations(M: FloatArray) -> FloatArray:
+    """Covariance of a SINEX ``CORR`` matrix (standard deviations on its diagonal)."""
+    d = np.diag(M).copy()
+    R = M.copy()
+    np.fill_diagonal(R, 1.0)
+    return d[:, None] * R * d[None, :]
+
+
 @dataclass(frozen=True)
 class _Layout:
     """How one version's data lines are cut into fields: by column or by blanks."""
@@ -224,6 +232,15 @@ class SinexSolution:
         ``REFERENCE FRAME`` of FILE/REFERENCE, if the file names one.
     warnings : tuple of str
         STD_DEV/covariance mismatches and similar findings.
+    apriori : tuple of Estimate
+        SOLUTION/APRIORI (the values the solution was linearised at and its
+        constraints pull towards), in ESTIMATE index order; empty without the block.
+    apriori_matrix : (p, p) ndarray or None
+        SOLUTION/MATRIX_APRIORI as written (covariance, correlation or normal
+        matrix of the constraints, see ``apriori_form``); zero for unconstrained
+        parameters. :func:`geodesy.io.sinex_constraints.remove_constraints` uses both.
+    apriori_form : str or None
+        ``"L COVA"``, ... of MATRIX_APRIORI.
     """
 
     path: str
@@ -237,6 +254,9 @@ class SinexSolution:
     epochs: dict[tuple[str, str, str], tuple[float | None, float | None, float | None]]
     frame: str | None
     warnings: tuple[str, ...] = field(default=())
+    apriori: tuple[Estimate, ...] = field(default=())
+    apriori_matrix: FloatArray | None = None
+    apriori_form: str | None = None
 
 
 def parse_sinex_epoch(
@@ -318,8 +338,15 @@ def read_sinex(path: str | Path) -> SinexSolution:
     blocks = _split_blocks(lines, name)
 
     estimates = _parse_estimates(blocks.get("SOLUTION/ESTIMATE"), layout, name)
+    if estimates is None:
+        raise file_error(name, "no SOLUTION/ESTIMATE block.")
+    apriori = _parse_estimates(blocks.get("SOLUTION/APRIORI"), layout, name) or []
     statistics = _parse_statistics(blocks.get("SOLUTION/STATISTICS"), name)
-    covariance, matrix_form = _parse_matrix(blocks, len(estimates), layout, name)
+    p = len(estimates)
+    covariance, matrix_form = _parse_matrix(blocks, "SOLUTION/MATRIX_ESTIMATE", p, layout, name)
+    apriori_matrix, apriori_form = _parse_matrix(
+        blocks, "SOLUTION/MATRIX_APRIORI", p, layout, name, as_covariance=False
+    )
     warnings = _check_std_dev(estimates, covariance)
     if header["n_estimates"] != len(estimates):
         warnings.insert(
@@ -339,6 +366,9 @@ def read_sinex(path: str | Path) -> SinexSolution:
         epochs=_parse_epochs(blocks.get("SOLUTION/EPOCHS"), layout, name),
         frame=_parse_frame(blocks.get("FILE/REFERENCE")),
         warnings=tuple(warnings),
+        apriori=tuple(apriori),
+        apriori_matrix=apriori_matrix,
+        apriori_form=apriori_form,
     )
 
 
@@ -453,10 +483,11 @@ def _no_stray_data(lines: list[str], start: int, stop: int, path: str) -> None:
             raise file_error(path, "data line outside any block.", line=i + 1)
 
 
-def _parse_estimates(block: _Block | None, layout: _Layout, path: str) -> list[Estimate]:
+def _parse_estimates(block: _Block | None, layout: _Layout, path: str) -> list[Estimate] | None:
+    """SOLUTION/ESTIMATE or SOLUTION/APRIORI (the same fields); ``None`` without the block."""
     if block is None:
-        raise file_error(path, "no SOLUTION/ESTIMATE block.")
-    name = "SOLUTION/ESTIMATE"
+        return None
+    name = block.header[1:].split()[0]
     out: list[Estimate] = []
     seen: dict[tuple[str, str, str, str], int] = {}
     for number, text in block:
@@ -562,33 +593,38 @@ def _parse_frame(block: _Block | None) -> str | None:
 
 
 def _parse_matrix(
-    blocks: dict[str, _Block], p: int, layout: _Layout, path: str
+    blocks: dict[str, _Block],
+    name: str,
+    p: int,
+    layout: _Layout,
+    path: str,
+    *,
+    as_covariance: bool = True,
 ) -> tuple[FloatArray | None, str | None]:
-    names = [b for b in blocks if b == "SOLUTION/MATRIX_ESTIMATE"]
-    if not names:
+    """MATRIX_ESTIMATE as a covariance, or MATRIX_APRIORI as written (``as_covariance=False``)."""
+    matrix = blocks.get(name)
+    if matrix is None:
         return None, None
-    matrix = blocks["SOLUTION/MATRIX_ESTIMATE"]
     opened_at, header_text = matrix.opened_at, matrix.header
     parts = header_text[1:].split()
     if len(parts) < 3 or parts[1] not in ("L", "U") or parts[2] not in ("COVA", "CORR", "INFO"):
         raise file_error(
             path,
-            "expected '+SOLUTION/MATRIX_ESTIMATE {L|U} {COVA|CORR|INFO}'.",
+            f"expected '+{name} {{L|U}} {{COVA|CORR|INFO}}'.",
             line=opened_at,
-            block="SOLUTION/MATRIX_ESTIMATE",
+            block=name,
         )
     storage, kind = parts[1], parts[2]
-    block = f"SOLUTION/MATRIX_ESTIMATE {storage} {kind}"
+    block = f"{name} {storage} {kind}"
     try:
         M = _matrix_fast(matrix.data_lines(), p, storage, layout)
     except ValueError:
         M = _matrix_checked(list(matrix), p, storage, layout, path, block)  # names the bad field
     M = np.tril(M) + np.tril(M, -1).T if storage == "L" else np.triu(M) + np.triu(M, 1).T
+    if not as_covariance:
+        return M, f"{storage} {kind}"
     if kind == "CORR":
-        d = np.diag(M).copy()
-        R = M.copy()
-        np.fill_diagonal(R, 1.0)
-        M = d[:, None] * R * d[None, :]
+        M = covariance_of_correlations(M)
     elif kind == "INFO":
         try:
             L = np.linalg.cholesky(M)

@@ -419,3 +419,75 @@ def _mutations():
 def test_bad_files(tmp_path: Path, mutate, message: str) -> None:
     with pytest.raises(StationFileError, match=message):
         read_stations(_write(tmp_path, "\n".join(mutate(_good())) + "\n"))
+
+
+# --- removing the a-priori constraints ---------------------------------------------------
+
+
+def _constrained_solution(
+    tmp_path: Path, N: np.ndarray, b: np.ndarray, constrained: list[int]
+) -> tuple[Path, np.ndarray]:
+    """A solution of normal equations ``N, b`` (linearised at ``x_apr``) constrained at 0.1 mm."""
+    x_apr = XYZ_M.ravel() + 0.01
+    Q_apr = np.zeros((9, 9))
+    Q_apr[constrained, constrained] = 1e-8  # (0.1 mm)^2
+    P = np.zeros((9, 9))
+    P[constrained, constrained] = 1e8
+    Q_c = np.linalg.inv(N + P)
+    x_c = x_apr + Q_c @ b
+    text = sinex_text(CODES, x_c.reshape(3, 3), Q_c, apriori=(x_apr, Q_apr))
+    return _write(tmp_path, text), x_apr
+
+
+def test_constraints_removed_recover_the_data_alone(tmp_path: Path) -> None:
+    rng = np.random.default_rng(21)
+    N = np.linalg.inv(random_cov(rng, 9, scale=1e-6))  # data: about 1 mm per coordinate
+    b = N @ rng.normal(scale=0.02, size=9)  # the data alone move x by about 2 cm
+    path, x_apr = _constrained_solution(tmp_path, N, b, [0, 1, 2, 4])
+    kept = read_stations(path)
+    free = read_stations(path, constraints="remove")
+    np.testing.assert_allclose(free.full_cov, np.linalg.inv(N), rtol=1e-9)
+    # x_f - x_apr = N^-1 (N + P)(x_c - x_apr): the rounding of the printed x_c and x_apr
+    # (half a unit of 1e-8 m in 21.14E) is amplified by |I + N^-1 P|, and no more
+    amplification = np.abs(
+        np.eye(9) + np.linalg.solve(N, np.diag(np.isin(range(9), [0, 1, 2, 4]) * 1e8))
+    )
+    bound = amplification @ np.full(9, 2 * 0.5e-8)
+    error = np.abs(free.xyz.ravel() - (x_apr + np.linalg.solve(N, b)))
+    assert np.all(error <= bound) and bound.max() < 1e-5
+    # what was constrained was held near its a-priori value; now it is not
+    assert np.all(np.sqrt(np.diag(kept.cov[0])) < 1.1e-4)
+    assert np.all(np.sqrt(np.diag(free.cov[0])) > 3e-4)
+    assert any("constraints on 4 parameters (AAAA, BBBB) removed" in n for n in free.notes)
+    assert not any("removed" in n for n in kept.notes)
+
+
+def test_constraints_removed_from_the_real_pair() -> None:
+    for path, sites, n in ((BKG, "KOSG, MADR, WETT", 9), (COE, "KOSG, MADR, TROM, WTZR", 12)):
+        kept, free = read_stations(path), read_stations(path, constraints="remove")
+        assert free.notes[-1].startswith(f"a-priori constraints on {n} parameters ({sites})")
+        kosg = kept.ids.index("KOSG")
+        assert np.sqrt(np.diag(kept.cov[kosg])).max() < 1.1e-4  # held at 0.1 mm
+        assert np.sqrt(np.diag(free.cov[kosg])).min() > 1e-3  # the data alone: mm
+        np.linalg.cholesky(free.full_cov)
+        # the whole network moves with the loosened datum: a similarity takes that up
+        assert np.abs(free.xyz - kept.xyz).max() > 0.01
+
+
+def test_constraints_that_cannot_be_removed(tmp_path: Path) -> None:
+    rng = np.random.default_rng(22)
+    A = rng.normal(size=(9, 8))
+    singular = A @ A.T * 1e6  # the data leave one direction undetermined
+    path, _ = _constrained_solution(tmp_path, singular, np.zeros(9), list(range(9)))
+    with pytest.raises(
+        StationFileError, match=r"block SOLUTION/MATRIX_APRIORI: without its .* singular"
+    ):
+        read_stations(path, constraints="remove")
+    lines = path.read_text().splitlines()
+    start = _line(lines, "+SOLUTION/MATRIX_APRIORI")
+    stop = _line(lines, "-SOLUTION/MATRIX_APRIORI")
+    cut = _write(tmp_path, "\n".join(lines[:start] + lines[stop + 1 :]) + "\n", "cut.snx")
+    with pytest.raises(StationFileError, match=r"field 'S': 9 estimates carry constraint code"):
+        read_stations(cut, constraints="remove")
+    with pytest.raises(StationFileError, match=r"constraints must be one of"):
+        read_stations(cut, constraints="loosen")  # type: ignore[arg-type]
