@@ -26,7 +26,7 @@ import numpy as np
 
 from geodesy.allocator import keep_freed_memory
 from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
-from geodesy.io import FORMATS, read_stations
+from geodesy.io import FORMATS, SINEX_CONSTRAINTS, read_stations
 from geodesy.options import (
     AnalysisOptions,
     EstimationOptions,
@@ -64,6 +64,13 @@ def _reading() -> argparse.ArgumentParser:
         "--format", choices=FORMATS, help="file format (default: detected from the content)"
     )
     p.add_argument("--frame", help="reference frame of files that name none (e.g. ITRF2014)")
+    p.add_argument(
+        "--constraints",
+        choices=SINEX_CONSTRAINTS,
+        default="keep",
+        help="SINEX: keep the a-priori datum constraints, or remove them (the solution "
+        "of the data alone; for two solutions constrained differently) (default: %(default)s)",
+    )
     p.add_argument("--include", help="comma-separated station ids to use (default: all common)")
     p.add_argument("--exclude", help="comma-separated station ids to leave out")
     return p
@@ -235,8 +242,10 @@ def _ids(text: str | None) -> set[str] | None:
 
 
 def _pair(args: argparse.Namespace) -> EpochPair:
-    src = read_stations(args.source, format=args.format, epoch=args.epoch_from, frame=args.frame)
-    tgt = read_stations(args.target, format=args.format, epoch=args.epoch_to, frame=args.frame)
+    read = partial(
+        read_stations, format=args.format, frame=args.frame, constraints=args.constraints
+    )
+    src, tgt = read(args.source, epoch=args.epoch_from), read(args.target, epoch=args.epoch_to)
     pair = pair_epochs(src, tgt, frame=args.frame)
     return _select(pair, _ids(args.include), _ids(args.exclude))
 
@@ -369,7 +378,10 @@ def progress(total: int, label: str):
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    reference = read_stations(args.reference, format=args.format, frame=args.frame)
+    read = partial(
+        read_stations, format=args.format, frame=args.frame, constraints=args.constraints
+    )
+    reference = read(args.reference)
     options = _options(args, EstimationOptions)
     names = list(PARAMETER_NAMES)
     bar = progress(len(args.files), "batch")
@@ -377,7 +389,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         estimates = reprocess(
             reference,
             args.files,
-            partial(read_stations, format=args.format, frame=args.frame),
+            read,
             options,
             select=partial(_select, include=_ids(args.include), exclude=_ids(args.exclude)),
             scheduler=args.scheduler,
