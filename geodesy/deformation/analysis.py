@@ -11,8 +11,9 @@ station and only tests):
   whose weight stays below 1 and whose displacement test, relative to a fit of
   the fully weighted stations, is significant at ``alpha / n`` (Bonferroni: all n
   stations are tested) are taken as moved; the stable set is refitted and tested.
-* ``"combinatorial"`` (n <= 12): the largest subset of stations that passes the
-  global test, ties broken by the smallest J.
+* ``"combinatorial"`` (n <= 16, at most 5000 fits): the largest subset of stations
+  that passes the global test, ties broken by the smallest J; exact, with subsets
+  that contain a failing triple skipped (see :func:`_combinatorial`).
 
 The search never goes below 3 stations (and never to a collinear set); when the
 global test still fails there, the result says the network is undecidable.
@@ -36,11 +37,12 @@ from geodesy.deformation.statistics import (
     Ellipse,
     GlobalTest,
     PointTest,
+    critical_two_j,
     global_test,
     horizontal_ellipses,
     point_tests,
 )
-from geodesy.exceptions import DegenerateGeometryError, InputShapeError
+from geodesy.exceptions import DegenerateGeometryError, InputShapeError, OptionError
 from geodesy.frames import AXES_LABELS, AxesLabels, LocalAxes, local_axes
 from geodesy.options import (
     AnalysisOptions,
@@ -54,12 +56,17 @@ from geodesy.options import (
     resolve,
 )
 from geodesy.similarity import SimilarityResult
+from geodesy.similarity._parameters import N_PARAMETERS
 from geodesy.similarity._weights import FullCovariance
 from geodesy.similarity.estimate import estimate_validated, validate_points
 
 _DEFAULT = AnalysisOptions()
 MIN_STATIONS = 3
-COMBINATORIAL_MAX_STATIONS = 12
+COMBINATORIAL_MAX_STATIONS = 16
+"""Most stations the combinatorial search takes (2^16 subsets are enumerated)."""
+COMBINATORIAL_MAX_FITS = 5000
+"""Most fits it does (all subsets of 12 stations are 4017): beyond, it stops with an
+:class:`~geodesy.exceptions.OptionError` instead of holding a core for minutes."""
 ROBUST_MAX_ITER = 50
 
 
@@ -422,6 +429,17 @@ class _Context:
             g[~mask] = np.einsum("nij,nj->ni", M[~mask], d[~mask])
         return Q, g, M, R
 
+    def critical_two_j(self, dof: int) -> float:
+        """The largest 2J that passes :meth:`test` at ``dof``."""
+        o = self.options
+        return critical_two_j(
+            dof,
+            alpha=o.alpha,
+            variance_known=o.variance_known,
+            prior_variance=o.prior_variance,
+            prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
+        )
+
     def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
         if mask.sum() < MIN_STATIONS:
@@ -585,35 +603,75 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
 
 
 def _combinatorial(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
+    """The largest subset that passes the global test, ties broken by the smallest J.
+
+    Exact, with pruning: the minimum J of a subset never exceeds that of a superset
+    (a minimum over fewer non-negative terms; with full covariances the marginal
+    Mahalanobis norm of a sub-vector is at most the joint one, the Schur complement
+    being positive), so a triple whose 2J already exceeds the critical value at some
+    size rules out every subset of that size that contains it. When the whole set
+    fails, the triples are fitted; smaller subsets are then fitted only when none of
+    their triples rules them out.
+    """
     n = len(ctx.ids)
     if n > COMBINATORIAL_MAX_STATIONS:
-        raise ValueError(
-            f"analyze_deformation: combinatorial search is limited to "
-            f"{COMBINATORIAL_MAX_STATIONS} stations (got {n}); use 'exclusion'."
+        raise OptionError(
+            f"detection: the combinatorial search is limited to "
+            f"{COMBINATORIAL_MAX_STATIONS} stations (got {n}); use 'exclusion' or 'robust'."
         )
+    n_params = N_PARAMETERS[ctx.options.model]
+    count = 0
+
+    def fitted(subset: tuple[int, ...]) -> SimilarityResult | None:
+        nonlocal count
+        mask = np.zeros(n, dtype=bool)
+        mask[list(subset)] = True
+        if not ctx.usable(mask):
+            return None
+        if count >= COMBINATORIAL_MAX_FITS:
+            raise OptionError(
+                f"detection: the combinatorial search of {n} stations needs more than "
+                f"{COMBINATORIAL_MAX_FITS} fits here (no large subset is congruent); "
+                "use 'exclusion' or 'robust'."
+            )
+        count += 1
+        try:
+            return ctx.fit(mask)
+        except DegenerateGeometryError:
+            return None
+
+    triple_fits: dict[int, SimilarityResult] = {}  # bitmask -> fit, once the whole set fails
     history = []
     for size in range(n, MIN_STATIONS - 1, -1):
-        best: tuple[float, BoolArray] | None = None
-        passing = 0
+        if size < n and not triple_fits:
+            triple_fits = {
+                sum(1 << a for a in t): fit
+                for t in combinations(range(n), MIN_STATIONS)
+                if (fit := fitted(t)) is not None
+            }
+        limit = ctx.critical_two_j(3 * size - n_params)
+        ruling = [bits for bits, fit in triple_fits.items() if 2 * fit.cost > limit]
+        best: tuple[float, tuple[int, ...]] | None = None
+        passing = ruled_out = 0
         for subset in combinations(range(n), size):
-            mask = np.zeros(n, dtype=bool)
-            mask[list(subset)] = True
-            if not ctx.usable(mask):
+            bits = sum(1 << a for a in subset)
+            if any(t & bits == t for t in ruling):
+                ruled_out += 1
                 continue
-            try:
-                fit = ctx.fit(mask)
-            except DegenerateGeometryError:
-                continue
-            if ctx.test(fit).passed:
+            fit = triple_fits.get(bits) if size == MIN_STATIONS else fitted(subset)
+            if fit is not None and ctx.test(fit).passed:
                 passing += 1
                 if best is None or fit.cost < best[0]:
-                    best = (fit.cost, mask)
+                    best = (fit.cost, subset)
+        pruned = f" ({ruled_out} ruled out by a triple)" if ruled_out else ""
         if best is not None:
             history.append(
-                f"{passing} subsets of {size} stations pass the global test; the one "
-                f"with the smallest J is taken."
+                f"{passing} subsets of {size} stations pass the global test{pruned}; the "
+                f"one with the smallest J is taken ({count} fits in all)."
             )
-            return best[1], history, True
-        history.append(f"no subset of {size} stations passes the global test.")
+            mask = np.zeros(n, dtype=bool)
+            mask[list(best[1])] = True
+            return mask, history, True
+        history.append(f"no subset of {size} stations passes the global test{pruned}.")
     history.append("no subset of 3 or more stations passes: the network cannot be decided.")
     return np.ones(n, dtype=bool), history, False

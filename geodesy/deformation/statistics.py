@@ -93,18 +93,9 @@ def global_test(
     (True, 0.465)
     """
     vf = two_j / dof
-    # the distributions' methods with their parameters, not frozen distributions: freezing
-    # builds a new distribution object (its docstrings and argument parsers) per call
-    dist: stats.rv_continuous
-    shapes: tuple[float, ...]
-    if variance_known or not np.isfinite(prior_dof):
-        dist, shapes = stats.chi2, (dof,)
-        statistic = two_j / prior_variance
-        name = f"chi2({dof})"
-    else:
-        dist, shapes = stats.f, (dof, prior_dof)
-        statistic = vf / prior_variance
-        name = f"F({dof}, {prior_dof:g})"
+    dist, shapes, per_dof = _distribution(dof, variance_known, prior_dof)
+    statistic = (vf if per_dof else two_j) / prior_variance
+    name = f"chi2({dof})" if not per_dof else f"F({dof}, {prior_dof:g})"
     p = float(dist.sf(statistic, *shapes))
     return GlobalTest(
         statistic=float(statistic),
@@ -116,6 +107,36 @@ def global_test(
         passed=p >= alpha,
         variance_factor=float(vf),
     )
+
+
+def critical_two_j(
+    dof: int,
+    *,
+    alpha: float = 0.05,
+    variance_known: bool = True,
+    prior_variance: float = 1.0,
+    prior_dof: float = np.inf,
+) -> float:
+    """The largest ``2J`` at ``dof`` that :func:`global_test` passes (same arguments).
+
+    Examples
+    --------
+    >>> round(critical_two_j(2), 4)  # chi2(2) at 95 %
+    5.9915
+    """
+    dist, shapes, per_dof = _distribution(dof, variance_known, prior_dof)
+    return float(dist.ppf(1 - alpha, *shapes)) * prior_variance * (dof if per_dof else 1)
+
+
+def _distribution(
+    dof: int, variance_known: bool, prior_dof: float
+) -> tuple[stats.rv_continuous, tuple[float, ...], bool]:
+    """The test's distribution, its shapes, and whether its statistic is 2J per dof."""
+    # the distributions' methods with their parameters, not frozen distributions: freezing
+    # builds a new distribution object (its docstrings and argument parsers) per call
+    if variance_known or not np.isfinite(prior_dof):
+        return stats.chi2, (dof,), False
+    return stats.f, (dof, prior_dof), True
 
 
 @dataclass(frozen=True)

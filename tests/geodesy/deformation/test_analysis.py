@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from itertools import combinations
+
 import numpy as np
 import pytest
+from scipy import stats
 
 from experiments.detection_rates import simulate
-from geodesy import analyze_deformation
+from geodesy import OptionError, analyze_deformation, estimate_similarity
+from geodesy.deformation import analysis
 from tests.networks import make_network, perturb
 
 SHIFT_M = (0.025, -0.020, 0.050)  # E, N, U: about 4-6 sigma of a displacement
@@ -81,10 +85,62 @@ def test_bad_arguments(kwargs, message: str) -> None:
         )
 
 
-def test_combinatorial_is_limited_to_small_networks() -> None:
+def _exhaustive(src, tgt, scov, tcov, inflation: float) -> tuple[str, ...]:
+    """The largest subset passing chi2 at 5 % (ties: smallest J), every subset fitted."""
+    n = len(src)
+    for size in range(n, 2, -1):
+        best = None
+        for subset in combinations(range(n), size):
+            idx = list(subset)
+            fit = estimate_similarity(src[idx], tgt[idx], scov[idx], tcov[idx])
+            passes = 2 * fit.cost / inflation <= stats.chi2.ppf(0.95, 3 * size - 7)
+            if passes and (best is None or fit.cost < best[0]):
+                best = (fit.cost, subset)
+        if best is not None:
+            return tuple(str(a) for a in best[1])
+    return tuple(str(a) for a in range(n))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_combinatorial_pruning_is_exact(seed: int) -> None:
+    """The pruned search takes the subset that fitting every subset takes."""
+    rng = np.random.default_rng(100 + seed)
+    n = 7
+    net = make_network(rng, n=n)
+    src = perturb(rng, net.source_true, net.source_cov)
+    tgt = perturb(rng, net.target_true, net.target_cov)
+    moved = rng.choice(n, size=2, replace=False)
+    tgt[moved] += rng.normal(scale=0.02, size=(2, 3))  # a few sigma: not always found
+    inflation = [1.0, 0.5, 2.0][seed % 3]  # covariances too optimistic / too pessimistic
+    res = analyze_deformation(
+        src,
+        tgt,
+        net.source_cov,
+        net.target_cov,
+        detection="combinatorial",
+        variance_known=False,
+        prior_variance=inflation,
+    )
+    assert res.stable_ids == _exhaustive(src, tgt, net.source_cov, net.target_cov, inflation)
+
+
+def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> None:
     rng = np.random.default_rng(6)
     net = make_network(rng, n=13)
     src = perturb(rng, net.source_true, net.source_cov)
     tgt = perturb(rng, net.target_true, net.target_cov) + np.array([[0.2, 0, 0]] + [[0, 0, 0]] * 12)
-    with pytest.raises(ValueError, match="limited to 12 stations"):
-        analyze_deformation(src, tgt, net.source_cov, net.target_cov, detection="combinatorial")
+    args = (src, tgt, net.source_cov, net.target_cov)
+    res = analyze_deformation(*args, detection="combinatorial")
+    assert res.decided and res.moved_ids == ("0",)
+    assert "ruled out by a triple" in res.history[-1]
+    # the whole set, its 286 triples, then only the one subset of 12 without station 0
+    assert res.history[-1].endswith(f"({1 + 286 + 1} fits in all).")
+    monkeypatch.setattr(analysis, "COMBINATORIAL_MAX_FITS", 100)
+    with pytest.raises(OptionError, match=r"13 stations needs more than 100 fits here"):
+        analyze_deformation(*args, detection="combinatorial")
+    big = make_network(rng, n=17)
+    with pytest.raises(OptionError, match="limited to 16 stations"):
+        analyze_deformation(
+            big.source_true, big.target_true, big.source_cov, big.target_cov,
+            detection="combinatorial",
+        )  # fmt: skip
