@@ -306,7 +306,8 @@ class AnalysisOptions(EstimationOptions):
         default="exclusion",
         metadata=_doc(
             "Stable-point detection: exclusion (iterative data snooping), robust (Huber "
-            "reweighting), combinatorial (largest passing subset, n <= 16, exact with pruning) or none (test only).",
+            "reweighting), combinatorial (largest passing subset, n <= 16, exact with "
+            "pruning) or none (test only).",
         ),
     )
     alpha: Annotated[float, Gt(0), Lt(1)] = field(
