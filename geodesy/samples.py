@@ -30,6 +30,8 @@ SAMPLE_DATASETS = (
     "sinex/istanbul_1997-10.snx",
     "sinex/istanbul_1998-03.snx",
     "sinex/auspos_str1_excerpt.snx",
+    "sinex/BKG08457.SNX",
+    "sinex/COE08827.SNX",
 )
 """The samples the service loads as datasets (``GEODESY_LOAD_SAMPLES=1``), by relative path."""
 
