@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import combinations
+from math import comb
 
 import numpy as np
 import scipy.linalg
@@ -609,9 +610,10 @@ def _combinatorial(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
     (a minimum over fewer non-negative terms; with full covariances the marginal
     Mahalanobis norm of a sub-vector is at most the joint one, the Schur complement
     being positive), so a triple whose 2J already exceeds the critical value at some
-    size rules out every subset of that size that contains it. When the whole set
-    fails, the triples are fitted; smaller subsets are then fitted only when none of
-    their triples rules them out.
+    size rules out every subset of that size that contains it. The sizes near n are
+    searched directly; before the first size with at least C(n, 3) subsets the
+    triples are fitted, and from then on a subset is fitted only when none of its
+    triples rules it out.
     """
     n = len(ctx.ids)
     if n > COMBINATORIAL_MAX_STATIONS:
@@ -643,7 +645,8 @@ def _combinatorial(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
     triple_fits: dict[int, SimilarityResult] = {}  # bitmask -> fit, once the whole set fails
     history = []
     for size in range(n, MIN_STATIONS - 1, -1):
-        if size < n and not triple_fits:
+        # the triples cost C(n, 3) fits: worth it once a size has as many subsets
+        if not triple_fits and comb(n, size) >= comb(n, MIN_STATIONS):
             triple_fits = {
                 sum(1 << a for a in t): fit
                 for t in combinations(range(n), MIN_STATIONS)

@@ -122,6 +122,8 @@ def test_combinatorial_pruning_is_exact(seed: int) -> None:
         prior_variance=inflation,
     )
     assert res.stable_ids == _exhaustive(src, tgt, net.source_cov, net.target_cov, inflation)
+    if len(res.history) >= 4:  # down to 4 stations: the triples were fitted and used
+        assert "ruled out by a triple" in " ".join(res.history)
 
 
 def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> None:
@@ -132,11 +134,10 @@ def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> Non
     args = (src, tgt, net.source_cov, net.target_cov)
     res = analyze_deformation(*args, detection="combinatorial")
     assert res.decided and res.moved_ids == ("0",)
-    assert "ruled out by a triple" in res.history[-1]
-    # the whole set, its 286 triples, then only the one subset of 12 without station 0
-    assert res.history[-1].endswith(f"({1 + 286 + 1} fits in all).")
-    monkeypatch.setattr(analysis, "COMBINATORIAL_MAX_FITS", 100)
-    with pytest.raises(OptionError, match=r"13 stations needs more than 100 fits here"):
+    # the whole set, then the 13 subsets of 12: fewer than the 286 triples, so no triple
+    assert res.history[-1].endswith(f"({1 + 13} fits in all).")
+    monkeypatch.setattr(analysis, "COMBINATORIAL_MAX_FITS", 10)
+    with pytest.raises(OptionError, match=r"13 stations needs more than 10 fits here"):
         analyze_deformation(*args, detection="combinatorial")
     big = make_network(rng, n=17)
     with pytest.raises(OptionError, match="limited to 16 stations"):
