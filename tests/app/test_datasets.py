@@ -6,6 +6,7 @@ from pathlib import Path
 
 from app.db import Dataset
 from geodesy.io import read_stations
+from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA, assert_problem
 
 
@@ -93,4 +94,4 @@ def test_upload_over_the_limit_is_413_while_streaming(app_client) -> None:
         )
         assert_problem(r, 413)
         with c.app.state.db.session() as s:
-            assert s.query(Dataset).count() == 5  # only the samples
+            assert s.query(Dataset).count() == len(SAMPLE_DATASETS)  # only the samples

@@ -10,6 +10,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.db import Dataset
+from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA, assert_problem, epoch_json
 
 E1, E2 = DATA / "istanbul_1997-10.csv", DATA / "istanbul_1998-03.csv"
@@ -109,7 +110,7 @@ def test_a_nul_in_a_file_name_is_422_and_stores_nothing(client) -> None:
     )
     assert_problem(r, 422, "printable")
     with client.app.state.db.session() as s:
-        assert s.query(Dataset).count() == 5  # the samples only
+        assert s.query(Dataset).count() == len(SAMPLE_DATASETS)  # the samples only
 
 
 # --- 5: leaks -----------------------------------------------------------------------------
@@ -203,9 +204,9 @@ def test_pages_of_datasets_and_stations(client) -> None:
     first = client.get("/v1/datasets", params={"limit": 2})
     assert len(first.json()) == 2 and first.headers["x-next-cursor"] == "2"
     rest = client.get("/v1/datasets", params={"limit": 10, "cursor": "2"})
-    assert len(rest.json()) == 3 and "x-next-cursor" not in rest.headers
+    assert len(rest.json()) == len(SAMPLE_DATASETS) - 2 and "x-next-cursor" not in rest.headers
     ids = [d["id"] for d in first.json() + rest.json()]
-    assert len(set(ids)) == 5
+    assert len(set(ids)) == len(SAMPLE_DATASETS)
     sinex = next(d for d in first.json() + rest.json() if d["n_stations"] == 4)
     page = client.get(f"/v1/datasets/{sinex['id']}/stations", params={"limit": 3}).json()
     assert [s["id"] for s in page["stations"]] == ["ALIC", "BRDW", "CEDU"]

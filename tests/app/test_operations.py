@@ -15,6 +15,7 @@ from sqlalchemy import inspect, text
 
 from app.db import MIGRATIONS, Database, Job, now
 from app.services.queue import JobQueue
+from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA
 from tests.app.server import ROOT
 
@@ -200,7 +201,7 @@ def test_metrics(app_client) -> None:
     assert 'geodesy_requests_total{method="GET",route="/v1/datasets",status="200"} 1.0' in body
     assert 'geodesy_request_duration_seconds_bucket{le="0.005",method="GET"' in body
     assert 'geodesy_jobs{state="queued"} 0.0' in body
-    assert "geodesy_datasets_ingested_total 6.0" in body  # 5 samples + 1 upload
+    assert f"geodesy_datasets_ingested_total {len(SAMPLE_DATASETS) + 1}.0" in body  # + 1 upload
     with app_client(metrics=False) as c:
         assert c.get("/metrics").status_code == 404
 
