@@ -1,0 +1,19 @@
+"""Station position time series: reading every common format, trajectory models, velocities.
+
+Library only (the service and the CLI call it): :func:`read_series` gives a
+:class:`TimeSeries` of ENU displacements with covariances; :mod:`.midas` the robust
+MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model.
+"""
+
+from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
+from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
+
+__all__ = [
+    "ENU",
+    "SERIES_FORMATS",
+    "TimeSeries",
+    "detect_series_format",
+    "enu_from_ecef",
+    "read_series",
+    "write_series",
+]
