@@ -5,15 +5,34 @@ Library only (the service and the CLI call it): :func:`read_series` gives a
 MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model.
 """
 
+from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
 from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
+from geodesy.timeseries.trajectory import (
+    NOISE_MODELS,
+    ComponentFit,
+    NoiseEstimate,
+    NoiseModel,
+    Postseismic,
+    Trajectory,
+    fit_trajectory,
+)
 
 __all__ = [
     "ENU",
+    "NOISE_MODELS",
     "SERIES_FORMATS",
+    "ComponentFit",
+    "MidasVelocity",
+    "NoiseEstimate",
+    "NoiseModel",
+    "Postseismic",
     "TimeSeries",
+    "Trajectory",
     "detect_series_format",
     "enu_from_ecef",
+    "fit_trajectory",
+    "midas_velocity",
     "read_series",
     "write_series",
 ]

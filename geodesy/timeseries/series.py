@@ -121,6 +121,16 @@ class TimeSeries:
         )
 
 
+def days_since_first(epochs: FloatArray) -> np.ndarray:
+    """Whole days (n,) of each epoch since the first, from the calendar (365- and
+    366-day years), rounded to the nearest day: the daily grid of the noise models."""
+    year = np.floor(epochs)
+    start = (year - 1970).astype("datetime64[Y]").astype("datetime64[D]").astype(float)
+    end = (year - 1969).astype("datetime64[Y]").astype("datetime64[D]").astype(float)
+    day = start + (epochs - year) * (end - start)
+    return np.rint(day - day[0]).astype(int)
+
+
 def enu_from_ecef(
     xyz_m: FloatArray, cov_xyz_m2: FloatArray, reference_xyz_m: FloatArray
 ) -> tuple[FloatArray, FloatArray]:

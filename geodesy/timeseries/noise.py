@@ -1,0 +1,256 @@
+"""Power-law plus white noise of a daily series with gaps: exact likelihood in O(N^2).
+
+The model of one component's noise, on the daily grid ``g = 0, 1, ..., N`` counted
+from the first record (``g = 0``):
+
+    nu(g) = p(g) + w(g),   p(0) = 0,   p(g) - p(g - 1) = delta(g),
+
+``w`` white with variance ``b`` (m^2) and ``delta`` the stationary fractionally
+integrated noise of order ``d' = -kappa / 2 - 1`` with variance scale ``a`` (m^2):
+the increments of power-law noise of spectral index ``kappa`` (``kappa = -1``
+flicker, ``-2`` random walk, ``0`` white; any ``-3 < kappa < 1``). Its amplitude
+follows Williams (2003): ``a = sigma_pl^2 * dT^(-kappa / 2)``, ``dT`` one day in
+years, ``sigma_pl`` in m/yr^(-kappa/4). The autocovariance of ``delta`` is that of
+ARFIMA(0, d', 0) (Hosking 1981): ``gamma(0) = Gamma(1 - 2d') / Gamma(1 - d')^2``,
+``gamma(h) = gamma(h - 1) (h - 1 + d') / (h - d')``; for ``kappa = -2`` it is white
+(a random walk), for ``kappa = 0`` the difference of white noise.
+
+The noise is taken to have run before the first record (stationary increments),
+not to start there as in Williams' filter; the trajectory's intercept absorbs the
+level, so the likelihood is that of the differences ``z(g) = y(g) - y(0)``, whose
+covariance is ``L T L^T`` with ``L`` the cumulative sum and ``T`` the Toeplitz
+covariance of the increments of ``p + w`` (``a gamma(h)`` plus ``b`` times the
+second difference ``[2, -1, 0, ...]``). Hence
+
+* ``Cov(z)^-1 = D^T T^-1 D`` with ``D`` the first difference, and ``T^-1`` applied by
+  the Gohberg-Semencul formula from ``T^-1 e_1`` with four FFT convolutions, and
+  ``log det Cov(z) = log det T`` from the Durbin-Levinson recursion (O(N^2), no
+  N x N matrix);
+* the days without a record (``M``) are removed exactly as Bos et al. (2013) do:
+  for the observed days ``O``, ``Cov(z)_OO^-1 = P_OO - P_OM P_MM^-1 P_MO`` and
+  ``det Cov(z)_OO = det Cov(z) det P_MM`` with ``P = Cov(z)^-1``, so a series with
+  ``m`` missing days costs O(N^2 + m N log N + m^3) per likelihood, not O(n^3).
+
+:func:`dense_log_likelihood` computes the same likelihood with the full n x n
+covariance and a Cholesky factorisation (the independent check and the baseline of
+``benchmarks/bench_timeseries.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+from scipy.special import gammaln
+
+from geodesy._typing import FloatArray
+
+DAY_YR = 1.0 / 365.25
+"""The grid step, years (the sampling interval ``dT`` of the amplitude convention)."""
+KAPPA_BOUNDS = (-2.95, 0.95)
+"""Spectral indices the estimation searches (the model holds for -3 < kappa < 1)."""
+
+
+def increment_autocovariance(kappa: float, n: int) -> FloatArray:
+    """``gamma(0..n-1)`` of the unit-scale increments of power-law noise of index ``kappa``."""
+    d = -kappa / 2.0 - 1.0
+    out = np.empty(n)
+    out[0] = np.exp(gammaln(1.0 - 2.0 * d) - 2.0 * gammaln(1.0 - d))
+    if n > 1:
+        h = np.arange(1, n)
+        out[1:] = out[0] * np.cumprod((h - 1.0 + d) / (h - d))
+    return out
+
+
+def increment_covariance_column(kappa: float, fraction: float, n: int) -> FloatArray:
+    """First column (n,) of ``T~ = fraction * Gamma_kappa + (1 - fraction) * [2, -1, 0...]``:
+    the increments' covariance per unit total variance scale (``a = s2 f``, ``b = s2 (1 - f)``)."""
+    c = fraction * increment_autocovariance(kappa, n)
+    c[0] += 2.0 * (1.0 - fraction)
+    if n > 1:
+        c[1] -= 1.0 - fraction
+    return c
+
+
+def durbin_levinson(c: FloatArray) -> tuple[FloatArray, float]:
+    """``T^-1 e_1`` and ``log det T`` of the symmetric positive-definite Toeplitz ``T``
+    with first column ``c``, by the Durbin-Levinson recursion (O(n^2) time, O(n) memory).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``T`` is not positive definite.
+    """
+    n = len(c)
+    phi = np.zeros(n)
+    v = float(c[0])
+    if not v > 0:
+        raise np.linalg.LinAlgError("Toeplitz matrix not positive definite")
+    logdet = np.log(v)
+    for k in range(1, n):
+        r = (c[k] - phi[: k - 1] @ c[k - 1 : 0 : -1]) / v
+        if k > 1:
+            phi[: k - 1] -= r * phi[k - 2 :: -1]
+        phi[k - 1] = r
+        v *= 1.0 - r * r
+        if not v > 0:
+            raise np.linalg.LinAlgError("Toeplitz matrix not positive definite")
+        logdet += np.log(v)
+    x = np.empty(n)
+    x[0] = 1.0
+    x[1:] = -phi[: n - 1]
+    return x / v, float(logdet)
+
+
+@dataclass(frozen=True)
+class ToeplitzInverse:
+    """``T^-1`` of a symmetric positive-definite Toeplitz matrix, applied by FFT.
+
+    Gohberg-Semencul: with ``x = T^-1 e_1``, ``T^-1 = (A A^T - B B^T) / x_0``, ``A`` and
+    ``B`` lower-triangular Toeplitz with first columns ``x`` and ``(0, x_{n-1}, ..., x_1)``.
+    """
+
+    n: int
+    size: int  # FFT length >= 2n
+    fa: np.ndarray
+    fb: np.ndarray
+    x0: float
+    logdet: float
+
+    @classmethod
+    def of(cls, c: FloatArray) -> ToeplitzInverse:
+        x, logdet = durbin_levinson(c)
+        n = len(c)
+        size = scipy.fft.next_fast_len(2 * n, real=True)
+        b = np.zeros(n)
+        b[1:] = x[:0:-1]
+        return cls(n, size, scipy.fft.rfft(x, size), scipy.fft.rfft(b, size), float(x[0]), logdet)
+
+    def _lower(self, f: np.ndarray, v: FloatArray) -> FloatArray:
+        """Lower-triangular Toeplitz times the rows of ``v`` (q, n): FFTs along rows."""
+        fv = scipy.fft.rfft(v, self.size, axis=1, workers=-1)
+        return scipy.fft.irfft(f * fv, self.size, axis=1, workers=-1)[:, : self.n]
+
+    def _upper(self, f: np.ndarray, v: FloatArray) -> FloatArray:
+        return self._lower(f, v[:, ::-1])[:, ::-1]
+
+    def solve_rows(self, v: FloatArray) -> FloatArray:
+        """``(T^-1 v^T)^T`` for ``v`` (q, n): q right-hand sides as rows (contiguous FFTs)."""
+        a = self._lower(self.fa, self._upper(self.fa, v))
+        b = self._lower(self.fb, self._upper(self.fb, v))
+        return (a - b) / self.x0
+
+    def solve(self, v: FloatArray) -> FloatArray:
+        """``T^-1 v`` for ``v`` (n, q)."""
+        return self.solve_rows(np.ascontiguousarray(v.T)).T
+
+
+def _difference(v: FloatArray) -> FloatArray:
+    """``D v``: row g minus row g - 1 (row 0 kept)."""
+    out = v.copy()
+    out[1:] -= v[:-1]
+    return out
+
+
+def _difference_transposed(v: FloatArray) -> FloatArray:
+    """``D^T v``: row g minus row g + 1 (the last row kept)."""
+    out = v.copy()
+    out[:-1] -= v[1:]
+    return out
+
+
+@dataclass(frozen=True)
+class GappedPrecision:
+    """``Cov(z)_OO^-1`` and ``log det Cov(z)_OO`` of the observed days, per unit scale.
+
+    ``observed`` are the grid days 1..N that have a record (day 0, the first record,
+    defines ``z``); ``T`` the increments' Toeplitz covariance of the N days.
+    """
+
+    inverse: ToeplitzInverse
+    observed: np.ndarray  # (k,) int, grid days - 1 (rows of the N-grid)
+    missing: np.ndarray  # (m,) int
+    p_om: FloatArray  # (k, m)
+    p_mm_factor: tuple[FloatArray, bool] | None
+    logdet: float
+
+    @classmethod
+    def of(cls, c: FloatArray, observed: np.ndarray) -> GappedPrecision:
+        inv = ToeplitzInverse.of(c)
+        n = len(c)
+        missing = np.setdiff1d(np.arange(n), observed)
+        logdet = inv.logdet
+        p_om = np.zeros((len(observed), 0))
+        factor = None
+        if missing.size:
+            # D e_j = e_j - e_{j+1}; the m right-hand sides as rows, then D^T along rows
+            rows = np.zeros((missing.size, n))
+            k = np.arange(missing.size)
+            rows[k, missing] = 1.0
+            nxt = missing + 1 < n
+            rows[k[nxt], missing[nxt] + 1] = -1.0
+            PE = inv.solve_rows(rows)
+            PE[:, :-1] -= PE[:, 1:].copy()
+            p_mm = PE[:, missing]
+            factor = scipy.linalg.cho_factor(0.5 * (p_mm + p_mm.T), lower=True)
+            logdet += 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
+            p_om = PE[:, observed].T
+        return cls(inv, observed, missing, p_om, factor, logdet)
+
+    def solve(self, u: FloatArray) -> FloatArray:
+        """``Cov(z)_OO^-1 u`` for ``u`` (k, q) on the observed days."""
+        full = np.zeros((self.inverse.n, u.shape[1]))
+        full[self.observed] = u
+        pu = _difference_transposed(self.inverse.solve(_difference(full)))
+        out = pu[self.observed]
+        if self.p_mm_factor is not None:
+            out = out - self.p_om @ scipy.linalg.cho_solve(self.p_mm_factor, pu[self.missing])
+        return out
+
+
+@dataclass(frozen=True)
+class GlsFit:
+    """Generalised least squares of one component at fixed noise parameters."""
+
+    log_likelihood: float
+    scale_m2: float  # the profiled variance scale s^2 (a = s^2 f, b = s^2 (1 - f))
+    parameters: FloatArray
+    normal_inverse: FloatArray  # (X^T C~^-1 X)^-1: the parameters' covariance / s^2
+    residual: FloatArray
+
+
+def gls(precision: GappedPrecision, X: FloatArray, y: FloatArray) -> GlsFit:
+    """ML (with ``s^2`` profiled) and GLS of ``z = X beta + noise``, ``Cov = s^2 Cov~``."""
+    n = len(y)
+    W = precision.solve(np.column_stack([X, y]))
+    N = X.T @ W[:, :-1]
+    rhs = X.T @ W[:, -1]
+    factor = scipy.linalg.cho_factor(0.5 * (N + N.T), lower=True)
+    beta = scipy.linalg.cho_solve(factor, rhs)
+    quad = float(y @ W[:, -1] - beta @ rhs)
+    s2 = quad / n
+    ll = -0.5 * (n * np.log(2 * np.pi * s2) + precision.logdet + n)
+    return GlsFit(ll, s2, beta, scipy.linalg.cho_solve(factor, np.eye(len(beta))), y - X @ beta)
+
+
+def dense_log_likelihood(
+    kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
+) -> GlsFit:
+    """The same likelihood as :func:`gls` on :class:`GappedPrecision`, with the dense
+    covariance ``(L T L^T)_OO`` and a Cholesky factorisation (O(n^3)): the check."""
+    N = int(days.max())
+    T = scipy.linalg.toeplitz(increment_covariance_column(kappa, fraction, N))
+    C = np.cumsum(np.cumsum(T, axis=0), axis=1)[np.ix_(days - 1, days - 1)]
+    L = scipy.linalg.cholesky(C, lower=True)
+    Xw = scipy.linalg.solve_triangular(L, X, lower=True)
+    yw = scipy.linalg.solve_triangular(L, y, lower=True)
+    N_ = Xw.T @ Xw
+    beta = np.linalg.solve(N_, Xw.T @ yw)
+    r = yw - Xw @ beta
+    n = len(y)
+    s2 = float(r @ r) / n
+    logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
+    ll = -0.5 * (n * np.log(2 * np.pi * s2) + logdet + n)
+    return GlsFit(ll, s2, beta, np.linalg.inv(N_), y - X @ beta)

@@ -1,0 +1,328 @@
+"""Trajectory model of a station: position, velocity, seasons, steps, post-seismic decay.
+
+Per component (E, N, U), in metres, with ``t`` in years from ``reference_epoch``:
+
+    y(t) = x0 + v t + sum_P [s_P sin(2 pi t / P) + c_P cos(2 pi t / P)]
+           + sum_steps o_k H(t - t_k) + sum_post A_j f_j(t - t_j) H(t - t_j) + noise,
+
+``f = log(1 + dt / tau)`` (``"log"``) or ``1 - exp(-dt / tau)`` (``"exp"``) for the
+post-seismic terms with their given time constants (years). Noise models:
+
+* ``"white"``: weighted least squares with the file's sigmas; the parameters'
+  covariance scaled by the a-posteriori variance factor ``chi2 / dof``.
+* ``"powerlaw+white"``: spectral index, power-law and white amplitudes estimated by
+  maximum likelihood (the likelihood of the differences from the first record,
+  :mod:`geodesy.timeseries.noise`), the trajectory by generalised least squares
+  inside it; ``"flicker+white"`` and ``"randomwalk+white"`` fix the index at -1 and -2.
+
+Epochs are put on the daily grid counted from the first record (the records of
+daily solutions are one per day).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.optimize
+from scipy.special import expit
+
+from geodesy._typing import FloatArray
+from geodesy.epochs import EpochLike, parse_epoch
+from geodesy.exceptions import InputShapeError, OptionError
+from geodesy.timeseries.noise import (
+    DAY_YR,
+    KAPPA_BOUNDS,
+    GappedPrecision,
+    gls,
+    increment_covariance_column,
+)
+from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
+
+NoiseModel = Literal["white", "powerlaw+white", "flicker+white", "randomwalk+white"]
+NOISE_MODELS: tuple[NoiseModel, ...] = (
+    "white",
+    "powerlaw+white",
+    "flicker+white",
+    "randomwalk+white",
+)
+FIXED_INDEX = {"flicker+white": -1.0, "randomwalk+white": -2.0}
+MIN_RECORDS = 10
+
+
+@dataclass(frozen=True)
+class Postseismic:
+    """A post-seismic decay term: epoch (decimal year), kind, time constant (years)."""
+
+    epoch: float
+    tau_yr: float
+    kind: Literal["log", "exp"] = "log"
+
+
+@dataclass(frozen=True)
+class NoiseEstimate:
+    """The noise of one component: spectral index and amplitudes.
+
+    ``powerlaw_amplitude`` is in mm/yr^(-kappa/4) (Williams 2003), ``white_mm`` in mm.
+    """
+
+    model: str
+    kappa: float
+    powerlaw_amplitude: float
+    white_mm: float
+
+
+@dataclass(frozen=True)
+class ComponentFit:
+    """The trajectory of one component: parameters (m, m/yr) and their covariance."""
+
+    component: str
+    names: tuple[str, ...]
+    parameters: FloatArray
+    covariance: FloatArray
+    noise: NoiseEstimate
+    log_likelihood: float
+    residuals_m: FloatArray
+
+    @property
+    def sigmas(self) -> FloatArray:
+        return np.sqrt(np.diag(self.covariance))
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A fitted trajectory of a station (three components)."""
+
+    station: str
+    reference_epoch: float
+    periods_yr: tuple[float, ...]
+    steps: tuple[float, ...]
+    postseismic: tuple[Postseismic, ...]
+    components: tuple[ComponentFit, ComponentFit, ComponentFit]
+    epochs: FloatArray
+    noise_model: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def velocity_mm_per_yr(self) -> FloatArray:
+        """E, N, U velocity (3,), mm/yr."""
+        return np.array([c.parameters[1] for c in self.components]) * 1e3
+
+    @property
+    def velocity_sigma_mm_per_yr(self) -> FloatArray:
+        """Standard deviations (3,) of :attr:`velocity_mm_per_yr`, mm/yr."""
+        return np.array([c.sigmas[1] for c in self.components]) * 1e3
+
+    @property
+    def n_parameters(self) -> int:
+        """Trajectory parameters of one component plus its noise parameters."""
+        noise = {"white": 0, "powerlaw+white": 3, "flicker+white": 2, "randomwalk+white": 2}
+        return len(self.components[0].names) + noise[self.noise_model]
+
+    @property
+    def log_likelihood(self) -> float:
+        return float(sum(c.log_likelihood for c in self.components))
+
+    @property
+    def aic(self) -> float:
+        return 2 * 3 * self.n_parameters - 2 * self.log_likelihood
+
+    @property
+    def bic(self) -> float:
+        n = len(self.epochs)
+        return 3 * self.n_parameters * np.log(n) - 2 * self.log_likelihood
+
+    def design(self, epochs: FloatArray) -> FloatArray:
+        """The design matrix (n, p) of :attr:`ComponentFit.names` at ``epochs``."""
+        return design_matrix(
+            np.asarray(epochs, dtype=float),
+            self.reference_epoch,
+            self.periods_yr,
+            self.steps,
+            self.postseismic,
+        )
+
+    def predict(self, epochs: Sequence[EpochLike] | FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The trajectory at ``epochs``: E, N, U positions (n, 3), m, in the series'
+        frame of displacements, and their covariance (n, 3, 3), m^2, from the
+        parameters' covariance (components independent). The noise of a new record
+        is not included (see :attr:`ComponentFit.noise`)."""
+        t = np.array([parse_epoch(e) for e in np.atleast_1d(np.asarray(epochs, dtype=object))])
+        A = self.design(t)
+        pos = np.column_stack([A @ c.parameters for c in self.components])
+        cov = np.zeros((len(t), 3, 3))
+        for k, c in enumerate(self.components):
+            cov[:, k, k] = np.einsum("ni,ij,nj->n", A, c.covariance, A)
+        return pos, cov
+
+
+def design_matrix(
+    t: FloatArray,
+    reference_epoch: float,
+    periods_yr: Sequence[float],
+    steps: Sequence[float],
+    postseismic: Sequence[Postseismic],
+) -> FloatArray:
+    """Columns: 1, t - t_ref (years), sin/cos of each period, steps, post-seismic terms."""
+    dt = t - reference_epoch
+    cols = [np.ones_like(t), dt]
+    for P in periods_yr:
+        w = 2 * np.pi * (t - reference_epoch) / P
+        cols += [np.sin(w), np.cos(w)]
+    cols += [(t >= s).astype(float) for s in steps]
+    for p in postseismic:
+        after = np.clip(t - p.epoch, 0.0, None)
+        cols.append(np.log1p(after / p.tau_yr) if p.kind == "log" else -np.expm1(-after / p.tau_yr))
+    return np.column_stack(cols)
+
+
+def parameter_names(
+    periods_yr: Sequence[float], steps: Sequence[float], postseismic: Sequence[Postseismic]
+) -> tuple[str, ...]:
+    names = ["position_m", "velocity_m_per_yr"]
+    for P in periods_yr:
+        names += [f"sin_{P:g}yr_m", f"cos_{P:g}yr_m"]
+    names += [f"step_{s:.4f}_m" for s in steps]
+    names += [f"{p.kind}_{p.epoch:.4f}_tau{p.tau_yr:g}yr_m" for p in postseismic]
+    return tuple(names)
+
+
+def fit_trajectory(
+    series: TimeSeries,
+    *,
+    noise: NoiseModel = "powerlaw+white",
+    periods_yr: Sequence[float] = (1.0, 0.5),
+    steps: Sequence[EpochLike] = (),
+    postseismic: Sequence[Postseismic] = (),
+    reference_epoch: EpochLike | None = None,
+) -> Trajectory:
+    """Fit the trajectory of each component of ``series`` with the noise model ``noise``.
+
+    Parameters
+    ----------
+    series : TimeSeries
+    noise : {"white", "powerlaw+white", "flicker+white", "randomwalk+white"}
+    periods_yr : sequence of float
+        Periods of the seasonal terms, years (annual and semi-annual by default).
+    steps : sequence of epochs
+        Epochs of the offsets (equipment changes, earthquakes).
+    postseismic : sequence of Postseismic
+    reference_epoch : epoch, optional
+        Epoch of the position parameter (default: the middle of the series).
+
+    Raises
+    ------
+    OptionError
+        Unknown noise model, a non-positive period or time constant.
+    InputShapeError
+        Fewer than 10 records, or more parameters than the records determine.
+    """
+    if noise not in NOISE_MODELS:
+        raise OptionError(f"noise: expected one of {NOISE_MODELS}, got {noise!r}.")
+    if any(not P > 0 for P in periods_yr) or any(not p.tau_yr > 0 for p in postseismic):
+        raise OptionError(
+            "periods_yr and the post-seismic time constants must be positive (years)."
+        )
+    if len(series) < MIN_RECORDS:
+        raise InputShapeError(
+            f"fit_trajectory: {series.station} has {len(series)} records; at least "
+            f"{MIN_RECORDS} are needed."
+        )
+    t = series.epochs
+    t_ref = 0.5 * (t[0] + t[-1]) if reference_epoch is None else parse_epoch(reference_epoch)
+    step_epochs = tuple(sorted(parse_epoch(s) for s in steps))
+    X = design_matrix(t, t_ref, periods_yr, step_epochs, postseismic)
+    names = parameter_names(periods_yr, step_epochs, postseismic)
+    if np.linalg.matrix_rank(X) < X.shape[1]:
+        raise InputShapeError(
+            f"fit_trajectory: {series.station}: the {X.shape[1]} parameters are not determined by "
+            f"the records (a step outside the series, or a period longer than it?)."
+        )
+    days = days_since_first(t)
+    notes: list[str] = []
+    if np.any(np.diff(days) == 0):
+        raise InputShapeError(f"fit_trajectory: {series.station} has two records on one day.")
+    fits = []
+    for k, comp in enumerate(ENU):
+        y = series.enu_m[:, k]
+        if noise == "white":
+            fits.append(_white(comp, names, X, y, series.sigma_enu_m[:, k]))
+        else:
+            fits.append(_correlated(comp, names, X, y, days, noise))
+    return Trajectory(
+        series.station,
+        t_ref,
+        tuple(float(P) for P in periods_yr),
+        step_epochs,
+        tuple(postseismic),
+        (fits[0], fits[1], fits[2]),
+        t,
+        noise,
+        tuple(notes),
+    )
+
+
+def _white(
+    comp: str, names: tuple[str, ...], X: FloatArray, y: FloatArray, sigma: FloatArray
+) -> ComponentFit:
+    w = 1.0 / sigma
+    Xw, yw = X * w[:, None], y * w
+    beta, *_ = np.linalg.lstsq(Xw, yw, rcond=None)
+    r = yw - Xw @ beta
+    dof = len(y) - X.shape[1]
+    factor = float(r @ r) / dof
+    cov = factor * np.linalg.inv(Xw.T @ Xw)
+    ll = -0.5 * (
+        len(y) * np.log(2 * np.pi * factor) + 2 * np.sum(np.log(sigma)) + float(r @ r) / factor
+    )
+    white = float(np.sqrt(factor) * np.median(sigma) * 1e3)
+    return ComponentFit(
+        comp, names, beta, cov, NoiseEstimate("white", 0.0, 0.0, white), ll, y - X @ beta
+    )
+
+
+def _correlated(
+    comp: str, names: tuple[str, ...], X: FloatArray, y: FloatArray, days: np.ndarray, model: str
+) -> ComponentFit:
+    """ML noise and GLS trajectory on the differences from the first record."""
+    z, Z = y[1:] - y[0], X[1:, 1:] - X[0, 1:]  # the intercept cancels
+    observed = days[1:] - 1
+    N = int(days[-1])
+
+    def fit(kappa: float, fraction: float):
+        c = increment_covariance_column(kappa, fraction, N)
+        return gls(GappedPrecision.of(c, observed), Z, z)
+
+    fixed = FIXED_INDEX.get(model)
+    if fixed is not None:
+        res = scipy.optimize.minimize_scalar(
+            lambda u: -fit(fixed, float(expit(u))).log_likelihood,
+            bounds=(-12.0, 12.0),
+            method="bounded",
+            options={"xatol": 1e-3},
+        )
+        kappa, fraction = fixed, float(expit(res.x))
+    else:
+        res = scipy.optimize.minimize(
+            lambda p: -fit(float(p[0]), float(expit(p[1]))).log_likelihood,
+            x0=np.array([-1.0, 0.0]),
+            method="L-BFGS-B",
+            bounds=[KAPPA_BOUNDS, (-12.0, 12.0)],
+            options={"eps": 1e-4, "ftol": 1e-10},
+        )
+        kappa, fraction = float(res.x[0]), float(expit(res.x[1]))
+    best = fit(kappa, fraction)
+    s2 = best.scale_m2
+    cov_rest = s2 * best.normal_inverse
+    # the intercept: x0 = y(0) - X_0 beta + the white noise of the first record
+    beta = np.concatenate([[y[0] - X[0, 1:] @ best.parameters], best.parameters])
+    J = np.concatenate([[1.0], -X[0, 1:]])
+    cov = np.zeros((X.shape[1], X.shape[1]))
+    cov[1:, 1:] = cov_rest
+    cov[0, 1:] = cov[1:, 0] = -(X[0, 1:] @ cov_rest)
+    cov[0, 0] = float(J[1:] @ cov_rest @ J[1:]) + s2 * (1.0 - fraction)
+    amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
+    noise = NoiseEstimate(model, kappa, amplitude, float(np.sqrt(s2 * (1.0 - fraction)) * 1e3))
+    return ComponentFit(comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta)
