@@ -119,7 +119,7 @@ def _one_site(table: _Table, col: int = 0) -> str:
     if bad.size:
         raise file_error(
             table.path,
-            f"station {table.cells[bad[0], col]!r} in a file of {site!r}.",
+            f"station {str(table.cells[bad[0], col])!r} in a file of {str(site)!r}.",
             line=int(table.lines[bad[0]]),
             field=table.fields[col],
         )
@@ -193,7 +193,8 @@ def _covariance(
                 line=int(table.lines[bad[0]]),
                 field=names[3 + k],
             )
-    return cov_from_sigma_corr(sig, corr)
+    cov = cov_from_sigma_corr(sig, corr)
+    return 0.5 * (cov + cov.transpose(0, 2, 1))  # exactly symmetric (the CSV keeps one triangle)
 
 
 def _series(

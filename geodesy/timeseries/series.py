@@ -139,7 +139,8 @@ def enu_from_ecef(
     lon, lat, _ = ecef2geodetic(reference_xyz_m[None])
     R = ecef2enu_matrix(lon, lat)[0]
     enu = (xyz_m - reference_xyz_m) @ R.T
-    return enu, np.einsum("ij,njk,lk->nil", R, cov_xyz_m2, R)
+    cov = np.einsum("ij,njk,lk->nil", R, cov_xyz_m2, R)
+    return enu, 0.5 * (cov + cov.transpose(0, 2, 1))
 
 
 def write_series(series: TimeSeries, path: str | Path) -> None:
