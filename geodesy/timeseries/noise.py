@@ -235,6 +235,15 @@ def gls(precision: GappedPrecision, X: FloatArray, y: FloatArray) -> GlsFit:
     return GlsFit(ll, s2, beta, scipy.linalg.cho_solve(factor, np.eye(len(beta))), y - X @ beta)
 
 
+def component_likelihood(
+    kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
+) -> GlsFit:
+    """ML and GLS of the differences ``y`` (k,) on the grid ``days`` (k,) (days since the
+    first record, >= 1) with the design ``X`` (k, p): the fast path of this module."""
+    c = increment_covariance_column(kappa, fraction, int(days[-1]))
+    return gls(GappedPrecision.of(c, days - 1), X, y)
+
+
 def dense_log_likelihood(
     kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
 ) -> GlsFit:
@@ -254,3 +263,31 @@ def dense_log_likelihood(
     logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
     ll = -0.5 * (n * np.log(2 * np.pi * s2) + logdet + n)
     return GlsFit(ll, s2, beta, np.linalg.inv(N_), y - X @ beta)
+
+
+@dataclass(frozen=True)
+class NoiseSimulator:
+    """Draws of the noise model on days ``0..n_days`` (for Monte Carlo checks).
+
+    ``kappa``, ``powerlaw_amplitude`` in m/yr^(-kappa/4) and ``white_m`` as in the
+    module docstring; the increments are drawn with one Cholesky factor of their
+    Toeplitz covariance (kept), the power law is their cumulative sum from 0.
+    """
+
+    kappa: float
+    powerlaw_amplitude: float
+    white_m: float
+    factor: FloatArray
+
+    @classmethod
+    def of(
+        cls, kappa: float, powerlaw_amplitude: float, white_m: float, n_days: int
+    ) -> NoiseSimulator:
+        a = powerlaw_amplitude**2 * DAY_YR ** (-kappa / 2.0)
+        T = scipy.linalg.toeplitz(a * increment_autocovariance(kappa, n_days))
+        return cls(kappa, powerlaw_amplitude, white_m, scipy.linalg.cholesky(T, lower=True))
+
+    def draw(self, rng: np.random.Generator, days: np.ndarray) -> FloatArray:
+        """One draw (len(days),), m, at ``days`` (ints in 0..n_days, day 0 the origin)."""
+        p = np.concatenate([[0.0], np.cumsum(self.factor @ rng.standard_normal(len(self.factor)))])
+        return p[days] + self.white_m * rng.standard_normal(len(days))

@@ -32,13 +32,7 @@ from scipy.special import expit
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import InputShapeError, OptionError
-from geodesy.timeseries.noise import (
-    DAY_YR,
-    KAPPA_BOUNDS,
-    GappedPrecision,
-    gls,
-    increment_covariance_column,
-)
+from geodesy.timeseries.noise import DAY_YR, KAPPA_BOUNDS, GlsFit, component_likelihood
 from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
 
 NoiseModel = Literal["white", "powerlaw+white", "flicker+white", "randomwalk+white"]
@@ -50,6 +44,9 @@ NOISE_MODELS: tuple[NoiseModel, ...] = (
 )
 FIXED_INDEX = {"flicker+white": -1.0, "randomwalk+white": -2.0}
 MIN_RECORDS = 10
+likelihood = component_likelihood
+"""The likelihood the noise estimation maximises (the fast exact one; the tests swap in
+:func:`geodesy.timeseries.noise.dense_log_likelihood` to compare whole fits)."""
 
 
 @dataclass(frozen=True)
@@ -288,12 +285,10 @@ def _correlated(
 ) -> ComponentFit:
     """ML noise and GLS trajectory on the differences from the first record."""
     z, Z = y[1:] - y[0], X[1:, 1:] - X[0, 1:]  # the intercept cancels
-    observed = days[1:] - 1
-    N = int(days[-1])
+    observed = days[1:]
 
-    def fit(kappa: float, fraction: float):
-        c = increment_covariance_column(kappa, fraction, N)
-        return gls(GappedPrecision.of(c, observed), Z, z)
+    def fit(kappa: float, fraction: float) -> GlsFit:
+        return likelihood(kappa, fraction, observed, Z, z)
 
     fixed = FIXED_INDEX.get(model)
     if fixed is not None:
