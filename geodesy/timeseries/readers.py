@@ -384,7 +384,7 @@ def _read_neu(path: str | Path) -> TimeSeries:
     enu = v[:, [3, 2, 4]]
     cov = cov_from_sigma_corr(v[:, [6, 5, 7]], np.zeros((len(v), 3)))
     station = site or Path(path).name[:4].upper()
-    notes = (f"{station}: no correlations in .neu (zero taken).",)
+    notes: tuple[str, ...] = (f"{station}: no correlations in .neu (zero taken).",)
     if site is None:
         notes = (*notes, f"station id {station!r} taken from the file name.")
     return _series(t, station, "neu", _noon(days), enu, cov, reference, frame, notes)

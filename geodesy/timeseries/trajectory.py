@@ -266,7 +266,7 @@ def _white(
 ) -> ComponentFit:
     w = 1.0 / sigma
     Xw, yw = X * w[:, None], y * w
-    beta, *_ = np.linalg.lstsq(Xw, yw, rcond=None)
+    beta = np.asarray(np.linalg.lstsq(Xw, yw, rcond=None)[0], dtype=np.float64)
     r = yw - Xw @ beta
     dof = len(y) - X.shape[1]
     factor = float(r @ r) / dof

@@ -1,0 +1,238 @@
+"""``geodesy series``: a station's trajectory and velocities from its time-series file(s).
+
+``geodesy series fit FILE`` prints the trajectory of one station (velocity with its
+sigma under the chosen noise model, beside MIDAS and white noise; the noise
+parameters; seasonal amplitudes; steps) or, with ``--json``, the same as a document;
+``geodesy series velocity FILES... -o velocities.csv`` writes one row per station.
+Units: mm, mm/yr; components E, N, U in the local frame of each series.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from geodesy.exceptions import GeodesyError
+from geodesy.timeseries.midas import MidasVelocity, midas_velocity
+from geodesy.timeseries.readers import SERIES_FORMATS, read_series
+from geodesy.timeseries.series import ENU
+from geodesy.timeseries.trajectory import NOISE_MODELS, Trajectory, fit_trajectory
+
+VELOCITY_COLUMNS = (
+    "station", "method", "first_epoch", "last_epoch", "records",
+    "ve_mm_per_yr", "vn_mm_per_yr", "vu_mm_per_yr",
+    "sigma_ve_mm_per_yr", "sigma_vn_mm_per_yr", "sigma_vu_mm_per_yr",
+)  # fmt: skip
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in text.split(",") if v.strip())
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="geodesy series", description=__doc__.split("\n\n")[1])
+    sub = p.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--format", choices=SERIES_FORMATS, help="default: from the content")
+    common.add_argument(
+        "--noise", choices=NOISE_MODELS, default="powerlaw+white", help="default: %(default)s"
+    )
+    common.add_argument(
+        "--periods",
+        type=_floats,
+        default=(1.0, 0.5),
+        help="periods of the seasonal terms, years, comma-separated (default: 1,0.5)",
+    )
+    common.add_argument(
+        "--steps", default="", help="comma-separated epochs of offsets (ISO dates or decimal years)"
+    )
+    fit = sub.add_parser("fit", parents=[common], help="the trajectory of one station")
+    fit.add_argument("file", metavar="FILE")
+    fit.add_argument("--reference-epoch", help="epoch of the position (default: mid-series)")
+    fit.add_argument("--json", action="store_true", help="the trajectory as a JSON document")
+    vel = sub.add_parser("velocity", parents=[common], help="velocities of many stations")
+    vel.add_argument("files", metavar="FILES", nargs="+")
+    vel.add_argument("-o", "--output", required=True, help="CSV, one row per station and method")
+    return p
+
+
+def _steps(text: str) -> list[str]:
+    return [s.strip() for s in text.split(",") if s.strip()]
+
+
+def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[str, Any]:
+    """The trajectory as JSON-ready fields (mm, mm/yr, decimal years)."""
+    comps = []
+    for c in fit.components:
+        p = dict(zip(c.names, (c.parameters * 1e3).tolist(), strict=True))
+        s = dict(zip(c.names, (c.sigmas * 1e3).tolist(), strict=True))
+        comps.append(
+            {
+                "component": c.component,
+                "parameters_mm": p,
+                "sigmas_mm": s,
+                "noise": {
+                    "model": c.noise.model,
+                    "spectral_index": c.noise.kappa,
+                    "powerlaw_amplitude_mm_per_yr_pow": c.noise.powerlaw_amplitude,
+                    "white_mm": c.noise.white_mm,
+                },
+                "log_likelihood": c.log_likelihood,
+            }
+        )
+    return {
+        "station": fit.station,
+        "noise_model": fit.noise_model,
+        "reference_epoch": fit.reference_epoch,
+        "first_epoch": float(fit.epochs[0]),
+        "last_epoch": float(fit.epochs[-1]),
+        "records": len(fit.epochs),
+        "axes": list(ENU),
+        "velocity_mm_per_yr": fit.velocity_mm_per_yr.tolist(),
+        "velocity_sigma_mm_per_yr": fit.velocity_sigma_mm_per_yr.tolist(),
+        "midas_velocity_mm_per_yr": None if midas is None else midas.velocity_mm_per_yr.tolist(),
+        "midas_velocity_sigma_mm_per_yr": (
+            None if midas is None else midas.velocity_sigma_mm_per_yr.tolist()
+        ),
+        "aic": fit.aic,
+        "bic": fit.bic,
+        "components": comps,
+        "notes": list(fit.notes),
+    }
+
+
+def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | None) -> str:
+    rows = [
+        f"Trajectory of {fit.station}: {len(fit.epochs)} records, "
+        f"{fit.epochs[0]:.4f}-{fit.epochs[-1]:.4f}, noise {fit.noise_model}",
+        "",
+        f"{'':<34}{'East':>16}{'North':>16}{'Up':>16}",
+    ]
+
+    def line(label: str, v: np.ndarray, s: np.ndarray) -> str:
+        return f"{label:<34}" + "".join(f"{a:>9.2f} +-{b:>5.2f}" for a, b in zip(v, s, strict=True))
+
+    rows.append(
+        line(
+            f"velocity [mm/yr] {fit.noise_model}",
+            fit.velocity_mm_per_yr,
+            fit.velocity_sigma_mm_per_yr,
+        )
+    )
+    if white is not None:
+        rows.append(
+            line("velocity [mm/yr] white", white.velocity_mm_per_yr, white.velocity_sigma_mm_per_yr)
+        )
+    if midas is not None:
+        rows.append(
+            line("velocity [mm/yr] MIDAS", midas.velocity_mm_per_yr, midas.velocity_sigma_mm_per_yr)
+        )
+    comps = fit.components
+    rows.append(f"{'spectral index':<34}" + "".join(f"{c.noise.kappa:>16.2f}" for c in comps))
+    rows.append(
+        f"{'power-law ampl. [mm/yr^-k/4]':<34}"
+        + "".join(f"{c.noise.powerlaw_amplitude:>16.2f}" for c in comps)
+    )
+    rows.append(f"{'white noise [mm]':<34}" + "".join(f"{c.noise.white_mm:>16.2f}" for c in comps))
+    for P in fit.periods_yr:
+        amp = [
+            1e3
+            * float(
+                np.hypot(
+                    *c.parameters[
+                        [c.names.index(f"sin_{P:g}yr_m"), c.names.index(f"cos_{P:g}yr_m")]
+                    ]
+                )
+            )
+            for c in comps
+        ]
+        rows.append(f"{f'amplitude {P:g} yr [mm]':<34}" + "".join(f"{a:>16.2f}" for a in amp))
+    for s in fit.steps:
+        name = f"step_{s:.4f}_m"
+        k = comps[0].names.index(name)
+        v = np.array([c.parameters[k] for c in comps]) * 1e3
+        sd = np.array([c.sigmas[k] for c in comps]) * 1e3
+        rows.append(line(f"step {s:.4f} [mm]", v, sd))
+    rows.append(f"log-likelihood {fit.log_likelihood:.2f}, AIC {fit.aic:.2f}, BIC {fit.bic:.2f}")
+    return "\n".join(rows) + "\n"
+
+
+def _cmd_fit(args: argparse.Namespace) -> int:
+    s = read_series(args.file, args.format)
+    for note in s.notes:
+        print(f"geodesy: {note}", file=sys.stderr)
+    options = {
+        "periods_yr": args.periods,
+        "steps": _steps(args.steps),
+        "reference_epoch": args.reference_epoch,
+    }
+    fit = fit_trajectory(s, noise=args.noise, **options)
+    white = None if args.noise == "white" else fit_trajectory(s, noise="white", **options)
+    try:
+        midas = midas_velocity(s, steps=_steps(args.steps))
+    except GeodesyError as err:
+        print(f"geodesy: MIDAS not computed: {err}", file=sys.stderr)
+        midas = None
+    if args.json:
+        json.dump(trajectory_document(fit, midas), sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(_table(fit, white, midas))
+    return 0
+
+
+def _cmd_velocity(args: argparse.Namespace) -> int:
+    rows = []
+    failed = 0
+    for k, path in enumerate(args.files, start=1):
+        try:
+            s = read_series(path, args.format)
+            fit = fit_trajectory(
+                s, noise=args.noise, periods_yr=args.periods, steps=_steps(args.steps)
+            )
+            first, last, n = float(s.epochs[0]), float(s.epochs[-1]), len(s)
+            rows.append(
+                [
+                    s.station,
+                    args.noise,
+                    first,
+                    last,
+                    n,
+                    *fit.velocity_mm_per_yr,
+                    *fit.velocity_sigma_mm_per_yr,
+                ]
+            )
+            m = midas_velocity(s, steps=_steps(args.steps))
+            rows.append(
+                [
+                    s.station,
+                    "midas",
+                    first,
+                    last,
+                    n,
+                    *m.velocity_mm_per_yr,
+                    *m.velocity_sigma_mm_per_yr,
+                ]
+            )
+        except GeodesyError as err:
+            failed += 1
+            print(f"geodesy: {path}: {err}", file=sys.stderr)
+        print(f"geodesy: series velocity {k}/{len(args.files)}", file=sys.stderr, flush=True)
+    with open(args.output, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(VELOCITY_COLUMNS)
+        out.writerows(rows)
+    print(f"geodesy: {len(rows)} rows written to {args.output}", file=sys.stderr)
+    return 3 if failed else 0
+
+
+def series(argv: Sequence[str]) -> int:
+    """``geodesy series ...`` (registered as a command of the ``geodesy`` console script)."""
+    args = parser().parse_args(list(argv))
+    return {"fit": _cmd_fit, "velocity": _cmd_velocity}[args.command](args)
