@@ -80,6 +80,7 @@ def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[st
                 "noise": {
                     "model": c.noise.model,
                     "spectral_index": c.noise.kappa,
+                    "spectral_index_sigma": c.noise.kappa_sigma,
                     "powerlaw_amplitude_mm_per_yr_pow": c.noise.powerlaw_amplitude,
                     "white_mm": c.noise.white_mm,
                 },
@@ -134,7 +135,10 @@ def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | Non
             line("velocity [mm/yr] MIDAS", midas.velocity_mm_per_yr, midas.velocity_sigma_mm_per_yr)
         )
     comps = fit.components
-    rows.append(f"{'spectral index':<34}" + "".join(f"{c.noise.kappa:>16.2f}" for c in comps))
+    rows.append(
+        f"{'spectral index':<34}"
+        + "".join(f"{c.noise.kappa:>9.2f} +-{c.noise.kappa_sigma:>5.2f}" for c in comps)
+    )
     rows.append(
         f"{'power-law ampl. [mm/yr^-k/4]':<34}"
         + "".join(f"{c.noise.powerlaw_amplitude:>16.2f}" for c in comps)

@@ -21,7 +21,7 @@ daily solutions are one per day).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -69,6 +69,9 @@ class NoiseEstimate:
     kappa: float
     powerlaw_amplitude: float
     white_mm: float
+    kappa_sigma: float = 0.0
+    """Standard deviation of ``kappa`` from the curvature of the profile likelihood
+    (0 where the index is fixed)."""
 
 
 @dataclass(frozen=True)
@@ -291,6 +294,7 @@ def _correlated(
         return likelihood(kappa, fraction, observed, Z, z)
 
     fixed = FIXED_INDEX.get(model)
+    kappa_sigma = 0.0
     if fixed is not None:
         res = scipy.optimize.minimize_scalar(
             lambda u: -fit(fixed, float(expit(u))).log_likelihood,
@@ -308,6 +312,9 @@ def _correlated(
             options={"eps": 1e-4, "ftol": 1e-10},
         )
         kappa, fraction = float(res.x[0]), float(expit(res.x[1]))
+        kappa_sigma = _index_sigma(
+            lambda p: fit(float(p[0]), float(expit(p[1]))).log_likelihood, res.x
+        )
     best = fit(kappa, fraction)
     s2 = best.scale_m2
     cov_rest = s2 * best.normal_inverse
@@ -319,5 +326,27 @@ def _correlated(
     cov[0, 1:] = cov[1:, 0] = -(X[0, 1:] @ cov_rest)
     cov[0, 0] = float(J[1:] @ cov_rest @ J[1:]) + s2 * (1.0 - fraction)
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
-    noise = NoiseEstimate(model, kappa, amplitude, float(np.sqrt(s2 * (1.0 - fraction)) * 1e3))
+    white = float(np.sqrt(s2 * (1.0 - fraction)) * 1e3)
+    noise = NoiseEstimate(model, kappa, amplitude, white, kappa_sigma)
     return ComponentFit(comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta)
+
+
+def _index_sigma(loglik: Callable[[FloatArray], float], x: FloatArray) -> float:
+    """sigma of the first parameter from the central-difference Hessian of ``loglik`` at
+    ``x`` = (kappa, logit fraction) (steps 0.02 and 0.05); NaN where it is not concave."""
+    h = np.array([0.02, 0.05])
+    f0 = loglik(x)
+    H = np.empty((2, 2))
+    for i in range(2):
+        e = np.zeros(2)
+        e[i] = h[i]
+        H[i, i] = (loglik(x + e) - 2 * f0 + loglik(x - e)) / h[i] ** 2
+    a, b = np.array([h[0], h[1]]), np.array([h[0], -h[1]])
+    H[0, 1] = H[1, 0] = (loglik(x + a) - loglik(x + b) - loglik(x - b) + loglik(x - a)) / (
+        4 * h[0] * h[1]
+    )
+    try:
+        cov = np.linalg.inv(-H)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    return float(np.sqrt(cov[0, 0])) if cov[0, 0] > 0 else float("nan")
