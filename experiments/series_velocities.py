@@ -26,9 +26,7 @@ def _cell(v, s) -> str:
 
 
 def main() -> None:
-    print(
-        "| station | years | method | E / N / U velocity ± sigma (mm/yr) | spectral index E / N / U |"
-    )
+    print("| station | years | method | E / N / U velocity ± sigma (mm/yr) | index E / N / U |")
     print("|---|---|---|---|---|")
     for name, steps in STATIONS.items():
         s = read_series(DATA / name)
@@ -40,13 +38,11 @@ def main() -> None:
                 if model != "white"
                 else "-"
             )
-            print(
-                f"| {s.station} | {years:.1f} | {model} | {_cell(f.velocity_mm_per_yr, f.velocity_sigma_mm_per_yr)} | {kappa} |"
-            )
+            cell = _cell(f.velocity_mm_per_yr, f.velocity_sigma_mm_per_yr)
+            print(f"| {s.station} | {years:.1f} | {model} | {cell} | {kappa} |")
         m = midas_velocity(s, steps=steps)
-        print(
-            f"| {s.station} | {years:.1f} | MIDAS | {_cell(m.velocity_mm_per_yr, m.velocity_sigma_mm_per_yr)} | - |"
-        )
+        cell = _cell(m.velocity_mm_per_yr, m.velocity_sigma_mm_per_yr)
+        print(f"| {s.station} | {years:.1f} | MIDAS | {cell} | - |")
 
 
 if __name__ == "__main__":
