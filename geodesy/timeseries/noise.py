@@ -114,6 +114,8 @@ class ToeplitzInverse:
 
     n: int
     size: int  # FFT length >= 2n
+    x: FloatArray
+    b: FloatArray
     fa: np.ndarray
     fb: np.ndarray
     x0: float
@@ -126,7 +128,22 @@ class ToeplitzInverse:
         size = scipy.fft.next_fast_len(2 * n, real=True)
         b = np.zeros(n)
         b[1:] = x[:0:-1]
-        return cls(n, size, scipy.fft.rfft(x, size), scipy.fft.rfft(b, size), float(x[0]), logdet)
+        fa, fb = scipy.fft.rfft(x, size), scipy.fft.rfft(b, size)
+        return cls(n, size, x, b, fa, fb, float(x[0]), logdet)
+
+    def differenced_rows(self, days: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        """Rows ``(A^T D e_j)^T`` and ``(B^T D e_j)^T`` (len(days), n) for ``j`` in ``days``,
+        ``D e_j = e_j - e_{j+1}``: ``(A^T e_j)_k = x_{j-k}`` for ``k <= j``, else 0."""
+        out = []
+        for f in (self.x, self.b):
+            windows = np.lib.stride_tricks.sliding_window_view(
+                np.concatenate([f[::-1], np.zeros(self.n + 1)]), self.n
+            )
+            rows = windows[self.n - 1 - days].copy()
+            nxt = np.where(days + 1 < self.n, self.n - 2 - days, self.n + 1)  # n + 1: zeros
+            rows -= windows[nxt]  # the e_{j+1} of D e_j (there is none for j = n - 1)
+            out.append(rows)
+        return out[0], out[1]
 
     def _lower(self, f: np.ndarray, v: FloatArray) -> FloatArray:
         """Lower-triangular Toeplitz times the rows of ``v`` (q, n): FFTs along rows."""
@@ -172,7 +189,6 @@ class GappedPrecision:
     inverse: ToeplitzInverse
     observed: np.ndarray  # (k,) int, grid days - 1 (rows of the N-grid)
     missing: np.ndarray  # (m,) int
-    p_om: FloatArray  # (k, m)
     p_mm_factor: tuple[FloatArray, bool] | None
     logdet: float
 
@@ -182,31 +198,30 @@ class GappedPrecision:
         n = len(c)
         missing = np.setdiff1d(np.arange(n), observed)
         logdet = inv.logdet
-        p_om = np.zeros((len(observed), 0))
         factor = None
         if missing.size:
-            # D e_j = e_j - e_{j+1}; the m right-hand sides as rows, then D^T along rows
-            rows = np.zeros((missing.size, n))
-            k = np.arange(missing.size)
-            rows[k, missing] = 1.0
-            nxt = missing + 1 < n
-            rows[k[nxt], missing[nxt] + 1] = -1.0
-            PE = inv.solve_rows(rows)
-            PE[:, :-1] -= PE[:, 1:].copy()
-            p_mm = PE[:, missing]
+            # P_MM = (D E_M)^T T^-1 (D E_M) = (U1 U1^T - U2 U2^T) / x0 with U = (A^T D E_M)^T,
+            # (B^T D E_M)^T: rows read off x and b directly, one matrix product (no FFT)
+            u1, u2 = inv.differenced_rows(missing)
+            p_mm = (u1 @ u1.T - u2 @ u2.T) / inv.x0
             factor = scipy.linalg.cho_factor(0.5 * (p_mm + p_mm.T), lower=True)
             logdet += 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
-            p_om = PE[:, observed].T
-        return cls(inv, observed, missing, p_om, factor, logdet)
+        return cls(inv, observed, missing, factor, logdet)
+
+    def _precision(self, full: FloatArray) -> FloatArray:
+        """``P v = D^T T^-1 D v`` on the N-grid, ``v`` (N, q)."""
+        return _difference_transposed(self.inverse.solve(_difference(full)))
 
     def solve(self, u: FloatArray) -> FloatArray:
         """``Cov(z)_OO^-1 u`` for ``u`` (k, q) on the observed days."""
         full = np.zeros((self.inverse.n, u.shape[1]))
         full[self.observed] = u
-        pu = _difference_transposed(self.inverse.solve(_difference(full)))
+        pu = self._precision(full)
         out = pu[self.observed]
         if self.p_mm_factor is not None:
-            out = out - self.p_om @ scipy.linalg.cho_solve(self.p_mm_factor, pu[self.missing])
+            w = np.zeros_like(full)
+            w[self.missing] = scipy.linalg.cho_solve(self.p_mm_factor, pu[self.missing])
+            out = out - self._precision(w)[self.observed]  # P_OM P_MM^-1 (P u)_M
         return out
 
 
