@@ -17,7 +17,8 @@ ARFIMA(0, d', 0) (Hosking 1981): ``gamma(0) = Gamma(1 - 2d') / Gamma(1 - d')^2``
 
 The noise is taken to have run before the first record (stationary increments),
 not to start there as in Williams' filter; the trajectory's intercept absorbs the
-level, so the likelihood is that of the differences ``z(g) = y(g) - y(0)``, whose
+level, so the likelihood is the restricted one (REML, :func:`_restricted`) of the
+differences ``z(g) = y(g) - y(0)``, whose
 covariance is ``L T L^T`` with ``L`` the cumulative sum and ``T`` the Toeplitz
 covariance of the increments of ``p + w`` (``a gamma(h)`` plus ``b`` times the
 second difference ``[2, -1, 0, ...]``). Hence
@@ -236,17 +237,30 @@ class GlsFit:
     residual: FloatArray
 
 
+def _restricted(
+    n: int, p: int, quad: float, logdet: float, logdet_normal: float
+) -> tuple[float, float]:
+    """Restricted (REML) log-likelihood with the scale profiled, and that scale (m^2).
+
+    ``-1/2 [(n - p) log(2 pi s2) + log det C~ + log det(X^T C~^-1 X) + (n - p)]`` with
+    ``s2 = r^T C~^-1 r / (n - p)``: the likelihood of the residual contrasts, which does
+    not pay for the ``p`` trajectory parameters with noise (Patterson & Thompson 1971);
+    maximum likelihood proper underestimates the noise of short series.
+    """
+    s2 = quad / (n - p)
+    return -0.5 * ((n - p) * np.log(2 * np.pi * s2) + logdet + logdet_normal + (n - p)), s2
+
+
 def gls(precision: GappedPrecision, X: FloatArray, y: FloatArray) -> GlsFit:
-    """ML (with ``s^2`` profiled) and GLS of ``z = X beta + noise``, ``Cov = s^2 Cov~``."""
-    n = len(y)
+    """REML (scale profiled) and GLS of ``z = X beta + noise``, ``Cov = s^2 Cov~``."""
     W = precision.solve(np.column_stack([X, y]))
     N = X.T @ W[:, :-1]
     rhs = X.T @ W[:, -1]
     factor = scipy.linalg.cho_factor(0.5 * (N + N.T), lower=True)
     beta = scipy.linalg.cho_solve(factor, rhs)
     quad = float(y @ W[:, -1] - beta @ rhs)
-    s2 = quad / n
-    ll = -0.5 * (n * np.log(2 * np.pi * s2) + precision.logdet + n)
+    logdet_normal = 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
+    ll, s2 = _restricted(len(y), X.shape[1], quad, precision.logdet, logdet_normal)
     return GlsFit(ll, s2, beta, scipy.linalg.cho_solve(factor, np.eye(len(beta))), y - X @ beta)
 
 
@@ -273,10 +287,8 @@ def dense_log_likelihood(
     N_ = Xw.T @ Xw
     beta = np.linalg.solve(N_, Xw.T @ yw)
     r = yw - Xw @ beta
-    n = len(y)
-    s2 = float(r @ r) / n
     logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
-    ll = -0.5 * (n * np.log(2 * np.pi * s2) + logdet + n)
+    ll, s2 = _restricted(len(y), X.shape[1], float(r @ r), logdet, np.linalg.slogdet(N_)[1])
     return GlsFit(ll, s2, beta, np.linalg.inv(N_), y - X @ beta)
 
 

@@ -10,6 +10,7 @@ from geodesy.timeseries import noise, trajectory
 from geodesy.timeseries.noise import (
     DAY_YR,
     GappedPrecision,
+    NoiseSimulator,
     ToeplitzInverse,
     component_likelihood,
     dense_log_likelihood,
@@ -78,10 +79,10 @@ def test_no_gaps_and_all_gaps_paths() -> None:
 def test_whole_fit_equals_the_dense_fit(monkeypatch, model: str) -> None:
     """The same maximisation on the dense likelihood: the velocity sigma to 1e-4."""
     rng = np.random.default_rng(5)
-    days = np.sort(rng.choice(np.arange(0, 330), 300, replace=False))
-    days -= days[0]
-    t = 2020.0 + days * DAY_YR
-    enu = np.column_stack([0.01 * (t - 2020) + rng.normal(scale=2e-3, size=300)] * 3)
+    days = np.concatenate([[0], np.sort(rng.choice(np.arange(1, 330), 299, replace=False))])
+    t = 2020.0 + days * DAY_YR  # within one year: the calendar and the 365.25-day grid agree
+    draw = NoiseSimulator.of(-1.0, 4e-3, 1e-3, 330).draw
+    enu = np.column_stack([0.01 * (t - 2020) + draw(rng, days) for _ in range(3)])
     cov = np.broadcast_to(np.eye(3) * 4e-6, (300, 3, 3)).copy()
     s = TimeSeries("SYN1", t, enu, cov)
     fast = trajectory.fit_trajectory(s, noise=model, periods_yr=(1.0,))
