@@ -16,6 +16,7 @@ from geodesy.timeseries.trajectory import (
     Postseismic,
     Trajectory,
     fit_trajectory,
+    screen_outliers,
 )
 
 __all__ = [
@@ -34,5 +35,6 @@ __all__ = [
     "fit_trajectory",
     "midas_velocity",
     "read_series",
+    "screen_outliers",
     "write_series",
 ]

@@ -21,8 +21,13 @@ import numpy as np
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, read_series
-from geodesy.timeseries.series import ENU
-from geodesy.timeseries.trajectory import NOISE_MODELS, Trajectory, fit_trajectory
+from geodesy.timeseries.series import ENU, TimeSeries
+from geodesy.timeseries.trajectory import (
+    NOISE_MODELS,
+    Trajectory,
+    fit_trajectory,
+    screen_outliers,
+)
 
 VELOCITY_COLUMNS = (
     "station", "method", "first_epoch", "last_epoch", "records",
@@ -51,6 +56,11 @@ def parser() -> argparse.ArgumentParser:
     )
     common.add_argument(
         "--steps", default="", help="comma-separated epochs of offsets (ISO dates or decimal years)"
+    )
+    common.add_argument(
+        "--screen-outliers",
+        action="store_true",
+        help="drop records whose residual lies beyond 3 interquartile ranges (noted)",
     )
     fit = sub.add_parser("fit", parents=[common], help="the trajectory of one station")
     fit.add_argument("file", metavar="FILE")
@@ -167,8 +177,15 @@ def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | Non
     return "\n".join(rows) + "\n"
 
 
+def _read(path: str, args: argparse.Namespace) -> TimeSeries:
+    s = read_series(path, args.format)
+    if args.screen_outliers:
+        s = screen_outliers(s, periods_yr=args.periods, steps=_steps(args.steps))
+    return s
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
-    s = read_series(args.file, args.format)
+    s = _read(args.file, args)
     for note in s.notes:
         print(f"geodesy: {note}", file=sys.stderr)
     options = {
@@ -196,7 +213,7 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
     failed = 0
     for k, path in enumerate(args.files, start=1):
         try:
-            s = read_series(path, args.format)
+            s = _read(path, args)
             fit = fit_trajectory(
                 s, noise=args.noise, periods_yr=args.periods, steps=_steps(args.steps)
             )

@@ -10,7 +10,13 @@ import pytest
 
 from geodesy import InputShapeError, OptionError
 from geodesy.epochs import decimal_year
-from geodesy.timeseries import Postseismic, TimeSeries, fit_trajectory, midas_velocity
+from geodesy.timeseries import (
+    Postseismic,
+    TimeSeries,
+    fit_trajectory,
+    midas_velocity,
+    screen_outliers,
+)
 from geodesy.timeseries.noise import DAY_YR, NoiseSimulator
 
 
@@ -115,3 +121,20 @@ def test_monte_carlo_coverage_with_flicker_noise() -> None:
     assert rate["flicker+white"] >= 0.85, rate
     assert rate["white"] < 0.6, rate
     assert np.median(ratios) > 3  # the white sigma is several times too small
+
+
+def test_outliers_are_screened_and_noted() -> None:
+    rng = np.random.default_rng(9)
+    days = np.arange(800)
+    t = _noon("2018-01-01", days)
+    enu = _truth(t) + rng.normal(scale=2e-3, size=(800, 3))
+    wild = np.array([17, 230, 231, 500, 799])
+    enu[wild, rng.integers(0, 3, size=5)] += 0.05
+    s = screen_outliers(_series(t, enu))
+    assert len(s) == 795 and not np.isin(t[wild], s.epochs).any()
+    assert (
+        s.notes[-1]
+        == "SYN1: 5 of 800 records removed as outliers (residual beyond 3 IQR; the first at line 18)."
+    )
+    clean = _series(t, _truth(t) + rng.normal(scale=2e-3, size=(800, 3)))
+    assert screen_outliers(clean) is clean
