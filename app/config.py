@@ -30,6 +30,11 @@ class Settings(BaseSettings):
     sync_station_limit: int = Field(
         200, description="Analyses with more stations than this run as background jobs."
     )
+    sync_series_records: int = Field(
+        1000,
+        description="Series fits with more records than this (and a correlated noise model) run "
+        "as background jobs.",
+    )
     max_concurrent_jobs: int = Field(2, description="Worker threads for jobs.")
     dask_scheduler: str | None = Field(
         None,

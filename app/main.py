@@ -28,6 +28,7 @@ from app.routers import (
     datasets,
     health,
     networks,
+    series,
     similarity,
     triangulation,
 )
@@ -118,7 +119,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     guarded = [Depends(require_api_key), Depends(known_query_only)]
     if settings.metrics:
         app.include_router(metrics_router.router, dependencies=guarded)
-    for module in (similarity, datasets, analyses, triangulation, networks):
+    for module in (similarity, datasets, analyses, triangulation, networks, series):
         app.include_router(module.router, prefix="/v1", dependencies=guarded)
     return app
 

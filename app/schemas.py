@@ -547,3 +547,49 @@ class ParametersPoint(_Model):
 class ParametersOut(_Model):
     parameter_names: list[str]
     points: list[ParametersPoint]
+
+
+class SeriesNoiseOut(_Model):
+    model: str = Field(description="Noise model of the fit.")
+    spectral_index: float = Field(description="Power-law index kappa (-1 flicker, -2 random walk).")
+    spectral_index_sigma: float = Field(description="Its standard deviation (0 when fixed).")
+    powerlaw_amplitude_mm_per_yr_pow: float = Field(
+        description="Power-law amplitude, mm/yr^(-kappa/4) (Williams 2003)."
+    )
+    white_mm: float = Field(description="White-noise standard deviation, mm.")
+
+
+class SeriesComponentOut(_Model):
+    component: Literal["east", "north", "up"]
+    parameters_mm: dict[str, float] = Field(
+        description="Trajectory parameters by name (position mm, velocity mm/yr, seasonal and "
+        "step terms mm), at reference_epoch."
+    )
+    sigmas_mm: dict[str, float] = Field(description="Their standard deviations, same units.")
+    noise: SeriesNoiseOut
+    log_likelihood: float = Field(description="Restricted log-likelihood of the component.")
+
+
+class SeriesFitOut(_Model):
+    """The trajectory of one station (geodesy.timeseries.document.trajectory_document)."""
+
+    station: str
+    noise_model: str
+    reference_epoch: float = Field(description="Epoch of the position parameters, decimal year.")
+    first_epoch: float = Field(description="Decimal year.")
+    last_epoch: float = Field(description="Decimal year.")
+    records: int
+    axes: list[str] = Field(description="Component order of every vector: east, north, up.")
+    velocity_mm_per_yr: List3
+    velocity_sigma_mm_per_yr: List3
+    midas_velocity_mm_per_yr: List3 | None = Field(None, description="MIDAS velocity, mm/yr.")
+    midas_velocity_sigma_mm_per_yr: List3 | None = None
+    aic: float
+    bic: float
+    components: list[SeriesComponentOut]
+    notes: list[str]
+
+
+class SeriesFitResult(_Model):
+    id: str
+    result: SeriesFitOut

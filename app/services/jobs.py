@@ -1,4 +1,5 @@
-"""Analyses and batches: run at once or as background jobs with progress, stored in the database."""
+"""Analyses, batches and series fits: run at once or as background jobs with progress, stored in
+the database."""
 
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ from app.schemas import (
     DatasetRef,
     JobOut,
     JobState,
+    SeriesFitOut,
+    SeriesFitResult,
     SimilarityResponse,
 )
 from app.services.datasets import (
@@ -38,6 +41,7 @@ from app.services.datasets import (
 )
 from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
+from app.services.series import SeriesFitRequest, fit_series
 from app.services.similarity import compute
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
@@ -45,6 +49,9 @@ from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.reprocess import reprocess
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
+
+RESULT_ROUTES = {"analysis": "analyses", "batch": "batches", "series": "series/fits"}
+"""Where the result of each kind of job is read (under /v1)."""
 
 
 class JobRunner:
@@ -60,6 +67,7 @@ class JobRunner:
             {
                 "analysis": self._run_analysis,
                 "batch": self._run_batch,
+                "series": self._run_series,
                 "webhook": self._run_webhook,
             },
             threads=settings.max_concurrent_jobs,
@@ -91,8 +99,8 @@ class JobRunner:
         if job is None:
             raise ProblemError(404, "Not found", f"no job {job_id!r}")
         url = None
-        if job.result_id and job.kind in ("analysis", "batch"):
-            url = f"/v1/{'analyses' if job.kind == 'analysis' else 'batches'}/{job.result_id}"
+        if job.result_id and job.kind in RESULT_ROUTES:
+            url = f"/v1/{RESULT_ROUTES[job.kind]}/{job.result_id}"
         return JobOut(
             id=job.id,
             kind=job.kind,
@@ -152,6 +160,38 @@ class JobRunner:
         if row is None or row.kind != kind:
             raise ProblemError(404, "Not found", f"no {kind} {result_id!r}")
         return row.result or "null"
+
+    # --- series fits ----------------------------------------------------------------------
+
+    def series_fit(self, req: SeriesFitRequest) -> SeriesFitResult | JobOut:
+        """Fit now (white noise, or at most ``sync_series_records`` lines), else queue."""
+        if req.noise == "white" or req.records() <= self.settings.sync_series_records:
+            result = fit_series(req)
+            result_id = self._store(
+                "series", _series_request(req), result.model_dump_json(), uuid.uuid4().hex
+            )
+            return self.get_series_fit(result_id)
+        return self.submit("series", req.payload())
+
+    def _run_series(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
+        req = SeriesFitRequest(
+            **{
+                **payload,
+                "periods_yr": tuple(payload["periods_yr"]),
+                "steps": tuple(payload["steps"]),
+            }
+        )
+        try:
+            result = fit_series(req)
+        except ProblemError as err:
+            raise JobFailedError(problem_fields(err)) from None
+        progress(0.9)
+        return self._store("series", _series_request(req), result.model_dump_json(), job_id)
+
+    def get_series_fit(self, result_id: str) -> SeriesFitResult:
+        return SeriesFitResult(
+            id=result_id, result=SeriesFitOut.model_validate_json(self._load("series", result_id))
+        )
 
     # --- analyses -------------------------------------------------------------------------
 
@@ -303,6 +343,11 @@ class JobRunner:
                 ]
             )
         return buf.getvalue()
+
+
+def _series_request(req: SeriesFitRequest) -> dict[str, Any]:
+    """What is kept of a fit's request beside its result: the options, not the file."""
+    return {k: v for k, v in req.payload().items() if k != "text"}
 
 
 def displacement_features(result: SimilarityResponse, exaggeration: float) -> dict[str, Any]:

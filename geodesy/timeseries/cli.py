@@ -14,14 +14,14 @@ import csv
 import json
 import sys
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from geodesy.exceptions import GeodesyError
+from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, read_series
-from geodesy.timeseries.series import ENU, TimeSeries
+from geodesy.timeseries.series import TimeSeries
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     Trajectory,
@@ -74,48 +74,6 @@ def parser() -> argparse.ArgumentParser:
 
 def _steps(text: str) -> list[str]:
     return [s.strip() for s in text.split(",") if s.strip()]
-
-
-def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[str, Any]:
-    """The trajectory as JSON-ready fields (mm, mm/yr, decimal years)."""
-    comps = []
-    for c in fit.components:
-        p = dict(zip(c.names, (c.parameters * 1e3).tolist(), strict=True))
-        s = dict(zip(c.names, (c.sigmas * 1e3).tolist(), strict=True))
-        comps.append(
-            {
-                "component": c.component,
-                "parameters_mm": p,
-                "sigmas_mm": s,
-                "noise": {
-                    "model": c.noise.model,
-                    "spectral_index": c.noise.kappa,
-                    "spectral_index_sigma": c.noise.kappa_sigma,
-                    "powerlaw_amplitude_mm_per_yr_pow": c.noise.powerlaw_amplitude,
-                    "white_mm": c.noise.white_mm,
-                },
-                "log_likelihood": c.log_likelihood,
-            }
-        )
-    return {
-        "station": fit.station,
-        "noise_model": fit.noise_model,
-        "reference_epoch": fit.reference_epoch,
-        "first_epoch": float(fit.epochs[0]),
-        "last_epoch": float(fit.epochs[-1]),
-        "records": len(fit.epochs),
-        "axes": list(ENU),
-        "velocity_mm_per_yr": fit.velocity_mm_per_yr.tolist(),
-        "velocity_sigma_mm_per_yr": fit.velocity_sigma_mm_per_yr.tolist(),
-        "midas_velocity_mm_per_yr": None if midas is None else midas.velocity_mm_per_yr.tolist(),
-        "midas_velocity_sigma_mm_per_yr": (
-            None if midas is None else midas.velocity_sigma_mm_per_yr.tolist()
-        ),
-        "aic": fit.aic,
-        "bic": fit.bic,
-        "components": comps,
-        "notes": list(fit.notes),
-    }
 
 
 def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | None) -> str:

@@ -241,7 +241,7 @@ def fit_trajectory(
             f"the records (a step outside the series, or a period longer than it?)."
         )
     days = days_since_first(t)
-    notes: list[str] = []
+    notes = list(series.notes)
     if np.any(np.diff(days) == 0):
         raise InputShapeError(f"fit_trajectory: {series.station} has two records on one day.")
     fits = []

@@ -1,0 +1,127 @@
+"""Series fits: one uploaded time-series file -> its trajectory (the library does the work).
+
+The upload's text travels in the job payload, so a queued fit survives a restart of the
+service like every other job; results are stored as analyses of kind ``"series"``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from app.errors import ProblemError
+from app.schemas import SeriesFitOut
+from app.services.datasets import MAX_NAME, _uploaded_names
+from geodesy.exceptions import GeodesyError
+from geodesy.timeseries import (
+    NOISE_MODELS,
+    SERIES_FORMATS,
+    fit_trajectory,
+    midas_velocity,
+    read_series,
+    screen_outliers,
+)
+from geodesy.timeseries.document import trajectory_document
+
+STORED_NAME = "series"
+
+
+@dataclass(frozen=True)
+class SeriesFitRequest:
+    """What a fit needs: the file (name and text) and the options (strings as posted)."""
+
+    filename: str
+    text: str
+    format: str | None = None
+    noise: str = "powerlaw+white"
+    periods_yr: tuple[float, ...] = (1.0, 0.5)
+    steps: tuple[str, ...] = ()
+    reference_epoch: str | None = None
+    screen_outliers: bool = False
+
+    @classmethod
+    def from_form(
+        cls,
+        filename: str,
+        content: bytes,
+        *,
+        format: str | None,
+        noise: str,
+        periods: str,
+        steps: str,
+        reference_epoch: str | None,
+        screen: bool,
+    ) -> SeriesFitRequest:
+        """Checked form fields (422 naming the field)."""
+        if not filename.isprintable() or len(filename) > MAX_NAME:
+            raise ProblemError(
+                422, "Invalid request", "the file name must be printable text", field="file"
+            )
+        if format is not None and format not in SERIES_FORMATS:
+            raise ProblemError(
+                422,
+                "Invalid request",
+                f"unknown series format {format!r}; expected one of {SERIES_FORMATS}",
+                field="format",
+            )
+        if noise not in NOISE_MODELS:
+            raise ProblemError(
+                422, "Invalid request", f"noise: expected one of {NOISE_MODELS}", field="noise"
+            )
+        try:
+            period_values = tuple(float(p) for p in periods.split(",") if p.strip())
+        except ValueError:
+            raise ProblemError(
+                422, "Invalid request", "periods: comma-separated years", field="periods"
+            ) from None
+        try:
+            text = content.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ProblemError(
+                422, "Invalid data", f"{filename}: not UTF-8 text", field="file"
+            ) from None
+        return cls(
+            filename=filename,
+            text=text,
+            format=format,
+            noise=noise,
+            periods_yr=period_values,
+            steps=tuple(s.strip() for s in steps.split(",") if s.strip()),
+            reference_epoch=reference_epoch,
+            screen_outliers=screen,
+        )
+
+    def payload(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def records(self) -> int:
+        """The number of lines: a cheap bound on the records, to choose now or later."""
+        return self.text.count("\n")
+
+
+def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
+    """Read and fit the series of ``req``; 422 problems name the uploaded file and line."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / STORED_NAME
+        path.write_text(req.text)
+        try:
+            series = read_series(path, req.format)
+            if req.screen_outliers:
+                series = screen_outliers(series, periods_yr=req.periods_yr, steps=req.steps)
+            fit = fit_trajectory(
+                series,
+                noise=req.noise,  # type: ignore[arg-type]
+                periods_yr=req.periods_yr,
+                steps=req.steps,
+                reference_epoch=req.reference_epoch,
+            )
+            try:
+                midas = midas_velocity(series, steps=req.steps)
+            except GeodesyError:
+                midas = None  # shorter than a year: the document says null
+        except GeodesyError as err:
+            detail = _uploaded_names(str(err), Path(tmp), [STORED_NAME], [req.filename])
+            raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+    return SeriesFitOut.model_validate(trajectory_document(fit, midas))

@@ -1,0 +1,52 @@
+"""The trajectory of a station as a JSON-ready document (what the CLI's ``--json`` prints
+and the service's ``POST /v1/series/fit`` returns): mm, mm/yr, decimal years, E/N/U."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geodesy.timeseries.midas import MidasVelocity
+from geodesy.timeseries.series import ENU
+from geodesy.timeseries.trajectory import Trajectory
+
+
+def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[str, Any]:
+    """The trajectory as JSON-ready fields (mm, mm/yr, decimal years)."""
+    comps = []
+    for c in fit.components:
+        p = dict(zip(c.names, (c.parameters * 1e3).tolist(), strict=True))
+        s = dict(zip(c.names, (c.sigmas * 1e3).tolist(), strict=True))
+        comps.append(
+            {
+                "component": c.component,
+                "parameters_mm": p,
+                "sigmas_mm": s,
+                "noise": {
+                    "model": c.noise.model,
+                    "spectral_index": c.noise.kappa,
+                    "spectral_index_sigma": c.noise.kappa_sigma,
+                    "powerlaw_amplitude_mm_per_yr_pow": c.noise.powerlaw_amplitude,
+                    "white_mm": c.noise.white_mm,
+                },
+                "log_likelihood": c.log_likelihood,
+            }
+        )
+    return {
+        "station": fit.station,
+        "noise_model": fit.noise_model,
+        "reference_epoch": fit.reference_epoch,
+        "first_epoch": float(fit.epochs[0]),
+        "last_epoch": float(fit.epochs[-1]),
+        "records": len(fit.epochs),
+        "axes": list(ENU),
+        "velocity_mm_per_yr": fit.velocity_mm_per_yr.tolist(),
+        "velocity_sigma_mm_per_yr": fit.velocity_sigma_mm_per_yr.tolist(),
+        "midas_velocity_mm_per_yr": None if midas is None else midas.velocity_mm_per_yr.tolist(),
+        "midas_velocity_sigma_mm_per_yr": (
+            None if midas is None else midas.velocity_sigma_mm_per_yr.tolist()
+        ),
+        "aic": fit.aic,
+        "bic": fit.bic,
+        "components": comps,
+        "notes": list(fit.notes),
+    }

@@ -1,0 +1,68 @@
+"""POST /v1/series/fit: short series answered at once, long ones as jobs; the library's numbers."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from geodesy.timeseries import fit_trajectory, midas_velocity, read_series
+from geodesy.timeseries.document import trajectory_document
+from tests.app.conftest import DATA, assert_problem
+
+SERIES = DATA / "timeseries"
+
+
+def _post(client, path: Path, **fields):
+    return client.post(
+        "/v1/series/fit", files={"file": (path.name, path.read_bytes())}, data=fields
+    )
+
+
+def _wait(client, job_id: str, timeout_s: float = 120.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/v1/jobs/{job_id}").json()
+        if job["state"] in ("succeeded", "failed"):
+            return job
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} did not finish")
+
+
+def test_a_short_series_is_fitted_at_once(client) -> None:
+    path = SERIES / "MXTM.NA.tenv3"
+    r = _post(client, path, noise="flicker+white", steps="2017-09-19")
+    assert r.status_code == 201, r.text
+    out = r.json()
+    s = read_series(path)
+    fit = fit_trajectory(s, noise="flicker+white", steps=["2017-09-19"])
+    expected = trajectory_document(fit, midas_velocity(s, steps=["2017-09-19"]))
+    assert out["result"]["velocity_mm_per_yr"] == expected["velocity_mm_per_yr"]
+    assert out["result"]["velocity_sigma_mm_per_yr"] == expected["velocity_sigma_mm_per_yr"]
+    assert out["result"]["midas_velocity_mm_per_yr"] == expected["midas_velocity_mm_per_yr"]
+    assert client.get(f"/v1/series/fits/{out['id']}").json() == out
+
+
+def test_a_long_series_is_a_job(app_client) -> None:
+    path = SERIES / "P156.pbo.final_igs08.pos"
+    with app_client(sync_series_records=100) as c:
+        r = _post(c, path, noise="flicker+white", periods="1")
+        assert r.status_code == 202 and r.headers["location"] == f"/v1/jobs/{r.json()['id']}"
+        job = _wait(c, r.json()["id"])
+        assert job["state"] == "succeeded", job
+        result = c.get(job["result_url"]).json()["result"]
+    fit = fit_trajectory(read_series(path), noise="flicker+white", periods_yr=(1.0,))
+    assert result["velocity_mm_per_yr"] == fit.velocity_mm_per_yr.tolist()
+    assert result["station"] == "P156" and result["records"] == 3196
+
+
+def test_bad_uploads_name_the_file_and_field(client, tmp_path: Path) -> None:
+    bad = tmp_path / "LHAS.tenv"
+    lines = (SERIES / "LHAS.tenv").read_text().splitlines()
+    lines[2] = lines[2].replace("0.009757", "0.0x9757")
+    bad.write_text("\n".join(lines) + "\n")
+    body = assert_problem(_post(client, bad, noise="white"), 422, "LHAS.tenv, line 3, field 'east'")
+    assert "/tmp" not in body["detail"]
+    assert_problem(_post(client, SERIES / "LHAS.tenv", noise="pink"), 422, "noise")
+    assert_problem(_post(client, SERIES / "LHAS.tenv", format="gage"), 422, "format")
+    assert_problem(_post(client, SERIES / "LHAS.tenv", periods="a,b"), 422, "periods")
+    assert_problem(client.get("/v1/series/fits/nope"), 404)
