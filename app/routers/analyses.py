@@ -8,6 +8,7 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 
 from app.deps import JobsDep
+from app.routers import now_or_queued
 from app.schemas import AnalysisOut, AnalysisRequest, BatchOut, BatchRequest, JobOut
 
 router = APIRouter(tags=["analyses"])
@@ -21,11 +22,7 @@ router = APIRouter(tags=["analyses"])
     summary="Analyse two stored datasets (or one time series at two epochs)",
 )
 def post_analysis(request: AnalysisRequest, jobs: JobsDep) -> AnalysisOut | JSONResponse:
-    body = jobs.analysis(request)
-    if isinstance(body, JobOut):  # large: queued
-        location = {"Location": f"/v1/jobs/{body.id}"}
-        return JSONResponse(body.model_dump(mode="json"), status_code=202, headers=location)
-    return body
+    return now_or_queued(jobs.analysis(request))
 
 
 @router.get("/analyses/{analysis_id}", response_model=AnalysisOut, summary="A finished analysis")

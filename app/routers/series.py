@@ -8,6 +8,7 @@ from fastapi import APIRouter, File, Form, UploadFile
 from fastapi.responses import JSONResponse
 
 from app.deps import JobsDep
+from app.routers import now_or_queued
 from app.schemas import JobOut, SeriesFitResult
 from app.services.series import SeriesFitRequest
 
@@ -57,11 +58,7 @@ def post_series_fit(
         reference_epoch=reference_epoch,
         screen=screen_outliers,
     )
-    body = jobs.series_fit(req)
-    if isinstance(body, JobOut):
-        location = {"Location": f"/v1/jobs/{body.id}"}
-        return JSONResponse(body.model_dump(mode="json"), status_code=202, headers=location)
-    return body
+    return now_or_queued(jobs.series_fit(req))
 
 
 @router.get("/series/fits/{fit_id}", response_model=SeriesFitResult, summary="A finished fit")

@@ -51,6 +51,8 @@ from geodesy.covariance import cov_from_sigma_corr
 from geodesy.exceptions import StationFileError
 from geodesy.frames import geodetic2ecef
 from geodesy.io._common import file_error, parse_float, read_text_lines
+from geodesy.io.ngl import TENV3_FIELDS, TXYZ2_FIELDS
+from geodesy.io.pbo import POS_FIELDS
 from geodesy.timeseries.series import (
     SERIES_CSV_COLUMNS,
     TimeSeries,
@@ -239,22 +241,10 @@ def _ngl_record(line: str) -> bool:
     return bool(parts) and parts[0] not in ("site", "STATION") and not line.lstrip().startswith("#")
 
 
-TENV3 = (
-    "site", "date", "decimal_year", "mjd", "gps_week", "day", "reflon", "e0", "east", "n0",
-    "north", "u0", "up", "antenna", "sig_e", "sig_n", "sig_u", "corr_en", "corr_eu", "corr_nu",
-    "latitude", "longitude", "height",
-)  # fmt: skip
+TENV3, TXYZ2, POS = TENV3_FIELDS, TXYZ2_FIELDS, POS_FIELDS
 TENV = (
     "site", "date", "decimal_year", "mjd", "gps_week", "day", "east", "north", "up", "antenna",
     "sig_e", "sig_n", "sig_u", "corr_en", "corr_eu", "corr_nu",
-)  # fmt: skip
-TXYZ2 = (
-    "site", "date", "decimal_year", "x", "y", "z", "sig_x", "sig_y", "sig_z", "corr_xy",
-    "corr_yz", "corr_xz", "antenna",
-)  # fmt: skip
-POS = (
-    "YYYYMMDD", "HHMMSS", "MJD", "X", "Y", "Z", "Sx", "Sy", "Sz", "Rxy", "Rxz", "Ryz", "NLat",
-    "Elong", "Height", "dN", "dE", "dU", "Sn", "Se", "Su", "Rne", "Rnu", "Reu", "Soln",
 )  # fmt: skip
 NEU = ("decimal_year", "year", "doy", "north", "east", "up", "sig_n", "sig_e", "sig_u")
 SERIES = (

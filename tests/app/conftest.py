@@ -98,3 +98,16 @@ def geodesy_log():
     logger.addHandler(handler)
     yield records
     logger.removeHandler(handler)
+
+
+def wait_job(client, job_id: str, timeout_s: float = 120.0) -> dict:
+    """Poll ``/v1/jobs/{job_id}`` until it succeeded or failed; the job document."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/v1/jobs/{job_id}").json()
+        if job["state"] in ("succeeded", "failed"):
+            return job
+        time.sleep(0.05)
+    raise AssertionError(f"job {job_id} did not finish")

@@ -4,22 +4,11 @@ from __future__ import annotations
 
 import csv
 import io
-import time
 from pathlib import Path
 
 from geodesy import analyze_deformation
 from geodesy.io import read_stations
-from tests.app.conftest import DATA, assert_problem
-
-
-def _wait(client, job_id: str, timeout_s: float = 30.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/v1/jobs/{job_id}").json()
-        if job["state"] in ("succeeded", "failed"):
-            return job
-        time.sleep(0.05)
-    raise AssertionError(f"job {job_id} did not finish")
+from tests.app.conftest import DATA, assert_problem, wait_job
 
 
 def test_small_analysis_answers_at_once(client, datasets) -> None:
@@ -61,7 +50,7 @@ def test_large_analysis_is_a_job(app_client) -> None:
             },
         )
         assert r.status_code == 202 and r.headers["location"] == f"/v1/jobs/{r.json()['id']}"
-        job = _wait(c, r.json()["id"])
+        job = wait_job(c, r.json()["id"])
         assert job["state"] == "succeeded" and job["progress"] == 1.0
         result = c.get(job["result_url"]).json()["result"]
         assert result["detection"] == "none" and result["dof"] == 8
@@ -109,7 +98,7 @@ def test_batch_json_and_csv(client, datasets) -> None:
     }
     r = client.post("/v1/batches", json=body)
     assert r.status_code == 202
-    job = _wait(client, r.json()["id"])
+    job = wait_job(client, r.json()["id"])
     assert job["state"] == "succeeded"
     out = client.get(job["result_url"]).json()
     rows = out["rows"]

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 from geodesy.timeseries import fit_trajectory, midas_velocity, read_series
 from geodesy.timeseries.document import trajectory_document
-from tests.app.conftest import DATA, assert_problem
+from tests.app.conftest import DATA, assert_problem, wait_job
 
 SERIES = DATA / "timeseries"
 
@@ -16,16 +15,6 @@ def _post(client, path: Path, **fields):
     return client.post(
         "/v1/series/fit", files={"file": (path.name, path.read_bytes())}, data=fields
     )
-
-
-def _wait(client, job_id: str, timeout_s: float = 120.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/v1/jobs/{job_id}").json()
-        if job["state"] in ("succeeded", "failed"):
-            return job
-        time.sleep(0.1)
-    raise AssertionError(f"job {job_id} did not finish")
 
 
 def test_a_short_series_is_fitted_at_once(client) -> None:
@@ -47,7 +36,7 @@ def test_a_long_series_is_a_job(app_client) -> None:
     with app_client(sync_series_records=100) as c:
         r = _post(c, path, noise="flicker+white", periods="1")
         assert r.status_code == 202 and r.headers["location"] == f"/v1/jobs/{r.json()['id']}"
-        job = _wait(c, r.json()["id"])
+        job = wait_job(c, r.json()["id"])
         assert job["state"] == "succeeded", job
         result = c.get(job["result_url"]).json()["result"]
     fit = fit_trajectory(read_series(path), noise="flicker+white", periods_yr=(1.0,))
