@@ -65,9 +65,9 @@ def test_a_batch_epoch_that_fails_is_an_error_row(client, datasets) -> None:
     body = {"reference": reference, "epochs": [{"dataset": good}, missing]}
     r = client.post("/v1/batches", json=body)
     assert r.status_code == 202, r.text
-    from tests.app.test_analyses import _wait
+    from tests.app.conftest import wait_job
 
-    job = _wait(client, r.json()["id"])
+    job = wait_job(client, r.json()["id"])
     assert job["state"] == "succeeded", job
     rows = client.get(job["result_url"]).json()["rows"]
     assert rows[0]["error"] is None and "no record within half a day" in rows[1]["error"]
