@@ -16,6 +16,10 @@ python3 -m venv "$work/venv"
 cd "$work"
 "$work/venv/bin/geodesy" demo -o demo.html
 grep -q "Deformation Istanbul 1997-10 -&gt; Istanbul 1998-03" demo.html
+# the `series` command (an entry point) on a series shipped inside the package
+mxtm=$("$work/venv/bin/python" -c 'from geodesy.samples import sample; print(sample("timeseries/MXTM.NA.tenv3"))')
+"$work/venv/bin/geodesy" series fit "$mxtm" --noise white --json >series.json
+grep -q '"station": "MXTM"' series.json
 port=$((20000 + RANDOM % 20000))
 GEODESY_LOAD_SAMPLES=1 GEODESY_DATA_DIR="$work/var" \
   "$work/venv/bin/geodesy" serve --port "$port" >"$work/server.log" 2>&1 &
@@ -25,8 +29,9 @@ for _ in $(seq 1 100); do
   sleep 0.2
 done
 n=$(curl -fsS "http://127.0.0.1:$port/v1/datasets" | "$work/venv/bin/python" -c 'import json, sys; print(len(json.load(sys.stdin)))')
-if [ "$n" != 5 ]; then
-  echo "check_install: the service loaded $n sample datasets, expected 5" >&2
+expected=$("$work/venv/bin/python" -c 'from geodesy.samples import SAMPLE_DATASETS; print(len(SAMPLE_DATASETS))')
+if [ "$n" != "$expected" ]; then
+  echo "check_install: the service loaded $n sample datasets, expected $expected" >&2
   cat "$work/server.log" >&2
   exit 1
 fi
