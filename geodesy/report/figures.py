@@ -13,11 +13,14 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse as EllipsePatch
+from matplotlib.ticker import MaxNLocator
+from scipy.signal import lombscargle
 
 from geodesy.deformation import DeformationResult
 from geodesy.frames import AxesLabels, ecef2enu_matrix, ecef2geodetic
 from geodesy.monitoring import StationSeries, Thresholds
 from geodesy.similarity import PARAMETER_NAMES
+from geodesy.timeseries import TimeSeries, Trajectory
 
 DPI = 110
 
@@ -188,6 +191,61 @@ def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabe
     panels[0].set_title(
         f"{series.station}: displacement from the reference epoch (1-sigma band; "
         "dashed: warning and alarm levels)",
+        fontsize=9,
+    )
+    return _png(fig)
+
+
+def trajectory(series: TimeSeries, fit: Trajectory) -> bytes:
+    """A station's series with its trajectory (left: E, N, U in mm, the model on a fine
+    grid) and the power spectrum of the residuals (right: Lomb-Scargle, mm^2/cpy on
+    log-log axes, with the slope of the fitted spectral index for comparison).
+
+    With power-law noise the trajectory starts at the first record (the noise is zero
+    there, :mod:`geodesy.timeseries.noise`), so the data may wander away from it by the
+    noise's own excursions; the model is not shifted to the data."""
+    t = series.epochs
+    grid = np.linspace(t[0], t[-1], 2000)
+    model, _ = fit.predict(grid)
+    fig = Figure(figsize=(10, 7))
+    panels = fig.subplots(3, 2, gridspec_kw={"width_ratios": [2.2, 1]}, sharex="col")
+    span = t[-1] - t[0]
+    freq = np.geomspace(1.0 / span, 0.5 * 365.25, 400)  # cycles per year, up to Nyquist
+    for k, (left, right) in enumerate(panels):
+        comp = fit.components[k]
+        left.plot(t, series.enu_m[:, k] * 1e3, ".", ms=1.5, color="#557799")
+        left.plot(grid, model[:, k] * 1e3, "-", color="#dd3333", lw=1)
+        left.set_ylabel(f"{comp.component} [mm]", fontsize=8)
+        left.grid(alpha=0.3)
+        r = comp.residuals_m * 1e3
+        power = lombscargle(t, r - r.mean(), 2 * np.pi * freq, normalize=False)
+        # periodogram as a one-sided density: 2 P dt, dt = span / n years per record
+        psd = 2 * power * span / len(r)
+        right.loglog(freq, psd, lw=0.7, color="#557799")
+        slope = freq**comp.noise.kappa
+        right.loglog(
+            freq, slope * np.median(psd[:40]) / np.median(slope[:40]), "--", color="#dd3333", lw=1
+        )
+        right.set_ylabel("mm^2/cpy", fontsize=8)
+        right.grid(alpha=0.3, which="both")
+        right.text(
+            0.97,
+            0.95,
+            f"index {comp.noise.kappa:.2f}",
+            transform=right.transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+            color="#dd3333",
+        )
+    panels[-1][0].set_xlabel("epoch [decimal year]")
+    panels[-1][0].ticklabel_format(axis="x", useOffset=False, style="plain")
+    panels[-1][0].xaxis.set_major_locator(MaxNLocator(6))
+    panels[-1][1].set_xlabel("frequency [cycles per year]")
+    v, sd = fit.velocity_mm_per_yr, fit.velocity_sigma_mm_per_yr
+    panels[0][0].set_title(
+        f"{series.station}: {fit.noise_model}; velocity E {v[0]:.2f} +- {sd[0]:.2f}, "
+        f"N {v[1]:.2f} +- {sd[1]:.2f}, U {v[2]:.2f} +- {sd[2]:.2f} mm/yr",
         fontsize=9,
     )
     return _png(fig)

@@ -3,7 +3,9 @@
 ``geodesy series fit FILE`` prints the trajectory of one station (velocity with its
 sigma under the chosen noise model, beside MIDAS and white noise; the noise
 parameters; seasonal amplitudes; steps) or, with ``--json``, the same as a document;
-``geodesy series velocity FILES... -o velocities.csv`` writes one row per station.
+``geodesy series plot FILE -o fig.png`` draws the series with its trajectory and the
+residuals' power spectrum; ``geodesy series velocity FILES... -o velocities.csv``
+writes one row per station.
 Units: mm, mm/yr; components E, N, U in the local frame of each series.
 """
 
@@ -66,6 +68,11 @@ def parser() -> argparse.ArgumentParser:
     fit.add_argument("file", metavar="FILE")
     fit.add_argument("--reference-epoch", help="epoch of the position (default: mid-series)")
     fit.add_argument("--json", action="store_true", help="the trajectory as a JSON document")
+    plot = sub.add_parser(
+        "plot", parents=[common], help="the series, its trajectory and the residual spectrum"
+    )
+    plot.add_argument("file", metavar="FILE")
+    plot.add_argument("-o", "--output", required=True, help="PNG file")
     vel = sub.add_parser("velocity", parents=[common], help="velocities of many stations")
     vel.add_argument("files", metavar="FILES", nargs="+")
     vel.add_argument("-o", "--output", required=True, help="CSV, one row per station and method")
@@ -166,6 +173,17 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from geodesy.report.figures import trajectory  # matplotlib only when drawing
+
+    s = _read(args.file, args)
+    fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=_steps(args.steps))
+    with open(args.output, "wb") as fh:
+        fh.write(trajectory(s, fit))
+    print(f"geodesy: figure written to {args.output}", file=sys.stderr)
+    return 0
+
+
 def _cmd_velocity(args: argparse.Namespace) -> int:
     rows = []
     failed = 0
@@ -214,4 +232,4 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
 def series(argv: Sequence[str]) -> int:
     """``geodesy series ...`` (registered as a command of the ``geodesy`` console script)."""
     args = parser().parse_args(list(argv))
-    return {"fit": _cmd_fit, "velocity": _cmd_velocity}[args.command](args)
+    return {"fit": _cmd_fit, "plot": _cmd_plot, "velocity": _cmd_velocity}[args.command](args)

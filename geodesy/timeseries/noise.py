@@ -273,6 +273,12 @@ def component_likelihood(
     return gls(GappedPrecision.of(c, days - 1), X, y)
 
 
+def component_solve(kappa: float, fraction: float, days: np.ndarray, v: FloatArray) -> FloatArray:
+    """``Cov~(z)_OO^-1 v`` (k, q) on the grid ``days`` (the fast path), per unit scale."""
+    c = increment_covariance_column(kappa, fraction, int(days[-1]))
+    return GappedPrecision.of(c, days - 1).solve(v)
+
+
 def dense_log_likelihood(
     kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
 ) -> GlsFit:

@@ -32,7 +32,13 @@ from scipy.special import expit
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import InputShapeError, OptionError
-from geodesy.timeseries.noise import DAY_YR, KAPPA_BOUNDS, GlsFit, component_likelihood
+from geodesy.timeseries.noise import (
+    DAY_YR,
+    KAPPA_BOUNDS,
+    GlsFit,
+    component_likelihood,
+    component_solve,
+)
 from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
 
 NoiseModel = Literal["white", "powerlaw+white", "flicker+white", "randomwalk+white"]
@@ -318,13 +324,19 @@ def _correlated(
     best = fit(kappa, fraction)
     s2 = best.scale_m2
     cov_rest = s2 * best.normal_inverse
-    # the intercept: x0 = y(0) - X_0 beta + the white noise of the first record
-    beta = np.concatenate([[y[0] - X[0, 1:] @ best.parameters], best.parameters])
-    J = np.concatenate([[1.0], -X[0, 1:]])
+    # The intercept. The power law is 0 at the first record, so y(0) = x0 + X_0 beta + w(0);
+    # z = y - y(0) holds -w(0) in every element, so E[w(0) | z] = -(1 - f) 1^T C~^-1 r_z
+    # with r_z = z - Z beta: x0 = y(0) - X_0 beta + (1 - f) g^T r_z, g = C~^-1 1.
+    w = 1.0 - fraction
+    g = component_solve(kappa, fraction, observed, np.ones((len(z), 1)))[:, 0]
+    J = -(X[0, 1:] + w * (g @ Z))  # d x0 / d beta
+    x0 = y[0] + J @ best.parameters + w * float(g @ z)
+    beta = np.concatenate([[x0], best.parameters])
     cov = np.zeros((X.shape[1], X.shape[1]))
     cov[1:, 1:] = cov_rest
-    cov[0, 1:] = cov[1:, 0] = -(X[0, 1:] @ cov_rest)
-    cov[0, 0] = float(J[1:] @ cov_rest @ J[1:]) + s2 * (1.0 - fraction)
+    cov[0, 1:] = cov[1:, 0] = J @ cov_rest
+    # w(0) given z is independent of z (hence of beta): its conditional variance adds
+    cov[0, 0] = float(J @ cov_rest @ J) + s2 * w * (1.0 - w * float(g.sum()))
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
     white = float(np.sqrt(s2 * (1.0 - fraction)) * 1e3)
     noise = NoiseEstimate(model, kappa, amplitude, white, kappa_sigma)

@@ -45,3 +45,9 @@ def test_velocity_many_files(tmp_path: Path, capsys) -> None:
     ]  # fmt: skip
     p156 = midas_velocity(read_series(DATA / "P156.pbo.final_igs08.pos"))
     assert np.isclose(float(rows[3]["ve_mm_per_yr"]), p156.velocity_mm_per_yr[0], rtol=1e-12)
+
+
+def test_plot(tmp_path: Path) -> None:
+    out = tmp_path / "mxtm.png"
+    assert main(["series", "plot", MXTM, "--noise", "white", "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
