@@ -47,7 +47,7 @@ def _printable(text: str) -> bool:
     return text.isprintable()
 
 
-def _uploaded_names(message: str, folder: Path, stored: list[str], original: list[str]) -> str:
+def uploaded_names(message: str, folder: Path, stored: list[str], original: list[str]) -> str:
     """``message`` with the stored paths replaced by the names the files were uploaded as."""
     message = message.replace(str(folder) + "/", "").replace(str(folder), "")
     for stored_name, name in zip(stored, original, strict=False):
@@ -105,9 +105,9 @@ def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet
     try:
         sset = read_stations([ds.folder / f for f in files], format=ds.format, epoch=epoch)
     except GeodesyError as err:
-        detail = _uploaded_names(str(err), ds.folder, files, original)
+        detail = uploaded_names(str(err), ds.folder, files, original)
         raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
-    notes = tuple(_uploaded_names(n, ds.folder, files, original) for n in sset.notes)
+    notes = tuple(uploaded_names(n, ds.folder, files, original) for n in sset.notes)
     return replace(sset, source=f"dataset {ds.name!r}", notes=notes)
 
 
@@ -214,7 +214,7 @@ class DatasetStore:
             raise ProblemError(
                 422,
                 "Invalid data",
-                _uploaded_names(str(err), tmp, stored, names),
+                uploaded_names(str(err), tmp, stored, names),
                 error=type(err).__name__,
             ) from None
         except BaseException:

@@ -13,7 +13,7 @@ from typing import Any
 
 from app.errors import ProblemError
 from app.schemas import SeriesFitOut
-from app.services.datasets import MAX_NAME, _uploaded_names
+from app.services.datasets import MAX_NAME, uploaded_names
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries import (
     NOISE_MODELS,
@@ -25,7 +25,9 @@ from geodesy.timeseries import (
 )
 from geodesy.timeseries.document import trajectory_document
 
-STORED_NAME = "series"
+STORED_NAME = "uploaded-series-file.txt"
+"""The temporary file's name: replaced by the uploaded name in messages, so it must not
+be a word that messages use."""
 
 
 @dataclass(frozen=True)
@@ -94,7 +96,19 @@ class SeriesFitRequest:
         )
 
     def payload(self) -> dict[str, Any]:
+        """The request as JSON-ready fields (a job's payload)."""
         return asdict(self)
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any]) -> SeriesFitRequest:
+        """The request back from :meth:`payload` (JSON turned its tuples into lists)."""
+        return cls(
+            **{
+                **payload,
+                "periods_yr": tuple(payload["periods_yr"]),
+                "steps": tuple(payload["steps"]),
+            }
+        )
 
     def records(self) -> int:
         """The number of lines: a cheap bound on the records, to choose now or later."""
@@ -122,6 +136,6 @@ def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
             except GeodesyError:
                 midas = None  # shorter than a year: the document says null
         except GeodesyError as err:
-            detail = _uploaded_names(str(err), Path(tmp), [STORED_NAME], [req.filename])
+            detail = uploaded_names(str(err), Path(tmp), [STORED_NAME], [req.filename])
             raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
     return SeriesFitOut.model_validate(trajectory_document(fit, midas))

@@ -85,7 +85,7 @@ class _Table:
                     out[r, c] = parse_float(
                         row[col], self.path, int(self.lines[r]), self.fields[col]
                     )
-            return out  # pragma: no cover - parse_float raised above
+            return out  # every cell a number after all (e.g. Fortran "1.0D-03")
 
 
 def _table(
@@ -143,13 +143,16 @@ def _noon(days: np.ndarray) -> np.ndarray:
     return days.astype("datetime64[D]").astype("datetime64[s]") + np.timedelta64(12, "h")
 
 
-def _dates(table: _Table, col: int, fmt: str) -> np.ndarray:
-    parsed = pd.to_datetime(pd.Series(table.cells[:, col]), format=fmt, errors="coerce")
+def _dates(table: _Table, col: int, fmt: str, text: np.ndarray | None = None) -> np.ndarray:
+    """Dates of column ``col`` (or of ``text``, one string per record, named after that
+    column) in ``fmt``; a bad one is named by line and field."""
+    values = table.cells[:, col] if text is None else text
+    parsed = pd.to_datetime(pd.Series(values), format=fmt, errors="coerce")
     bad = np.flatnonzero(parsed.isna().to_numpy())
     if bad.size:
         raise file_error(
             table.path,
-            f"not a date: {table.cells[bad[0], col]!r}.",
+            f"not a date: {str(values[bad[0]])!r}.",
             line=int(table.lines[bad[0]]),
             field=table.fields[col],
         )
@@ -350,10 +353,9 @@ def _read_pos(path: str | Path) -> TimeSeries:
     if site is None:
         raise file_error(path, "no '4-character ID' header line: not a PBO .pos file?")
     t = _table(path, POS, 24, lambda ln: bool(_POS_RECORD.match(ln)), text)
-    when = _dates(t, 0, "%Y%m%d") + (
-        pd.to_datetime(pd.Series(t.cells[:, 1]), format="%H%M%S", errors="coerce")
-        - pd.Timestamp("1900-01-01")
-    ).to_numpy().astype("timedelta64[s]")
+    when = _dates(
+        t, 0, "%Y%m%d %H%M%S", np.char.add(np.char.add(t.cells[:, 0], " "), t.cells[:, 1])
+    )
     v = t.numbers(list(range(15, 24)))  # dN dE dU Sn Se Su Rne Rnu Reu
     enu = v[:, [1, 0, 2]]
     cov = _covariance(t, v[:, [4, 3, 5]], v[:, [6, 8, 7]], ("Se", "Sn", "Su", "Rne", "Reu", "Rnu"))
@@ -368,6 +370,13 @@ def _read_neu(path: str | Path) -> TimeSeries:
     )
     v = t.numbers([1, 2, 3, 4, 5, 6, 7, 8])
     year, doy = v[:, 0].astype(int), v[:, 1].astype(int)
+    leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
+    bad = np.flatnonzero((doy < 1) | (doy > 365 + leap) | (v[:, 1] != doy))
+    if bad.size:
+        raise file_error(
+            path, f"day of year {v[bad[0], 1]:g} is not a day of {year[bad[0]]}.",
+            line=int(t.lines[bad[0]]), field="doy",
+        )  # fmt: skip
     days = (year - 1970).astype("datetime64[Y]").astype("datetime64[D]") + (doy - 1).astype(
         "timedelta64[D]"
     )
@@ -468,12 +477,8 @@ def detect_series_format(path: str | Path) -> str:
     pbo = any(ln.lstrip("#").startswith("PBO Station Position Time Series") for ln in text[:2])
     if pbo and any(_POS_RECORD.match(ln) for ln in text):
         return "pos"
-    if text and text[0].startswith(
-        ("# reference_xyz_m", "# frame", ",".join(SERIES_CSV_COLUMNS[:3]))
-    ):
-        return "csv"
     if any(ln.startswith(",".join(SERIES_CSV_COLUMNS[:3])) for ln in text[:4]):
-        return "csv"
+        return "csv"  # the header, after at most the reference and frame comments
     data = [ln.split() for ln in text if ln.strip() and not ln.lstrip().startswith(("#", "site"))]
     if not data:
         raise StationFileError(f"{path}: no data records.")

@@ -55,3 +55,6 @@ def test_bad_uploads_name_the_file_and_field(client, tmp_path: Path) -> None:
     assert_problem(_post(client, SERIES / "LHAS.tenv", format="gage"), 422, "format")
     assert_problem(_post(client, SERIES / "LHAS.tenv", periods="a,b"), 422, "periods")
     assert_problem(client.get("/v1/series/fits/nope"), 404)
+    sinex = DATA / "sinex" / "BKG08457.SNX"  # not a series: the message keeps its words
+    body = assert_problem(_post(client, sinex), 422, "BKG08457.SNX: line 1: the series format")
+    assert "'series'" in body["detail"]

@@ -141,6 +141,20 @@ def _edited(tmp_path: Path, name: str, line: int, old: str, new: str) -> Path:
             "1992-08-18T25:00:00",
             r"line 3, field 'datetime': not a date",
         ),
+        (
+            "P156.pbo.final_igs08.pos",
+            38,
+            "20060608 120000",
+            "20060608 126000",
+            r"line 38, field 'YYYYMMDD': not a date: '20060608 126000'",
+        ),
+        (
+            "USUD.icd.final_igs08.pos.neu",
+            40,
+            "1999.0041 1999   2",
+            "1999.0041 1999 366",
+            r"line 40, field 'doy': day of year 366 is not a day of 1999",
+        ),
     ],
 )
 def test_bad_records(
