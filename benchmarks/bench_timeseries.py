@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.timeseries_mc import calendar_epochs
 from geodesy.timeseries import TimeSeries, fit_trajectory, trajectory, write_series
 from geodesy.timeseries.noise import NoiseSimulator, component_likelihood, dense_log_likelihood
+from geodesy.timeseries.series import days_since_first
 
 
 def synthetic(
@@ -52,8 +53,6 @@ def main() -> None:
     sim = NoiseSimulator.of(-1.0, 3e-3, 1.5e-3, n_days)
     s = synthetic(rng, sim, n_days, "BNCH")
     X = trajectory.design_matrix(s.epochs, float(s.epochs.mean()), (1.0, 0.5), (), ())
-    from geodesy.timeseries.series import days_since_first
-
     days = days_since_first(s.epochs)
     y = s.enu_m[:, 0]
     z, Z, obs = y[1:] - y[0], X[1:, 1:] - X[0, 1:], days[1:]

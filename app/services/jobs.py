@@ -174,13 +174,7 @@ class JobRunner:
         return self.submit("series", req.payload())
 
     def _run_series(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
-        req = SeriesFitRequest(
-            **{
-                **payload,
-                "periods_yr": tuple(payload["periods_yr"]),
-                "steps": tuple(payload["steps"]),
-            }
-        )
+        req = SeriesFitRequest.from_payload(payload)
         try:
             result = fit_series(req)
         except ProblemError as err:
