@@ -4,9 +4,10 @@ Run: ``.venv/bin/python benchmarks/bench_timeseries.py [--stations 100] [--noise
 One component of a 10-year daily series (3,652 days, 5 % missing, flicker + white noise
 drawn from the model): the time of one likelihood evaluation by
 :func:`geodesy.timeseries.noise.component_likelihood` (O(N^2) Durbin-Levinson plus FFTs
-for the missing days) and by :func:`~geodesy.timeseries.noise.dense_log_likelihood`
-(n x n Cholesky), same parameters, same run, with their ratio; then whole fits
-(``powerlaw+white``, ``flicker+white``) with the number of evaluations. Last,
+and one matrix product for the missing days) and by
+:func:`~geodesy.timeseries.noise.dense_log_likelihood` (n x n Cholesky), same parameters,
+same run, with their ratio; then whole fits (``powerlaw+white``, ``flicker+white``) with
+the number of evaluations. Last,
 ``geodesy series velocity`` over N synthetic 10-year three-component stations written as
 series CSV files: wall time and peak memory of the process (resource.getrusage).
 """
@@ -28,7 +29,12 @@ from _timing import median_time
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.timeseries_mc import calendar_epochs
 from geodesy.timeseries import TimeSeries, fit_trajectory, trajectory, write_series
-from geodesy.timeseries.noise import NoiseSimulator, component_likelihood, dense_log_likelihood
+from geodesy.timeseries.noise import (
+    NoiseSimulator,
+    component_likelihood,
+    dense_log_likelihood,
+    one_blas_thread,
+)
 from geodesy.timeseries.series import days_since_first
 
 
@@ -56,7 +62,8 @@ def main() -> None:
     days = days_since_first(s.epochs)
     y = s.enu_m[:, 0]
     z, Z, obs = y[1:] - y[0], X[1:, 1:] - X[0, 1:], days[1:]
-    fast = median_time(lambda: component_likelihood(-1.0, 0.5, obs, Z, z), repeats=5)
+    with one_blas_thread():  # as fit_trajectory runs them
+        fast = median_time(lambda: component_likelihood(-1.0, 0.5, obs, Z, z), repeats=5)
     dense = median_time(lambda: dense_log_likelihood(-1.0, 0.5, obs, Z, z), repeats=3)
     a = component_likelihood(-1.0, 0.5, obs, Z, z).log_likelihood
     b = dense_log_likelihood(-1.0, 0.5, obs, Z, z).log_likelihood

@@ -39,12 +39,16 @@ covariance and a Cholesky factorisation (the independent check and the baseline 
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
 import scipy.linalg
+import scipy.optimize
+from scipy.linalg.blas import daxpy, dcopy, ddot
 from scipy.special import gammaln
+from threadpoolctl import ThreadpoolController
 
 from geodesy._typing import FloatArray
 
@@ -52,6 +56,16 @@ DAY_YR = 1.0 / 365.25
 """The grid step, years (the sampling interval ``dT`` of the amplitude convention)."""
 KAPPA_BOUNDS = (-2.95, 0.95)
 """Spectral indices the estimation searches (the model holds for -3 < kappa < 1)."""
+_THREADPOOLS = ThreadpoolController()
+
+
+def one_blas_thread() -> AbstractContextManager[object]:
+    """A context in which BLAS runs on one thread: the likelihood's matrix products are
+    small, and the worker threads OpenBLAS leaves spinning after them (numpy and scipy
+    each load their own) halve the speed of the sequential Durbin-Levinson recursion that
+    follows on a 2-core machine (89 against 45 ms an evaluation, measured). Parallelism
+    belongs to the stations (``geodesy series velocity --scheduler``)."""
+    return _THREADPOOLS.limit(limits=1, user_api="blas")
 
 
 def increment_autocovariance(kappa: float, n: int) -> FloatArray:
@@ -79,30 +93,38 @@ def durbin_levinson(c: FloatArray) -> tuple[FloatArray, float]:
     """``T^-1 e_1`` and ``log det T`` of the symmetric positive-definite Toeplitz ``T``
     with first column ``c``, by the Durbin-Levinson recursion (O(n^2) time, O(n) memory).
 
+    The recursion is sequential: its cost is n steps of a dot product and a reversed
+    axpy of length k, so these go straight to BLAS (``ddot`` with an offset, ``dcopy``
+    with a negative increment, ``daxpy``): 12 ms for n = 3,650 on the project's machine,
+    against 28 ms through numpy slices, whose per-call overhead dominates.
+
     Raises
     ------
     numpy.linalg.LinAlgError
         ``T`` is not positive definite.
     """
     n = len(c)
-    phi = np.zeros(n)
+    c_reversed = np.ascontiguousarray(c[::-1])
+    phi = np.zeros(n)  # the prediction coefficients of order k in phi[:k]
+    reversed_phi = np.zeros(n)
+    variances = np.empty(n)  # the prediction-error variances: det T is their product
     v = float(c[0])
-    if not v > 0:
-        raise np.linalg.LinAlgError("Toeplitz matrix not positive definite")
-    logdet = np.log(v)
-    for k in range(1, n):
-        r = (c[k] - phi[: k - 1] @ c[k - 1 : 0 : -1]) / v
-        if k > 1:
-            phi[: k - 1] -= r * phi[k - 2 :: -1]
-        phi[k - 1] = r
-        v *= 1.0 - r * r
+    for k in range(n):
         if not v > 0:
             raise np.linalg.LinAlgError("Toeplitz matrix not positive definite")
-        logdet += np.log(v)
+        variances[k] = v
+        if k + 1 == n:
+            break
+        r = (float(c[k + 1]) - ddot(phi, c_reversed, n=k, offy=n - k - 1)) / v
+        if k:
+            dcopy(phi, reversed_phi, n=k, incx=-1)
+            daxpy(reversed_phi, phi, n=k, a=-r)  # phi_j -= r phi_{k-1-j}
+        phi[k] = r
+        v *= 1.0 - r * r
     x = np.empty(n)
     x[0] = 1.0
     x[1:] = -phi[: n - 1]
-    return x / v, float(logdet)
+    return x / v, float(np.sum(np.log(variances)))
 
 
 @dataclass(frozen=True)
@@ -148,11 +170,18 @@ class ToeplitzInverse:
 
     def _lower(self, f: np.ndarray, v: FloatArray) -> FloatArray:
         """Lower-triangular Toeplitz times the rows of ``v`` (q, n): FFTs along rows."""
-        fv = scipy.fft.rfft(v, self.size, axis=1, workers=-1)
-        return scipy.fft.irfft(f * fv, self.size, axis=1, workers=-1)[:, : self.n]
+        fv = scipy.fft.rfft(v, self.size, axis=1)
+        return scipy.fft.irfft(f * fv, self.size, axis=1)[:, : self.n]
 
     def _upper(self, f: np.ndarray, v: FloatArray) -> FloatArray:
         return self._lower(f, v[:, ::-1])[:, ::-1]
+
+    def transposed_products(self, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(A^T v^T)^T`` and ``(B^T v^T)^T`` for the rows of ``v`` (q, n), from one FFT
+        of ``v``: ``v^T T^-1 v = (|A^T v|^2 - |B^T v|^2) / x_0`` needs nothing more."""
+        fv = scipy.fft.rfft(v[:, ::-1], self.size, axis=1)
+        a, b = (scipy.fft.irfft(f * fv, self.size, axis=1) for f in (self.fa, self.fb))
+        return a[:, self.n - 1 :: -1], b[:, self.n - 1 :: -1]
 
     def solve_rows(self, v: FloatArray) -> FloatArray:
         """``(T^-1 v^T)^T`` for ``v`` (q, n): q right-hand sides as rows (contiguous FFTs)."""
@@ -163,20 +192,6 @@ class ToeplitzInverse:
     def solve(self, v: FloatArray) -> FloatArray:
         """``T^-1 v`` for ``v`` (n, q)."""
         return self.solve_rows(np.ascontiguousarray(v.T)).T
-
-
-def _difference(v: FloatArray) -> FloatArray:
-    """``D v``: row g minus row g - 1 (row 0 kept)."""
-    out = v.copy()
-    out[1:] -= v[:-1]
-    return out
-
-
-def _difference_transposed(v: FloatArray) -> FloatArray:
-    """``D^T v``: row g minus row g + 1 (the last row kept)."""
-    out = v.copy()
-    out[:-1] -= v[1:]
-    return out
 
 
 @dataclass(frozen=True)
@@ -190,6 +205,7 @@ class GappedPrecision:
     inverse: ToeplitzInverse
     observed: np.ndarray  # (k,) int, grid days - 1 (rows of the N-grid)
     missing: np.ndarray  # (m,) int
+    rows: tuple[FloatArray, FloatArray]  # (A^T D e_j)^T, (B^T D e_j)^T (m, N), j missing
     p_mm_factor: tuple[FloatArray, bool] | None
     logdet: float
 
@@ -199,31 +215,38 @@ class GappedPrecision:
         n = len(c)
         missing = np.setdiff1d(np.arange(n), observed)
         logdet = inv.logdet
+        u1, u2 = inv.differenced_rows(missing)
         factor = None
         if missing.size:
-            # P_MM = (D E_M)^T T^-1 (D E_M) = (U1 U1^T - U2 U2^T) / x0 with U = (A^T D E_M)^T,
-            # (B^T D E_M)^T: rows read off x and b directly, one matrix product (no FFT)
-            u1, u2 = inv.differenced_rows(missing)
+            # P_MM = (D E_M)^T T^-1 (D E_M) = (U1 U1^T - U2 U2^T) / x0: the rows are read
+            # off x and b directly, one matrix product (no FFT)
             p_mm = (u1 @ u1.T - u2 @ u2.T) / inv.x0
-            factor = scipy.linalg.cho_factor(0.5 * (p_mm + p_mm.T), lower=True)
+            factor = scipy.linalg.cho_factor(p_mm, lower=True)
             logdet += 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
-        return cls(inv, observed, missing, factor, logdet)
+        return cls(inv, observed, missing, (u1, u2), factor, logdet)
 
-    def _precision(self, full: FloatArray) -> FloatArray:
-        """``P v = D^T T^-1 D v`` on the N-grid, ``v`` (N, q)."""
-        return _difference_transposed(self.inverse.solve(_difference(full)))
+    def _transposed_products(self, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``A^T D u~`` and ``B^T D u~`` as rows (q, N), ``u~`` = ``u`` (k, q) put on the
+        N-grid with zeros on the missing days."""
+        full = np.zeros((u.shape[1], self.inverse.n))
+        full[:, self.observed] = u.T
+        full[:, 1:] -= full[:, :-1].copy()  # D: day g minus day g - 1
+        return self.inverse.transposed_products(full)
 
-    def solve(self, u: FloatArray) -> FloatArray:
-        """``Cov(z)_OO^-1 u`` for ``u`` (k, q) on the observed days."""
-        full = np.zeros((self.inverse.n, u.shape[1]))
-        full[self.observed] = u
-        pu = self._precision(full)
-        out = pu[self.observed]
+    def gram(self, u: FloatArray) -> FloatArray:
+        """``u^T Cov~(z)_OO^-1 u`` (q, q) for ``u`` (k, q) on the observed days.
+
+        ``u^T P_OO u`` is ``(|A^T D u~|^2 - |B^T D u~|^2) / x0`` (Gohberg-Semencul) and the
+        missing days take off ``s^T P_MM^-1 s`` with ``s = (P u~)_M``, whose rows are the
+        products of :attr:`rows` with the same two vectors: one FFT of ``u`` in all.
+        """
+        a, b = self._transposed_products(u)
+        x0 = self.inverse.x0
+        g = (a @ a.T - b @ b.T) / x0
         if self.p_mm_factor is not None:
-            w = np.zeros_like(full)
-            w[self.missing] = scipy.linalg.cho_solve(self.p_mm_factor, pu[self.missing])
-            out = out - self._precision(w)[self.observed]  # P_OM P_MM^-1 (P u)_M
-        return out
+            s = (self.rows[0] @ a.T - self.rows[1] @ b.T) / x0
+            g -= s.T @ scipy.linalg.cho_solve(self.p_mm_factor, s)
+        return 0.5 * (g + g.T)
 
 
 @dataclass(frozen=True)
@@ -235,6 +258,9 @@ class GlsFit:
     parameters: FloatArray
     normal_inverse: FloatArray  # (X^T C~^-1 X)^-1: the parameters' covariance / s^2
     residual: FloatArray
+    ones: FloatArray
+    """``1^T C~^-1 [X y 1]`` (p + 2,): what the first record's level needs (the
+    conditional expectation of its white noise given the differences)."""
 
 
 def _restricted(
@@ -251,51 +277,88 @@ def _restricted(
     return -0.5 * ((n - p) * np.log(2 * np.pi * s2) + logdet + logdet_normal + (n - p)), s2
 
 
-def gls(precision: GappedPrecision, X: FloatArray, y: FloatArray) -> GlsFit:
-    """REML (scale profiled) and GLS of ``z = X beta + noise``, ``Cov = s^2 Cov~``."""
-    W = precision.solve(np.column_stack([X, y]))
-    N = X.T @ W[:, :-1]
-    rhs = X.T @ W[:, -1]
-    factor = scipy.linalg.cho_factor(0.5 * (N + N.T), lower=True)
+def _gls(gram: FloatArray, logdet: float, X: FloatArray, y: FloatArray) -> GlsFit:
+    """REML (scale profiled) and GLS of ``y = X beta + noise`` from the Gram matrix
+    ``[X y 1]^T C~^-1 [X y 1]`` (p + 2, p + 2) and ``log det C~``."""
+    p = X.shape[1]
+    factor = scipy.linalg.cho_factor(gram[:p, :p], lower=True)
+    rhs = gram[:p, p]
     beta = scipy.linalg.cho_solve(factor, rhs)
-    quad = float(y @ W[:, -1] - beta @ rhs)
+    quad = float(gram[p, p] - beta @ rhs)
     logdet_normal = 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
-    ll, s2 = _restricted(len(y), X.shape[1], quad, precision.logdet, logdet_normal)
-    return GlsFit(ll, s2, beta, scipy.linalg.cho_solve(factor, np.eye(len(beta))), y - X @ beta)
+    ll, s2 = _restricted(len(y), p, quad, logdet, logdet_normal)
+    normal_inverse = scipy.linalg.cho_solve(factor, np.eye(p))
+    return GlsFit(ll, s2, beta, normal_inverse, y - X @ beta, gram[p + 1].copy())
 
 
 def component_likelihood(
     kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
 ) -> GlsFit:
-    """ML and GLS of the differences ``y`` (k,) on the grid ``days`` (k,) (days since the
+    """REML and GLS of the differences ``y`` (k,) on the grid ``days`` (k,) (days since the
     first record, >= 1) with the design ``X`` (k, p): the fast path of this module."""
     c = increment_covariance_column(kappa, fraction, int(days[-1]))
-    return gls(GappedPrecision.of(c, days - 1), X, y)
-
-
-def component_solve(kappa: float, fraction: float, days: np.ndarray, v: FloatArray) -> FloatArray:
-    """``Cov~(z)_OO^-1 v`` (k, q) on the grid ``days`` (the fast path), per unit scale."""
-    c = increment_covariance_column(kappa, fraction, int(days[-1]))
-    return GappedPrecision.of(c, days - 1).solve(v)
+    P = GappedPrecision.of(c, days - 1)
+    return _gls(P.gram(np.column_stack([X, y, np.ones(len(y))])), P.logdet, X, y)
 
 
 def dense_log_likelihood(
     kappa: float, fraction: float, days: np.ndarray, X: FloatArray, y: FloatArray
 ) -> GlsFit:
-    """The same likelihood as :func:`gls` on :class:`GappedPrecision`, with the dense
-    covariance ``(L T L^T)_OO`` and a Cholesky factorisation (O(n^3)): the check."""
+    """The same likelihood as :func:`component_likelihood` with the dense covariance
+    ``(L T L^T)_OO`` and a Cholesky factorisation (O(n^3)): the check."""
     N = int(days.max())
     T = scipy.linalg.toeplitz(increment_covariance_column(kappa, fraction, N))
     C = np.cumsum(np.cumsum(T, axis=0), axis=1)[np.ix_(days - 1, days - 1)]
     L = scipy.linalg.cholesky(C, lower=True)
-    Xw = scipy.linalg.solve_triangular(L, X, lower=True)
-    yw = scipy.linalg.solve_triangular(L, y, lower=True)
-    N_ = Xw.T @ Xw
-    beta = np.linalg.solve(N_, Xw.T @ yw)
-    r = yw - Xw @ beta
-    logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
-    ll, s2 = _restricted(len(y), X.shape[1], float(r @ r), logdet, np.linalg.slogdet(N_)[1])
-    return GlsFit(ll, s2, beta, np.linalg.inv(N_), y - X @ beta)
+    W = scipy.linalg.solve_triangular(L, np.column_stack([X, y, np.ones(len(y))]), lower=True)
+    return _gls(W.T @ W, 2.0 * float(np.sum(np.log(np.diag(L)))), X, y)
+
+
+def structure_function_start(
+    days: np.ndarray, residuals: FloatArray, kappa: float | None = None
+) -> tuple[float, float]:
+    """A start for the likelihood search: ``(kappa, fraction)`` from the structure function.
+
+    The mean square of the differences of records ``m`` days apart is, under the model
+    of this module, ``a V_kappa(m) + 2 b`` with ``V_kappa(m) = Var(delta_1 + ... +
+    delta_m)`` of the unit-scale increments: linear in ``(a, b)`` at each ``kappa``. The
+    index of a grid (step 0.05) whose non-negative weighted least-squares fit to the
+    observed mean squares (m = 1, 2, 3, 4, 6, 8, ... up to a tenth of the span, relative
+    errors) is best gives the start; gaps need nothing (pairs are taken where both days
+    have a record) and each ``kappa`` costs microseconds. The estimates are moments,
+    not maximum likelihood: only where the search begins.
+
+    Parameters
+    ----------
+    days : (n,) int
+        Days of the records since the first (0 first, increasing).
+    residuals : (n,) float, metres
+        The records less a least-squares trajectory.
+    kappa : float, optional
+        A fixed index (only the fraction is then estimated).
+    """
+    grid = np.full(int(days[-1]) + 1, np.nan)
+    grid[days] = residuals
+    lags = np.unique(np.round(np.geomspace(1, max(2.0, days[-1] / 10.0), 24)).astype(int))
+    mean_square = np.array([np.nanmean((grid[m:] - grid[:-m]) ** 2) for m in lags])
+    keep = np.isfinite(mean_square) & (mean_square > 0)
+    lags, mean_square = lags[keep], mean_square[keep]
+    if lags.size < 3:
+        return -1.0, 0.5
+    h = np.arange(int(lags[-1]))
+    best = (np.inf, -1.0, 0.5)
+    searched = [kappa] if kappa is not None else np.arange(*KAPPA_BOUNDS, 0.05)[1:]
+    for k in searched:
+        gamma = increment_autocovariance(float(k), len(h))
+        # V(m) = m gamma(0) + 2 sum_{h<m} (m - h) gamma(h) = m gamma(0) + 2 (m C1 - C2)(m - 1)
+        c1 = np.concatenate([[0.0], np.cumsum(gamma[1:])])
+        c2 = np.concatenate([[0.0], np.cumsum(h[1:] * gamma[1:])])
+        v = lags * gamma[0] + 2.0 * (lags * c1[lags - 1] - c2[lags - 1])
+        A = np.column_stack([v, 2.0 * np.ones_like(v)]) / mean_square[:, None]
+        coef, misfit = scipy.optimize.nnls(A, np.ones_like(v))
+        if misfit < best[0] and coef.sum() > 0:
+            best = (misfit, float(k), float(coef[0] / coef.sum()))
+    return best[1], best[2]
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.optimize
-from scipy.special import expit
+from scipy.special import expit, logit
 
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, parse_epoch
@@ -37,7 +36,8 @@ from geodesy.timeseries.noise import (
     KAPPA_BOUNDS,
     GlsFit,
     component_likelihood,
-    component_solve,
+    one_blas_thread,
+    structure_function_start,
 )
 from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
 
@@ -251,12 +251,13 @@ def fit_trajectory(
     if np.any(np.diff(days) == 0):
         raise InputShapeError(f"fit_trajectory: {series.station} has two records on one day.")
     fits = []
-    for k, comp in enumerate(ENU):
-        y = series.enu_m[:, k]
-        if noise == "white":
-            fits.append(_white(comp, names, X, y, series.sigma_enu_m[:, k]))
-        else:
-            fits.append(_correlated(comp, names, X, y, days, noise))
+    with one_blas_thread():
+        for k, comp in enumerate(ENU):
+            y = series.enu_m[:, k]
+            if noise == "white":
+                fits.append(_white(comp, names, X, y, series.sigma_enu_m[:, k]))
+            else:
+                fits.append(_correlated(comp, names, X, y, days, noise))
     return Trajectory(
         series.station,
         t_ref,
@@ -296,72 +297,147 @@ def _correlated(
     z, Z = y[1:] - y[0], X[1:, 1:] - X[0, 1:]  # the intercept cancels
     observed = days[1:]
 
+    fits: dict[tuple[float, float], GlsFit] = {}  # the search's evaluations, by parameters
+
     def fit(kappa: float, fraction: float) -> GlsFit:
-        return likelihood(kappa, fraction, observed, Z, z)
+        if (kappa, fraction) not in fits:
+            fits[kappa, fraction] = likelihood(kappa, fraction, observed, Z, z)
+        return fits[kappa, fraction]
 
     fixed = FIXED_INDEX.get(model)
-    kappa_sigma = 0.0
+    ols = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
+    kappa0, share0 = structure_function_start(days - days[0], ols, fixed)
+    u0 = float(np.clip(logit(share0), -8.0, 8.0))
     if fixed is not None:
-        res = scipy.optimize.minimize_scalar(
-            lambda u: -fit(fixed, float(expit(u))).log_likelihood,
-            bounds=(-12.0, 12.0),
-            method="bounded",
-            options={"xatol": 1e-3},
+        (u,), _ = _maximise(
+            lambda x: fit(fixed, float(expit(x[0]))).log_likelihood, np.array([u0]), (_SHARE,)
         )
-        kappa, fraction = fixed, float(expit(res.x))
+        kappa, fraction, kappa_sigma = fixed, float(expit(u)), 0.0
     else:
-        res = scipy.optimize.minimize(
-            lambda p: -fit(float(p[0]), float(expit(p[1]))).log_likelihood,
-            x0=np.array([-1.0, 0.0]),
-            method="L-BFGS-B",
-            bounds=[KAPPA_BOUNDS, (-12.0, 12.0)],
-            options={"eps": 1e-4, "ftol": 1e-10},
+        (kappa, u), H = _maximise(
+            lambda x: fit(float(x[0]), float(expit(x[1]))).log_likelihood,
+            np.array([kappa0, u0]),
+            (_INDEX, _SHARE),
         )
-        kappa, fraction = float(res.x[0]), float(expit(res.x[1]))
-        kappa_sigma = _index_sigma(
-            lambda p: fit(float(p[0]), float(expit(p[1]))).log_likelihood, res.x
-        )
-    best = fit(kappa, fraction)
-    s2 = best.scale_m2
-    cov_rest = s2 * best.normal_inverse
+        fraction, kappa_sigma = float(expit(u)), _first_sigma(H)
     # The intercept. The power law is 0 at the first record, so y(0) = x0 + X_0 beta + w(0);
     # z = y - y(0) holds -w(0) in every element, so E[w(0) | z] = -(1 - f) 1^T C~^-1 r_z
     # with r_z = z - Z beta: x0 = y(0) - X_0 beta + (1 - f) g^T r_z, g = C~^-1 1.
+    best = fit(kappa, fraction)  # the search ends on an evaluated point
+    p = Z.shape[1]
+    s2 = best.scale_m2
+    cov_rest = s2 * best.normal_inverse
     w = 1.0 - fraction
-    g = component_solve(kappa, fraction, observed, np.ones((len(z), 1)))[:, 0]
-    J = -(X[0, 1:] + w * (g @ Z))  # d x0 / d beta
-    x0 = y[0] + J @ best.parameters + w * float(g @ z)
+    J = -(X[0, 1:] + w * best.ones[:p])  # d x0 / d beta
+    x0 = y[0] + J @ best.parameters + w * float(best.ones[p])
     beta = np.concatenate([[x0], best.parameters])
     cov = np.zeros((X.shape[1], X.shape[1]))
     cov[1:, 1:] = cov_rest
     cov[0, 1:] = cov[1:, 0] = J @ cov_rest
     # w(0) given z is independent of z (hence of beta): its conditional variance adds
-    cov[0, 0] = float(J @ cov_rest @ J) + s2 * w * (1.0 - w * float(g.sum()))
+    cov[0, 0] = float(J @ cov_rest @ J) + s2 * w * (1.0 - w * float(best.ones[p + 1]))
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
     white = float(np.sqrt(s2 * (1.0 - fraction)) * 1e3)
     noise = NoiseEstimate(model, kappa, amplitude, white, kappa_sigma)
     return ComponentFit(comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta)
 
 
-def _index_sigma(loglik: Callable[[FloatArray], float], x: FloatArray) -> float:
-    """sigma of the first parameter from the central-difference Hessian of ``loglik`` at
-    ``x`` = (kappa, logit fraction) (steps 0.02 and 0.05); NaN where it is not concave."""
-    h = np.array([0.02, 0.05])
-    f0 = loglik(x)
-    H = np.empty((2, 2))
-    for i in range(2):
-        e = np.zeros(2)
-        e[i] = h[i]
-        H[i, i] = (loglik(x + e) - 2 * f0 + loglik(x - e)) / h[i] ** 2
-    a, b = np.array([h[0], h[1]]), np.array([h[0], -h[1]])
-    H[0, 1] = H[1, 0] = (loglik(x + a) - loglik(x + b) - loglik(x - b) + loglik(x - a)) / (
-        4 * h[0] * h[1]
-    )
+@dataclass(frozen=True)
+class _Axis:
+    """A searched parameter: the stencil's step, bounds, the forward-gradient step
+    (about the resolution the parameter needs) and the largest step of the search."""
+
+    h: float
+    lower: float
+    upper: float
+    tol: float
+    largest: float
+
+
+_INDEX = _Axis(0.02, *KAPPA_BOUNDS, tol=1e-3, largest=0.5)
+_SHARE = _Axis(0.05, -12.0, 12.0, tol=2.5e-3, largest=2.0)  # logit of the power law's share
+
+
+def _maximise(
+    f: Callable[[FloatArray], float],
+    x: FloatArray,
+    axes: Sequence[_Axis],
+    max_iter: int = 30,
+) -> tuple[FloatArray, FloatArray]:
+    """Maximise ``f`` over a box by a quasi-Newton method; the point and the Hessian.
+
+    The log-likelihood of the noise parameters is close to quadratic near its maximum
+    and each evaluation costs O(N^2), so evaluations are what to save: one
+    finite-difference stencil at the start gives the Hessian (central second
+    differences, forward cross terms), each later point only a forward gradient (n
+    evaluations) and a symmetric-rank-one update of the Hessian, which after n
+    independent steps is the curvature at the maximum (what the index's sigma needs).
+    A Hessian that is not negative definite has its eigenvalues mirrored (a modified
+    Newton step); steps are shortened to ``largest`` and to the box and halved until ``f``
+    does not decrease. It stops when the quadratic model promises less than
+    :data:`LIKELIHOOD_TOL`: the parameters are then within a few percent of a sigma of
+    the maximum. About 12 evaluations for two parameters from the usual start.
+    """
+    h, tol, largest = (np.array([getattr(a, k) for a in axes]) for k in ("h", "tol", "largest"))
+    lo = np.array([a.lower for a in axes]) + h  # the stencil stays inside the box
+    hi = np.array([a.upper for a in axes]) - h
+    x = np.clip(x, lo, hi)
+    fx = f(x)
+    g, H = _stencil(f, x, fx, h)
+    for _ in range(max_iter):
+        lam, V = np.linalg.eigh(H)
+        lam = -np.maximum(np.abs(lam), 1e-8 * max(1.0, float(np.abs(lam).max())))
+        step = -(V / lam) @ (V.T @ g)  # an ascent direction: -H is made positive definite
+        room = np.where(step > 0, hi - x, x - lo)  # scaled as a whole, not clipped: the
+        step *= min(1.0, float(np.min(np.minimum(largest, room) / np.abs(step))))  # direction
+        if g @ step + 0.5 * step @ H @ step < LIKELIHOOD_TOL:
+            break
+        for _ in range(10):
+            f_new = f(x + step)
+            if f_new >= fx:
+                break
+            step = step / 2
+        else:
+            break  # no ascent along the step: x is the maximum to f's resolution
+        x, fx = x + step, f_new
+        g_new = np.array([(f(x + e) - fx) / e[i] for i, e in enumerate(np.diag(tol))])
+        r = (g_new - g) - H @ step  # symmetric rank one: H step = the gradient's change
+        if abs(r @ step) > 1e-8 * np.linalg.norm(r) * np.linalg.norm(step):
+            H = H + np.outer(r, r) / (r @ step)
+        g = g_new
+    return x, H
+
+
+LIKELIHOOD_TOL = 1e-3
+"""The search stops when its model promises less gain in log-likelihood than this."""
+
+
+def _stencil(
+    f: Callable[[FloatArray], float], x: FloatArray, fx: float, h: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Gradient and Hessian of ``f`` at ``x`` from central differences (steps ``h``) and
+    forward ones for the cross terms."""
+    n = len(x)
+    E = np.diag(h)
+    plus = np.array([f(x + e) for e in E])
+    minus = np.array([f(x - e) for e in E])
+    g = (plus - minus) / (2 * h)
+    H = np.diag((plus - 2 * fx + minus) / h**2)
+    for i in range(n):
+        for j in range(i + 1, n):
+            H[i, j] = H[j, i] = (f(x + E[i] + E[j]) - plus[i] - plus[j] + fx) / (h[i] * h[j])
+    return g, H
+
+
+def _first_sigma(H: FloatArray) -> float:
+    """sigma of the first parameter from the Hessian ``H`` of the log-likelihood; NaN
+    where it is not concave."""
     try:
         cov = np.linalg.inv(-H)
     except np.linalg.LinAlgError:
         return float("nan")
-    return float(np.sqrt(cov[0, 0])) if cov[0, 0] > 0 else float("nan")
+    concave = bool(np.all(np.linalg.eigvalsh(H) < 0))
+    return float(np.sqrt(cov[0, 0])) if concave else float("nan")
 
 
 OUTLIER_IQR_FACTOR = 3.0
