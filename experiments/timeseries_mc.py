@@ -1,7 +1,8 @@
 """Monte Carlo: does the velocity interval of each noise model cover the truth?
 
 Run: ``.venv/bin/python experiments/timeseries_mc.py [--trials 100] [--years 10]``.
-Seeded 10-year daily series of one component: a velocity of 5 mm/yr, an annual term
+Seeded 10-year daily series, three independent components each (a trial is a
+component; the trials are rounded up to a multiple of 3): a velocity of 5 mm/yr, an annual term
 of 3 mm, flicker noise (index -1) with an amplitude drawn in 2-4 mm/yr^0.25, white
 noise drawn in 1-2 mm, 5 % of the days missing (the model of
 :mod:`geodesy.timeseries.noise`, drawn by :class:`~geodesy.timeseries.noise.NoiseSimulator`).
@@ -43,22 +44,30 @@ def run(trials: int, years: int, seed: int = 20) -> dict[str, dict[str, float]]:
     results: dict[str, list[tuple[float, float]]] = {m: [] for m in METHODS}
     kappas = []
     unit = NoiseSimulator.of(-1.0, 1.0, 0.0, n_days)  # flicker of unit amplitude, scaled below
-    for _ in range(trials):
-        amplitude, white = rng.uniform(2e-3, 4e-3), rng.uniform(1e-3, 2e-3)
+    for _ in range(-(-trials // 3)):
+        # three independent components of one series: three trials per fit
         kept = np.sort(rng.choice(np.arange(1, n_days + 1), int(0.95 * n_days), replace=False))
         days = np.concatenate([[0], kept])
         t = calendar_epochs(dt.date(2010, 1, 1), days)
-        noise = amplitude * unit.draw(rng, days) + white * rng.standard_normal(len(days))
-        y = TRUE_VELOCITY_MM_PER_YR * 1e-3 * (t - t[0]) + 3e-3 * np.sin(2 * np.pi * t) + noise
-        cov = np.broadcast_to(np.eye(3) * white**2, (len(t), 3, 3)).copy()
-        s = TimeSeries("MC", t, np.column_stack([y, y, y]), cov)
+        amplitude, white = rng.uniform(2e-3, 4e-3, 3), rng.uniform(1e-3, 2e-3, 3)
+        noise = np.column_stack(
+            [
+                a * unit.draw(rng, days) + w * rng.standard_normal(len(days))
+                for a, w in zip(amplitude, white, strict=True)
+            ]
+        )
+        trend = TRUE_VELOCITY_MM_PER_YR * 1e-3 * (t - t[0]) + 3e-3 * np.sin(2 * np.pi * t)
+        cov = np.broadcast_to(np.diag(white**2), (len(t), 3, 3)).copy()
+        s = TimeSeries("MC", t, trend[:, None] + noise, cov)
         for model in METHODS[:3]:
             f = fit_trajectory(s, noise=model, periods_yr=(1.0,))
-            results[model].append((f.velocity_mm_per_yr[0], f.velocity_sigma_mm_per_yr[0]))
+            results[model].extend(
+                zip(f.velocity_mm_per_yr, f.velocity_sigma_mm_per_yr, strict=True)
+            )
             if model == "powerlaw+white":
-                kappas.append(f.components[0].noise.kappa)
+                kappas.extend(c.noise.kappa for c in f.components)
         m = midas_velocity(s)
-        results["midas"].append((m.velocity_mm_per_yr[0], m.velocity_sigma_mm_per_yr[0]))
+        results["midas"].extend(zip(m.velocity_mm_per_yr, m.velocity_sigma_mm_per_yr, strict=True))
     out = {}
     for model, rows in results.items():
         v, sd = np.array(rows).T
@@ -81,7 +90,8 @@ def main() -> None:
     t0 = time.perf_counter()
     out = run(args.trials, args.years)
     elapsed = time.perf_counter() - t0
-    print(f"{args.trials} trials of {args.years}-year daily series ({elapsed:.0f} s)\n")
+    n = 3 * -(-args.trials // 3)
+    print(f"{n} trials (components) of {args.years}-year daily series ({elapsed:.0f} s)\n")
     print("| method | 95 % coverage | median sigma (mm/yr) | RMS error (mm/yr) |")
     print("|---|---|---|---|")
     for model in METHODS:

@@ -308,38 +308,64 @@ def _correlated(
     ols = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
     kappa0, share0 = structure_function_start(days - days[0], ols, fixed)
     u0 = float(np.clip(logit(share0), -8.0, 8.0))
-    if fixed is not None:
-        (u,), _ = _maximise(
-            lambda x: fit(fixed, float(expit(x[0]))).log_likelihood, np.array([u0]), (_SHARE,)
+
+    def noise_of(x: FloatArray) -> tuple[float, float]:
+        """(kappa, fraction) of the searched parameters: (kappa, logit f) or (logit f,)."""
+        return (float(x[0]), float(expit(x[1]))) if fixed is None else (fixed, float(expit(x[0])))
+
+    def loglik(x: FloatArray) -> float:
+        return fit(*noise_of(x)).log_likelihood
+
+    axes = (_INDEX, _SHARE) if fixed is None else (_SHARE,)
+    x, fx, g = _maximise(loglik, np.array([kappa0, u0] if fixed is None else [u0]), axes)
+    H = _curvature(loglik, x, fx, g, axes)
+    kappa, fraction = noise_of(x)
+    beta, cov = _with_level(fit(kappa, fraction), fraction, X, y)
+    theta_cov = _concave_inverse(H)
+    if theta_cov is not None:
+        # Kackar & Harville (1984): the noise parameters are estimated, so the spread of
+        # the GLS estimate with them adds J Cov(theta) J^T to its plug-in covariance, J the
+        # estimate's sensitivity to them (from the curvature's points: no evaluation more)
+        J = np.column_stack(
+            [
+                (_with_level(fit(*noise_of(x + e)), noise_of(x + e)[1], X, y)[0] - beta) / e[i]
+                for i, e in enumerate(np.diag([a.h for a in axes]))
+            ]
         )
-        kappa, fraction, kappa_sigma = fixed, float(expit(u)), 0.0
-    else:
-        (kappa, u), H = _maximise(
-            lambda x: fit(float(x[0]), float(expit(x[1]))).log_likelihood,
-            np.array([kappa0, u0]),
-            (_INDEX, _SHARE),
-        )
-        fraction, kappa_sigma = float(expit(u)), _first_sigma(H)
-    # The intercept. The power law is 0 at the first record, so y(0) = x0 + X_0 beta + w(0);
-    # z = y - y(0) holds -w(0) in every element, so E[w(0) | z] = -(1 - f) 1^T C~^-1 r_z
-    # with r_z = z - Z beta: x0 = y(0) - X_0 beta + (1 - f) g^T r_z, g = C~^-1 1.
-    best = fit(kappa, fraction)  # the search ends on an evaluated point
-    p = Z.shape[1]
+        cov = cov + J @ theta_cov @ J.T
+    kappa_sigma = 0.0
+    if fixed is None:
+        kappa_sigma = float(np.sqrt(theta_cov[0, 0])) if theta_cov is not None else float("nan")
+    best = fit(kappa, fraction)
     s2 = best.scale_m2
-    cov_rest = s2 * best.normal_inverse
-    w = 1.0 - fraction
-    J = -(X[0, 1:] + w * best.ones[:p])  # d x0 / d beta
-    x0 = y[0] + J @ best.parameters + w * float(best.ones[p])
-    beta = np.concatenate([[x0], best.parameters])
-    cov = np.zeros((X.shape[1], X.shape[1]))
-    cov[1:, 1:] = cov_rest
-    cov[0, 1:] = cov[1:, 0] = J @ cov_rest
-    # w(0) given z is independent of z (hence of beta): its conditional variance adds
-    cov[0, 0] = float(J @ cov_rest @ J) + s2 * w * (1.0 - w * float(best.ones[p + 1]))
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
     white = float(np.sqrt(s2 * (1.0 - fraction)) * 1e3)
     noise = NoiseEstimate(model, kappa, amplitude, white, kappa_sigma)
     return ComponentFit(comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta)
+
+
+def _with_level(
+    fit: GlsFit, fraction: float, X: FloatArray, y: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The parameters (p,) with the intercept first, and their covariance (p, p), from the
+    GLS of the differences ``fit`` (all parameters but the intercept).
+
+    The power law is 0 at the first record, so ``y(0) = x0 + X_0 beta + w(0)``; ``z = y -
+    y(0)`` holds ``-w(0)`` in every element, so ``E[w(0) | z] = -(1 - f) 1^T C~^-1 r_z``
+    with ``r_z = z - Z beta``: ``x0 = y(0) - X_0 beta + (1 - f) g^T r_z``, ``g = C~^-1 1``.
+    """
+    p = X.shape[1] - 1
+    s2 = fit.scale_m2
+    cov_rest = s2 * fit.normal_inverse
+    w = 1.0 - fraction
+    J = -(X[0, 1:] + w * fit.ones[:p])  # d x0 / d beta
+    x0 = y[0] + J @ fit.parameters + w * float(fit.ones[p])
+    cov = np.zeros((p + 1, p + 1))
+    cov[1:, 1:] = cov_rest
+    cov[0, 1:] = cov[1:, 0] = J @ cov_rest
+    # w(0) given z is independent of z (hence of beta): its conditional variance adds
+    cov[0, 0] = float(J @ cov_rest @ J) + s2 * w * (1.0 - w * float(fit.ones[p + 1]))
+    return np.concatenate([[x0], fit.parameters]), cov
 
 
 @dataclass(frozen=True)
@@ -363,15 +389,16 @@ def _maximise(
     x: FloatArray,
     axes: Sequence[_Axis],
     max_iter: int = 30,
-) -> tuple[FloatArray, FloatArray]:
-    """Maximise ``f`` over a box by a quasi-Newton method; the point and the Hessian.
+) -> tuple[FloatArray, float, FloatArray]:
+    """Maximise ``f`` over a box by a quasi-Newton method: the point, ``f`` and the
+    gradient there.
 
     The log-likelihood of the noise parameters is close to quadratic near its maximum
     and each evaluation costs O(N^2), so evaluations are what to save: one
     finite-difference stencil at the start gives the Hessian (central second
     differences, forward cross terms), each later point only a forward gradient (n
-    evaluations) and a symmetric-rank-one update of the Hessian, which after n
-    independent steps is the curvature at the maximum (what the index's sigma needs).
+    evaluations) and a symmetric-rank-one update of the Hessian (the search's model, not
+    the curvature to report: see :func:`_curvature`).
     A Hessian that is not negative definite has its eigenvalues mirrored (a modified
     Newton step); steps are shortened to ``largest`` and to the box and halved until ``f``
     does not decrease. It stops when the quadratic model promises less than
@@ -387,25 +414,59 @@ def _maximise(
     for _ in range(max_iter):
         lam, V = np.linalg.eigh(H)
         lam = -np.maximum(np.abs(lam), 1e-8 * max(1.0, float(np.abs(lam).max())))
-        step = -(V / lam) @ (V.T @ g)  # an ascent direction: -H is made positive definite
-        room = np.where(step > 0, hi - x, x - lo)  # scaled as a whole, not clipped: the
-        step *= min(1.0, float(np.min(np.minimum(largest, room) / np.abs(step))))  # direction
+        H_mod = (V * lam) @ V.T
+        # at a bound the gradient points out of the box: Newton in the other coordinates
+        held = ((x >= hi) & (g > 0)) | ((x <= lo) & (g < 0))
+        free = ~held
+        step = np.zeros_like(x)
+        if free.any():  # an ascent direction: -H_mod is positive definite
+            step[free] = np.linalg.solve(-H_mod[np.ix_(free, free)], g[free])
+        room = np.where(step > 0, hi - x, x - lo)  # shortened as a whole, not clipped: the
+        moving = step != 0  # direction is what makes it an ascent
+        if moving.any():
+            step *= min(
+                1.0, float(np.min(np.minimum(largest, room)[moving] / np.abs(step[moving])))
+            )
         if g @ step + 0.5 * step @ H @ step < LIKELIHOOD_TOL:
             break
         for _ in range(10):
-            f_new = f(x + step)
+            trial = np.clip(x + step, lo, hi)  # only rounding is clipped: on a bound exactly
+            f_new = f(trial)
             if f_new >= fx:
                 break
             step = step / 2
         else:
             break  # no ascent along the step: x is the maximum to f's resolution
-        x, fx = x + step, f_new
+        step, x, fx = trial - x, trial, f_new
+        # forward differences less their leading error (H_ii t / 2), so that on a quadratic
+        # the gradients are exact and the rank-one updates leave an exact Hessian alone
         g_new = np.array([(f(x + e) - fx) / e[i] for i, e in enumerate(np.diag(tol))])
+        g_new -= 0.5 * np.diag(H) * tol
         r = (g_new - g) - H @ step  # symmetric rank one: H step = the gradient's change
         if abs(r @ step) > 1e-8 * np.linalg.norm(r) * np.linalg.norm(step):
             H = H + np.outer(r, r) / (r @ step)
         g = g_new
-    return x, H
+    return x, fx, g
+
+
+def _curvature(
+    f: Callable[[FloatArray], float],
+    x: FloatArray,
+    fx: float,
+    g: FloatArray,
+    axes: Sequence[_Axis],
+) -> FloatArray:
+    """The Hessian of ``f`` at the maximum ``x`` (value ``fx``, gradient ``g``) from
+    ``n (n + 1) / 2`` evaluations: one-sided second differences with the stencil's steps
+    (the gradient is known) and forward cross terms."""
+    h = np.array([a.h for a in axes])
+    E = np.diag(h)
+    plus = np.array([f(x + e) for e in E])
+    H = np.diag(2.0 * (plus - fx - g * h) / h**2)
+    for i in range(len(x)):
+        for j in range(i + 1, len(x)):
+            H[i, j] = H[j, i] = (f(x + E[i] + E[j]) - plus[i] - plus[j] + fx) / (h[i] * h[j])
+    return H
 
 
 LIKELIHOOD_TOL = 1e-3
@@ -429,15 +490,12 @@ def _stencil(
     return g, H
 
 
-def _first_sigma(H: FloatArray) -> float:
-    """sigma of the first parameter from the Hessian ``H`` of the log-likelihood; NaN
-    where it is not concave."""
-    try:
-        cov = np.linalg.inv(-H)
-    except np.linalg.LinAlgError:
-        return float("nan")
-    concave = bool(np.all(np.linalg.eigvalsh(H) < 0))
-    return float(np.sqrt(cov[0, 0])) if concave else float("nan")
+def _concave_inverse(H: FloatArray) -> FloatArray | None:
+    """``(-H)^-1``, the covariance of maximum-likelihood estimates from the Hessian ``H``
+    of the log-likelihood; ``None`` where it is not concave (a maximum on a bound)."""
+    if not np.all(np.linalg.eigvalsh(H) < 0):
+        return None
+    return np.asarray(np.linalg.inv(-H), dtype=np.float64)
 
 
 OUTLIER_IQR_FACTOR = 3.0

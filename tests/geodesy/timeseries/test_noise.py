@@ -93,3 +93,34 @@ def test_whole_fit_equals_the_dense_fit(monkeypatch, model: str) -> None:
     )
     np.testing.assert_allclose(fast.velocity_mm_per_yr, dense.velocity_mm_per_yr, rtol=1e-6)
     assert fast.log_likelihood == pytest.approx(dense.log_likelihood, rel=1e-8)
+
+
+def test_gram_of_the_gapped_precision_equals_the_dense_inverse() -> None:
+    days, X, y = _short_series(np.random.default_rng(8))
+    c = increment_covariance_column(-1.3, 0.4, int(days[-1]))
+    P = GappedPrecision.of(c, days - 1)
+    T = scipy.linalg.toeplitz(c)
+    C = np.cumsum(np.cumsum(T, axis=0), axis=1)[np.ix_(days - 1, days - 1)]
+    V = np.column_stack([X, y])
+    np.testing.assert_allclose(P.gram(V), V.T @ np.linalg.solve(C, V), rtol=1e-8, atol=1e-10)
+    assert P.logdet == pytest.approx(np.linalg.slogdet(C)[1], rel=1e-10)
+
+
+@pytest.mark.parametrize(
+    ("kappa", "amplitude", "white"), [(-1.0, 3e-3, 1.5e-3), (-1.6, 2e-3, 1e-3)]
+)
+def test_structure_function_start_is_near_the_truth(
+    kappa: float, amplitude: float, white: float
+) -> None:
+    """The moment start of the search: within 0.35 of the index and, at the true index,
+    within a factor 1.5 of the share of the power law (a = amplitude^2 dT^(-kappa/2),
+    b = white^2); index and share trade off along a ridge, so the share at the estimated
+    index is not compared."""
+    rng = np.random.default_rng(11)
+    days = np.concatenate([[0], np.sort(rng.choice(np.arange(1, 2000), 1900, replace=False))])
+    r = NoiseSimulator.of(kappa, amplitude, white, 2000).draw(rng, days)
+    k0, _ = noise.structure_function_start(days, r)
+    assert k0 == pytest.approx(kappa, abs=0.35)
+    a = amplitude**2 * DAY_YR ** (-kappa / 2)
+    k1, f1 = noise.structure_function_start(days, r, kappa=kappa)
+    assert k1 == kappa and 1 / 1.5 < f1 / (a / (a + white**2)) < 1.5

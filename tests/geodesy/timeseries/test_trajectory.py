@@ -16,6 +16,7 @@ from geodesy.timeseries import (
     fit_trajectory,
     midas_velocity,
     screen_outliers,
+    trajectory,
 )
 from geodesy.timeseries.noise import DAY_YR, NoiseSimulator
 
@@ -138,3 +139,42 @@ def test_outliers_are_screened_and_noted() -> None:
     )
     clean = _series(t, _truth(t) + rng.normal(scale=2e-3, size=(800, 3)))
     assert screen_outliers(clean) is clean
+
+
+def _quadratic(H: np.ndarray, top: np.ndarray, calls: list[np.ndarray]):
+    def f(x: np.ndarray) -> float:
+        calls.append(x)
+        d = x - top
+        return float(0.5 * d @ H @ d)
+
+    return f
+
+
+def test_the_search_follows_a_ridge_and_ends_with_its_curvature() -> None:
+    """A concave quadratic with correlation 0.98 between its two parameters (what the
+    index and the share of the power law look like): the maximum from afar, in few
+    evaluations, and the curvature there is the true one."""
+    H = np.array([[-435.0, 134.5], [134.5, -43.0]])
+    top = np.array([-0.7, -0.4])
+    calls: list[np.ndarray] = []
+    f = _quadratic(H, top, calls)
+    axes = (trajectory._INDEX, trajectory._SHARE)
+    x, fx, g = trajectory._maximise(f, np.array([-1.0, -1.0]), axes)
+    np.testing.assert_allclose(x, top, atol=2e-3)
+    assert len(calls) <= 12
+    np.testing.assert_allclose(trajectory._curvature(f, x, fx, g, axes), H, rtol=1e-6)
+
+
+def test_the_search_stops_at_the_box() -> None:
+    """A maximum beyond the largest index: the search ends at the bound (less its
+    stencil's step), not outside it."""
+    calls: list[np.ndarray] = []
+    H = np.array([[-50.0, 0.0], [0.0, -5.0]])
+    x, _, _ = trajectory._maximise(
+        _quadratic(H, np.array([3.0, 0.5]), calls),
+        np.array([-1.0, -1.0]),
+        (trajectory._INDEX, trajectory._SHARE),
+    )
+    upper = trajectory._INDEX.upper - trajectory._INDEX.h
+    assert x[0] == pytest.approx(upper) and x[1] == pytest.approx(0.5, abs=5e-3)
+    assert all(c[0] <= trajectory._INDEX.upper for c in calls)
