@@ -8,6 +8,7 @@ MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model.
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
 from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
+from geodesy.timeseries.steps import StepEntry, read_steps, station_steps
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     ComponentFit,
@@ -28,6 +29,7 @@ __all__ = [
     "NoiseEstimate",
     "NoiseModel",
     "Postseismic",
+    "StepEntry",
     "TimeSeries",
     "Trajectory",
     "detect_series_format",
@@ -35,6 +37,8 @@ __all__ = [
     "fit_trajectory",
     "midas_velocity",
     "read_series",
+    "read_steps",
     "screen_outliers",
+    "station_steps",
     "write_series",
 ]

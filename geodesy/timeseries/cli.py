@@ -16,14 +16,17 @@ import csv
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
+from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, read_series
 from geodesy.timeseries.series import TimeSeries
+from geodesy.timeseries.steps import read_steps, station_steps
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     Trajectory,
@@ -57,7 +60,10 @@ def parser() -> argparse.ArgumentParser:
         help="periods of the seasonal terms, years, comma-separated (default: 1,0.5)",
     )
     common.add_argument(
-        "--steps", default="", help="comma-separated epochs of offsets (ISO dates or decimal years)"
+        "--steps",
+        default="",
+        help="epochs of offsets: comma-separated ISO dates or decimal years, or a step list "
+        "in NGL's steps.txt layout (each station's own steps are taken)",
     )
     common.add_argument(
         "--screen-outliers",
@@ -79,8 +85,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _steps(text: str) -> list[str]:
-    return [s.strip() for s in text.split(",") if s.strip()]
+def _steps(text: str, series: TimeSeries) -> list[EpochLike]:
+    """The steps of ``series``: its station's in a step list if ``text`` names a file
+    (those outside the series' span dropped, with a note: a list covers every epoch of
+    a station), else ``text`` as comma-separated epochs (all of them kept, so a step
+    outside the series is an error)."""
+    if not (text and Path(text).is_file()):
+        return [s.strip() for s in text.split(",") if s.strip()]
+    dates = station_steps(read_steps(text), series.station)
+    first, last = float(series.epochs[0]), float(series.epochs[-1])
+    inside = [d for d in dates if first < parse_epoch(d) <= last]
+    if len(inside) < len(dates):
+        print(
+            f"geodesy: {series.station}: {len(dates) - len(inside)} of its {len(dates)} steps "
+            f"in {text} lie outside the series ({first:.4f}-{last:.4f}) and are not fitted.",
+            file=sys.stderr,
+        )
+    return list(inside)
 
 
 def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | None) -> str:
@@ -145,7 +166,7 @@ def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | Non
 def _read(path: str, args: argparse.Namespace) -> TimeSeries:
     s = read_series(path, args.format)
     if args.screen_outliers:
-        s = screen_outliers(s, periods_yr=args.periods, steps=_steps(args.steps))
+        s = screen_outliers(s, periods_yr=args.periods, steps=_steps(args.steps, s))
     return s
 
 
@@ -153,15 +174,12 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     s = _read(args.file, args)
     for note in s.notes:
         print(f"geodesy: {note}", file=sys.stderr)
-    options = {
-        "periods_yr": args.periods,
-        "steps": _steps(args.steps),
-        "reference_epoch": args.reference_epoch,
-    }
+    steps = _steps(args.steps, s)
+    options = {"periods_yr": args.periods, "steps": steps, "reference_epoch": args.reference_epoch}
     fit = fit_trajectory(s, noise=args.noise, **options)
     white = None if args.noise == "white" else fit_trajectory(s, noise="white", **options)
     try:
-        midas = midas_velocity(s, steps=_steps(args.steps))
+        midas = midas_velocity(s, steps=steps)
     except GeodesyError as err:
         print(f"geodesy: MIDAS not computed: {err}", file=sys.stderr)
         midas = None
@@ -177,7 +195,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from geodesy.report.figures import trajectory  # matplotlib only when drawing
 
     s = _read(args.file, args)
-    fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=_steps(args.steps))
+    steps = _steps(args.steps, s)
+    fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=steps)
     with open(args.output, "wb") as fh:
         fh.write(trajectory(s, fit))
     print(f"geodesy: figure written to {args.output}", file=sys.stderr)
@@ -190,9 +209,8 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
     for k, path in enumerate(args.files, start=1):
         try:
             s = _read(path, args)
-            fit = fit_trajectory(
-                s, noise=args.noise, periods_yr=args.periods, steps=_steps(args.steps)
-            )
+            steps = _steps(args.steps, s)
+            fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=steps)
             first, last, n = float(s.epochs[0]), float(s.epochs[-1]), len(s)
             rows.append(
                 [
@@ -205,7 +223,7 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
                     *fit.velocity_sigma_mm_per_yr,
                 ]
             )
-            m = midas_velocity(s, steps=_steps(args.steps))
+            m = midas_velocity(s, steps=steps)
             rows.append(
                 [
                     s.station,
