@@ -189,10 +189,6 @@ class ToeplitzInverse:
         b = self._lower(self.fb, self._upper(self.fb, v))
         return (a - b) / self.x0
 
-    def solve(self, v: FloatArray) -> FloatArray:
-        """``T^-1 v`` for ``v`` (n, q)."""
-        return self.solve_rows(np.ascontiguousarray(v.T)).T
-
 
 @dataclass(frozen=True)
 class GappedPrecision:
@@ -247,6 +243,28 @@ class GappedPrecision:
             s = (self.rows[0] @ a.T - self.rows[1] @ b.T) / x0
             g -= s.T @ scipy.linalg.cho_solve(self.p_mm_factor, s)
         return 0.5 * (g + g.T)
+
+    def _precision_rows(self, v: FloatArray) -> FloatArray:
+        """``P v = D^T T^-1 D v`` for the rows of ``v`` (q, N) on the N-grid."""
+        d = v.copy()
+        d[:, 1:] -= v[:, :-1]
+        t = self.inverse.solve_rows(d)
+        out = t.copy()
+        out[:, :-1] -= t[:, 1:]
+        return out
+
+    def solve(self, u: FloatArray) -> FloatArray:
+        """``Cov~(z)_OO^-1 u`` (k, q) for ``u`` (k, q) on the observed days: ``P_OO u`` less
+        ``P_OM P_MM^-1 (P u~)_M`` (two applications of ``P``, eight FFTs of ``u``)."""
+        full = np.zeros((u.shape[1], self.inverse.n))
+        full[:, self.observed] = u.T
+        pu = self._precision_rows(full)
+        out = pu[:, self.observed]
+        if self.p_mm_factor is not None:
+            w = np.zeros_like(full)
+            w[:, self.missing] = scipy.linalg.cho_solve(self.p_mm_factor, pu[:, self.missing].T).T
+            out = out - self._precision_rows(w)[:, self.observed]
+        return np.ascontiguousarray(out.T)
 
 
 @dataclass(frozen=True)

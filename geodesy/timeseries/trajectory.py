@@ -39,6 +39,7 @@ from geodesy.timeseries.noise import (
     one_blas_thread,
     structure_function_start,
 )
+from geodesy.timeseries.prediction import conditional_powerlaw
 from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
 
 NoiseModel = Literal["white", "powerlaw+white", "flicker+white", "randomwalk+white"]
@@ -78,6 +79,13 @@ class NoiseEstimate:
     kappa_sigma: float = 0.0
     """Standard deviation of ``kappa`` from the curvature of the profile likelihood
     (0 where the index is fixed)."""
+
+    @property
+    def variances_m2(self) -> tuple[float, float]:
+        """``(a, b)``: the variance of one day's power-law increment and the white
+        variance, m^2 (the parameters of :mod:`geodesy.timeseries.noise`)."""
+        a = (self.powerlaw_amplitude * 1e-3) ** 2 * DAY_YR ** (-self.kappa / 2.0)
+        return a, (self.white_mm * 1e-3) ** 2
 
 
 @dataclass(frozen=True)
@@ -151,16 +159,35 @@ class Trajectory:
         )
 
     def predict(self, epochs: Sequence[EpochLike] | FloatArray) -> tuple[FloatArray, FloatArray]:
-        """The trajectory at ``epochs``: E, N, U positions (n, 3), m, in the series'
-        frame of displacements, and their covariance (n, 3, 3), m^2, from the
-        parameters' covariance (components independent). The noise of a new record
-        is not included (see :attr:`ComponentFit.noise`)."""
+        """Where the station is expected at ``epochs``, past or future: E, N, U positions
+        (n, 3), m, in the series' frame of displacements, and their prediction
+        covariance (n, 3, 3), m^2 (components independent).
+
+        Under ``"white"`` noise this is the trajectory with its parameters' covariance.
+        Under power-law noise the records also tell where the power law has wandered:
+        the prediction adds its conditional expectation and the covariance its
+        conditional variance, which grows away from the records
+        (:mod:`geodesy.timeseries.prediction`). The white noise of a new record is not
+        included: compare a record with the prediction by adding its own covariance.
+        """
         t = np.array([parse_epoch(e) for e in np.atleast_1d(np.asarray(epochs, dtype=object))])
         A = self.design(t)
-        pos = np.column_stack([A @ c.parameters for c in self.components])
+        X = self.design(self.epochs)
+        days = days_since_first(self.epochs)
+        target_days = days_since_first(np.concatenate([self.epochs[:1], t]))[1:]
+        pos = np.empty((len(t), 3))
         cov = np.zeros((len(t), 3, 3))
         for k, c in enumerate(self.components):
-            cov[:, k, k] = np.einsum("ni,ij,nj->n", A, c.covariance, A)
+            pos[:, k] = A @ c.parameters
+            if c.noise.model == "white":
+                cov[:, k, k] = np.einsum("ni,ij,nj->n", A, c.covariance, A)
+                continue
+            a, b = c.noise.variances_m2
+            mean, variance = conditional_powerlaw(
+                c.noise.kappa, a, b, days, c.residuals_m, X, c.covariance, target_days, A
+            )
+            pos[:, k] += mean
+            cov[:, k, k] = variance
         return pos, cov
 
 

@@ -39,7 +39,7 @@ def test_durbin_and_gohberg_semencul(kappa: float) -> None:
     assert logdet == pytest.approx(np.linalg.slogdet(T)[1], rel=1e-12, abs=1e-10)
     V = np.random.default_rng(0).normal(size=(150, 4))
     np.testing.assert_allclose(
-        ToeplitzInverse.of(c).solve(V), np.linalg.solve(T, V), rtol=1e-8, atol=1e-8
+        ToeplitzInverse.of(c).solve_rows(V.T).T, np.linalg.solve(T, V), rtol=1e-8, atol=1e-8
     )
 
 
@@ -95,7 +95,7 @@ def test_whole_fit_equals_the_dense_fit(monkeypatch, model: str) -> None:
     assert fast.log_likelihood == pytest.approx(dense.log_likelihood, rel=1e-8)
 
 
-def test_gram_of_the_gapped_precision_equals_the_dense_inverse() -> None:
+def test_gram_and_solve_of_the_gapped_precision_equal_the_dense_inverse() -> None:
     days, X, y = _short_series(np.random.default_rng(8))
     c = increment_covariance_column(-1.3, 0.4, int(days[-1]))
     P = GappedPrecision.of(c, days - 1)
@@ -103,6 +103,7 @@ def test_gram_of_the_gapped_precision_equals_the_dense_inverse() -> None:
     C = np.cumsum(np.cumsum(T, axis=0), axis=1)[np.ix_(days - 1, days - 1)]
     V = np.column_stack([X, y])
     np.testing.assert_allclose(P.gram(V), V.T @ np.linalg.solve(C, V), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(P.solve(V), np.linalg.solve(C, V), rtol=1e-8, atol=1e-8)
     assert P.logdet == pytest.approx(np.linalg.slogdet(C)[1], rel=1e-10)
 
 

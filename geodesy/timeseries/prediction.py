@@ -1,0 +1,112 @@
+"""Where a station is expected at any epoch under power-law plus white noise.
+
+The records of one component are ``y = X beta + p + w`` (:mod:`geodesy.timeseries.noise`:
+``p`` the power law, 0 at the first record, ``w`` white). The station's position at an
+epoch ``t*`` is ``X* beta + p(t*)``: the trajectory plus the wander of the power law,
+which the records before and after ``t*`` inform. Its best linear unbiased prediction
+(universal kriging; Goldberger 1962) is
+
+    s* = X* beta^ + c*^T S^-1 r,     c* = Cov(y, p(t*)),  S = Cov(y),  r = y - X beta^,
+
+and its error variance
+
+    Var(p*) - c*^T S^-1 c* + (X* - c*^T S^-1 X) Cov(beta^) (X* - c*^T S^-1 X)^T.
+
+``Cov(p(s), p(t)) = a [V(|s|) + V(|t|) - V(|t - s|)] / 2`` (stationary increments,
+``p(0) = 0``), ``V(m)`` the variance of the sum of ``m`` unit-scale increments. The
+white noise of a new record is not in the prediction: a record to compare with it
+brings its own covariance. ``S^-1`` is applied through the fast precision of the
+differences from the first record (:class:`~geodesy.timeseries.noise.GappedPrecision`)
+and the one extra dimension of the first record's white noise (a block inverse), so a
+prediction costs one Durbin-Levinson recursion and FFT solves, no n x n matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geodesy._typing import FloatArray
+from geodesy.timeseries.noise import (
+    GappedPrecision,
+    increment_autocovariance,
+    increment_covariance_column,
+)
+
+
+def summed_increment_variance(kappa: float, m_max: int) -> FloatArray:
+    """``V(0..m_max)`` (m_max + 1,): the variance of the sum of ``m`` consecutive unit-scale
+    increments of power-law noise of index ``kappa`` (``V(0) = 0``)."""
+    gamma = increment_autocovariance(kappa, m_max + 1)
+    h = np.arange(m_max + 1)
+    # V(m) = m gamma(0) + 2 sum_{h=1}^{m-1} (m - h) gamma(h)
+    c1 = np.concatenate([[0.0], np.cumsum(gamma[1:])])
+    c2 = np.concatenate([[0.0], np.cumsum(h[1:] * gamma[1:])])
+    m = h[1:]
+    return np.concatenate([[0.0], m * gamma[0] + 2.0 * (m * c1[m - 1] - c2[m - 1])])
+
+
+def conditional_powerlaw(
+    kappa: float,
+    a_m2: float,
+    b_m2: float,
+    days: np.ndarray,
+    residuals_m: FloatArray,
+    X: FloatArray,
+    cov_beta: FloatArray,
+    target_days: np.ndarray,
+    target_X: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """The prediction ``s* - X* beta^`` (q,), m, and its error variance (q,), m^2.
+
+    Parameters
+    ----------
+    kappa, a_m2, b_m2 : float
+        Spectral index, power-law variance scale (m^2, of one day's increment) and white
+        variance (m^2) of the component.
+    days : (n,) int
+        Days of the records since the first (0 first, increasing).
+    residuals_m : (n,) float
+        ``y - X beta^``.
+    X : (n, p) float
+        The design of the records; ``cov_beta`` (p, p) the parameters' covariance.
+    target_days : (q,) int
+        Days of the target epochs since the first record (any sign).
+    target_X : (q, p) float
+        The design at the targets.
+    """
+    scale = a_m2 + b_m2
+    lags = np.abs(days[:, None] - target_days[None, :])
+    extent = int(max(days.max(), np.abs(target_days).max(), lags.max()))
+    V = summed_increment_variance(kappa, extent)
+    c_star = 0.5 * a_m2 * (V[days][:, None] + V[np.abs(target_days)][None, :] - V[lags])
+    solved = _solve_records(
+        kappa, a_m2 / scale, b_m2, scale, days, np.column_stack([c_star, residuals_m])
+    )
+    W, weights = solved[:, :-1], solved[:, -1]
+    mean = c_star.T @ weights
+    G = target_X - W.T @ X
+    variance = (
+        a_m2 * V[np.abs(target_days)]
+        - np.einsum("nq,nq->q", c_star, W)
+        + np.einsum("qi,ij,qj->q", G, cov_beta, G)
+    )
+    return mean, np.maximum(variance, 0.0)
+
+
+def _solve_records(
+    kappa: float, fraction: float, b_m2: float, scale: float, days: np.ndarray, u: FloatArray
+) -> FloatArray:
+    """``Cov(y)^-1 u`` for ``u`` (n, q) on the records: ``y = (y_0, y_0 + z)`` with
+    ``Cov(y_0, z) = [[b, -b 1^T], [-b 1, C_z]]``, inverted by blocks around the fast
+    ``C_z^-1``."""
+    observed = days[1:]
+    P = GappedPrecision.of(
+        increment_covariance_column(kappa, fraction, int(observed[-1])), observed - 1
+    )
+    u0, v = u[0], u[1:] - u[0]
+    both = P.solve(np.column_stack([np.ones(len(v)), v])) / scale
+    g, cz_v = both[:, 0], both[:, 1:]
+    schur = b_m2 - b_m2**2 * float(g.sum())  # Var(w_0 | z)
+    out0 = (u0 + b_m2 * (g @ v)) / schur
+    out_z = cz_v + b_m2 * np.outer(g, out0)
+    return np.vstack([out0 - out_z.sum(axis=0), out_z])
