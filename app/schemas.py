@@ -570,6 +570,15 @@ class SeriesComponentOut(_Model):
     log_likelihood: float = Field(description="Restricted log-likelihood of the component.")
 
 
+class SeriesStepOut(_Model):
+    """A step the search found (geodesy.timeseries.stepsearch.FoundStep)."""
+
+    epoch: float = Field(description="00:00 of the day of the first record after it, decimal year.")
+    statistic: float = Field(description="Its drop in the generalised residual sum of squares.")
+    size_mm: List3 = Field(description="E, N, U offset, mm.")
+    sigma_mm: List3 = Field(description="Their standard deviations, mm.")
+
+
 class SeriesFitOut(_Model):
     """The trajectory of one station (geodesy.timeseries.document.trajectory_document)."""
 
@@ -587,6 +596,12 @@ class SeriesFitOut(_Model):
     aic: float
     bic: float
     components: list[SeriesComponentOut]
+    steps_found: list[SeriesStepOut] | None = Field(
+        None, description="The steps the search found, when find_steps was asked (else null)."
+    )
+    step_penalty: float | None = Field(
+        None, description="The statistic a found step had to exceed: 4 ln(records) (BIC)."
+    )
     notes: list[str]
 
 

@@ -47,6 +47,10 @@ def post_series_fit(
     screen_outliers: Annotated[
         bool, Form(description="Drop records beyond 3 interquartile ranges (noted).")
     ] = False,
+    find_steps: Annotated[
+        bool,
+        Form(description="Search for undocumented steps (penalised likelihood, BIC) as well."),
+    ] = False,
 ) -> SeriesFitResult | JSONResponse:
     req = SeriesFitRequest.from_form(
         file.filename or "series",
@@ -57,6 +61,7 @@ def post_series_fit(
         steps=steps,
         reference_epoch=reference_epoch,
         screen=screen_outliers,
+        find_steps=find_steps,
     )
     return now_or_queued(jobs.series_fit(req))
 

@@ -18,6 +18,7 @@ from geodesy.exceptions import GeodesyError
 from geodesy.timeseries import (
     NOISE_MODELS,
     SERIES_FORMATS,
+    find_steps,
     fit_trajectory,
     midas_velocity,
     read_series,
@@ -42,6 +43,7 @@ class SeriesFitRequest:
     steps: tuple[str, ...] = ()
     reference_epoch: str | None = None
     screen_outliers: bool = False
+    find_steps: bool = False
 
     @classmethod
     def from_form(
@@ -55,6 +57,7 @@ class SeriesFitRequest:
         steps: str,
         reference_epoch: str | None,
         screen: bool,
+        find_steps: bool = False,
     ) -> SeriesFitRequest:
         """Checked form fields (422 naming the field)."""
         if not filename.isprintable() or len(filename) > MAX_NAME:
@@ -93,6 +96,7 @@ class SeriesFitRequest:
             steps=tuple(s.strip() for s in steps.split(",") if s.strip()),
             reference_epoch=reference_epoch,
             screen_outliers=screen,
+            find_steps=find_steps,
         )
 
     def payload(self) -> dict[str, Any]:
@@ -124,18 +128,28 @@ def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
             series = read_series(path, req.format)
             if req.screen_outliers:
                 series = screen_outliers(series, periods_yr=req.periods_yr, steps=req.steps)
-            fit = fit_trajectory(
-                series,
-                noise=req.noise,  # type: ignore[arg-type]
-                periods_yr=req.periods_yr,
-                steps=req.steps,
-                reference_epoch=req.reference_epoch,
-            )
+            search = None
+            if req.find_steps:
+                search = find_steps(
+                    series,
+                    noise=req.noise,  # type: ignore[arg-type]
+                    periods_yr=req.periods_yr,
+                    steps=req.steps,
+                )
+                fit = search.trajectory
+            else:
+                fit = fit_trajectory(
+                    series,
+                    noise=req.noise,  # type: ignore[arg-type]
+                    periods_yr=req.periods_yr,
+                    steps=req.steps,
+                    reference_epoch=req.reference_epoch,
+                )
             try:
-                midas = midas_velocity(series, steps=req.steps)
+                midas = midas_velocity(series, steps=fit.steps)
             except GeodesyError:
                 midas = None  # shorter than a year: the document says null
         except GeodesyError as err:
             detail = uploaded_names(str(err), Path(tmp), [STORED_NAME], [req.filename])
             raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
-    return SeriesFitOut.model_validate(trajectory_document(fit, midas))
+    return SeriesFitOut.model_validate(trajectory_document(fit, midas, search))

@@ -9,6 +9,7 @@ from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
 from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
 from geodesy.timeseries.steps import StepEntry, read_steps, station_steps
+from geodesy.timeseries.stepsearch import FoundStep, StepSearch, find_steps
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     ComponentFit,
@@ -25,15 +26,18 @@ __all__ = [
     "NOISE_MODELS",
     "SERIES_FORMATS",
     "ComponentFit",
+    "FoundStep",
     "MidasVelocity",
     "NoiseEstimate",
     "NoiseModel",
     "Postseismic",
     "StepEntry",
+    "StepSearch",
     "TimeSeries",
     "Trajectory",
     "detect_series_format",
     "enu_from_ecef",
+    "find_steps",
     "fit_trajectory",
     "midas_velocity",
     "read_series",

@@ -27,6 +27,7 @@ from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.readers import SERIES_FORMATS, read_series
 from geodesy.timeseries.series import TimeSeries
 from geodesy.timeseries.steps import read_steps, station_steps
+from geodesy.timeseries.stepsearch import StepSearch, find_steps
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     Trajectory,
@@ -64,6 +65,12 @@ def parser() -> argparse.ArgumentParser:
         default="",
         help="epochs of offsets: comma-separated ISO dates or decimal years, or a step list "
         "in NGL's steps.txt layout (each station's own steps are taken)",
+    )
+    common.add_argument(
+        "--find-steps",
+        action="store_true",
+        help="search for undocumented steps too (penalised likelihood, BIC); best with "
+        "--screen-outliers, as a lone outlier looks like a step and its return",
     )
     common.add_argument(
         "--screen-outliers",
@@ -104,7 +111,12 @@ def _steps(text: str, series: TimeSeries) -> list[EpochLike]:
     return list(inside)
 
 
-def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | None) -> str:
+def _table(
+    fit: Trajectory,
+    white: Trajectory | None,
+    midas: MidasVelocity | None,
+    search: StepSearch | None = None,
+) -> str:
     rows = [
         f"Trajectory of {fit.station}: {len(fit.epochs)} records, "
         f"{fit.epochs[0]:.4f}-{fit.epochs[-1]:.4f}, noise {fit.noise_model}",
@@ -159,6 +171,11 @@ def _table(fit: Trajectory, white: Trajectory | None, midas: MidasVelocity | Non
         v = np.array([c.parameters[k] for c in comps]) * 1e3
         sd = np.array([c.sigmas[k] for c in comps]) * 1e3
         rows.append(line(f"step {s:.4f} [mm]", v, sd))
+    if search is not None:
+        found = ", ".join(f"{st.epoch:.4f} ({st.statistic:.1f})" for st in search.steps)
+        rows.append(
+            f"steps found (statistic > BIC penalty {search.penalty:.1f}): {found or 'none'}"
+        )
     rows.append(f"log-likelihood {fit.log_likelihood:.2f}, AIC {fit.aic:.2f}, BIC {fit.bic:.2f}")
     return "\n".join(rows) + "\n"
 
@@ -170,24 +187,41 @@ def _read(path: str, args: argparse.Namespace) -> TimeSeries:
     return s
 
 
+def _trajectory(
+    s: TimeSeries, args: argparse.Namespace, steps: list[EpochLike]
+) -> tuple[Trajectory, StepSearch | None]:
+    """The fit of ``s`` with the options of ``args``; searched for steps if asked."""
+    if args.find_steps:
+        search = find_steps(s, noise=args.noise, periods_yr=args.periods, steps=steps)
+        return search.trajectory, search
+    reference = getattr(args, "reference_epoch", None)
+    return fit_trajectory(
+        s, noise=args.noise, periods_yr=args.periods, steps=steps, reference_epoch=reference
+    ), None
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     s = _read(args.file, args)
     for note in s.notes:
         print(f"geodesy: {note}", file=sys.stderr)
     steps = _steps(args.steps, s)
-    options = {"periods_yr": args.periods, "steps": steps, "reference_epoch": args.reference_epoch}
-    fit = fit_trajectory(s, noise=args.noise, **options)
+    fit, search = _trajectory(s, args, steps)
+    options = {
+        "periods_yr": args.periods,
+        "steps": fit.steps,
+        "reference_epoch": fit.reference_epoch,
+    }
     white = None if args.noise == "white" else fit_trajectory(s, noise="white", **options)
     try:
-        midas = midas_velocity(s, steps=steps)
+        midas = midas_velocity(s, steps=fit.steps)
     except GeodesyError as err:
         print(f"geodesy: MIDAS not computed: {err}", file=sys.stderr)
         midas = None
     if args.json:
-        json.dump(trajectory_document(fit, midas), sys.stdout, indent=1)
+        json.dump(trajectory_document(fit, midas, search), sys.stdout, indent=1)
         sys.stdout.write("\n")
     else:
-        sys.stdout.write(_table(fit, white, midas))
+        sys.stdout.write(_table(fit, white, midas, search))
     return 0
 
 
@@ -195,8 +229,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from geodesy.report.figures import trajectory  # matplotlib only when drawing
 
     s = _read(args.file, args)
-    steps = _steps(args.steps, s)
-    fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=steps)
+    fit, _ = _trajectory(s, args, _steps(args.steps, s))
     with open(args.output, "wb") as fh:
         fh.write(trajectory(s, fit))
     print(f"geodesy: figure written to {args.output}", file=sys.stderr)
@@ -209,8 +242,7 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
     for k, path in enumerate(args.files, start=1):
         try:
             s = _read(path, args)
-            steps = _steps(args.steps, s)
-            fit = fit_trajectory(s, noise=args.noise, periods_yr=args.periods, steps=steps)
+            fit, _ = _trajectory(s, args, _steps(args.steps, s))
             first, last, n = float(s.epochs[0]), float(s.epochs[-1]), len(s)
             rows.append(
                 [
@@ -223,7 +255,7 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
                     *fit.velocity_sigma_mm_per_yr,
                 ]
             )
-            m = midas_velocity(s, steps=steps)
+            m = midas_velocity(s, steps=fit.steps)
             rows.append(
                 [
                     s.station,

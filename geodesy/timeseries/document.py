@@ -7,11 +7,15 @@ from typing import Any
 
 from geodesy.timeseries.midas import MidasVelocity
 from geodesy.timeseries.series import ENU
+from geodesy.timeseries.stepsearch import StepSearch
 from geodesy.timeseries.trajectory import Trajectory
 
 
-def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[str, Any]:
-    """The trajectory as JSON-ready fields (mm, mm/yr, decimal years)."""
+def trajectory_document(
+    fit: Trajectory, midas: MidasVelocity | None, search: StepSearch | None = None
+) -> dict[str, Any]:
+    """The trajectory as JSON-ready fields (mm, mm/yr, decimal years); with the steps a
+    search found (``steps_found``, ``step_penalty``) when it ran, else those are null."""
     comps = []
     for c in fit.components:
         p = dict(zip(c.names, (c.parameters * 1e3).tolist(), strict=True))
@@ -48,5 +52,17 @@ def trajectory_document(fit: Trajectory, midas: MidasVelocity | None) -> dict[st
         "aic": fit.aic,
         "bic": fit.bic,
         "components": comps,
+        "steps_found": None
+        if search is None
+        else [
+            {
+                "epoch": st.epoch,
+                "statistic": st.statistic,
+                "size_mm": st.size_mm.tolist(),
+                "sigma_mm": st.sigma_mm.tolist(),
+            }
+            for st in search.steps
+        ],
+        "step_penalty": None if search is None else search.penalty,
         "notes": list(fit.notes),
     }

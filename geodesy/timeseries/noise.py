@@ -244,6 +244,20 @@ class GappedPrecision:
             g -= s.T @ scipy.linalg.cho_solve(self.p_mm_factor, s)
         return 0.5 * (g + g.T)
 
+    def step_quadratic(self) -> FloatArray:
+        """``h_g^T Cov~(z)_OO^-1 h_g`` (N,) for the step ``h_g`` (1 on the observed days from
+        grid day g = 1..N on, element g - 1): on the full grid ``D h_g = e_g``, so it is
+        ``(T^-1)_gg`` (Gohberg-Semencul: cumulative sums of ``x^2 - b^2``) less
+        ``q^T P_MM^-1 q`` with ``q = (P h_g)_M``, column g of the missing rows of
+        ``D^T T^-1`` (:attr:`rows` times ``A`` and ``B``). The step's values on the
+        missing days do not matter: the Schur complement takes them out."""
+        inv = self.inverse
+        out = (np.cumsum(inv.x**2) - np.cumsum(inv.b**2)) / inv.x0
+        if self.p_mm_factor is not None:
+            Q = (inv._lower(inv.fa, self.rows[0]) - inv._lower(inv.fb, self.rows[1])) / inv.x0
+            out = out - np.einsum("mg,mg->g", Q, scipy.linalg.cho_solve(self.p_mm_factor, Q))
+        return out
+
     def _precision_rows(self, v: FloatArray) -> FloatArray:
         """``P v = D^T T^-1 D v`` for the rows of ``v`` (q, N) on the N-grid."""
         d = v.copy()
@@ -265,6 +279,51 @@ class GappedPrecision:
             w[:, self.missing] = scipy.linalg.cho_solve(self.p_mm_factor, pu[:, self.missing].T).T
             out = out - self._precision_rows(w)[:, self.observed]
         return np.ascontiguousarray(out.T)
+
+
+@dataclass(frozen=True)
+class RecordPrecision:
+    """``Cov(y)^-1`` of the records themselves (first one included), at scale.
+
+    ``y = (y_0, y_0 + z)`` with ``Cov(y_0, z) = [[b, -b 1^T], [-b 1, C_z]]`` (the white
+    noise of the first record is in every difference): inverted by blocks around the
+    fast ``C_z^-1 = C~^-1 / s^2`` of :class:`GappedPrecision`, with ``g = C_z^-1 1`` and
+    the Schur complement ``Var(w_0 | z) = b - b^2 1^T g``.
+    """
+
+    precision: GappedPrecision
+    scale_m2: float  # s^2 = a + b
+    white_m2: float  # b
+    g: FloatArray  # C_z^-1 1 (n - 1,)
+    schur_m2: float
+
+    @classmethod
+    def of(cls, kappa: float, a_m2: float, b_m2: float, days: np.ndarray) -> RecordPrecision:
+        """For records on ``days`` (n,) (0 first, increasing) with power-law variance scale
+        ``a_m2`` and white variance ``b_m2``."""
+        scale = a_m2 + b_m2
+        observed = days[1:]
+        c = increment_covariance_column(kappa, a_m2 / scale, int(observed[-1]))
+        P = GappedPrecision.of(c, observed - 1)
+        g = P.solve(np.ones((len(observed), 1)))[:, 0] / scale
+        return cls(P, scale, b_m2, g, b_m2 - b_m2**2 * float(g.sum()))
+
+    def solve(self, u: FloatArray) -> FloatArray:
+        """``Cov(y)^-1 u`` (n, q) for ``u`` (n, q)."""
+        v = u[1:] - u[0]  # (y_0, z) = M^-1 y
+        cz_v = self.precision.solve(v) / self.scale_m2
+        b = self.white_m2
+        out0 = (u[0] + b * (self.g @ v)) / self.schur_m2
+        out_z = cz_v + b * np.outer(self.g, out0)
+        return np.vstack([out0 - out_z.sum(axis=0), out_z])  # M^-T
+
+    def step_quadratic(self, days: np.ndarray) -> FloatArray:
+        """``h_i^T Cov(y)^-1 h_i`` (n - 1,) for the steps ``h_i`` before record i = 1..n-1
+        (records on ``days``): the z part plus the first record's ``(b^2 / schur) (g^T
+        h)^2``."""
+        hz = self.precision.step_quadratic()[days[1:] - 1] / self.scale_m2
+        gh = np.cumsum(self.g[::-1])[::-1]
+        return hz + self.white_m2**2 / self.schur_m2 * gh**2
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ and its error variance
 ``Cov(p(s), p(t)) = a [V(|s|) + V(|t|) - V(|t - s|)] / 2`` (stationary increments,
 ``p(0) = 0``), ``V(m)`` the variance of the sum of ``m`` unit-scale increments. The
 white noise of a new record is not in the prediction: a record to compare with it
-brings its own covariance. ``S^-1`` is applied through the fast precision of the
-differences from the first record (:class:`~geodesy.timeseries.noise.GappedPrecision`)
-and the one extra dimension of the first record's white noise (a block inverse), so a
-prediction costs one Durbin-Levinson recursion and FFT solves, no n x n matrix.
+brings its own covariance. ``S^-1`` is applied by
+:class:`~geodesy.timeseries.noise.RecordPrecision` (the fast precision of the
+differences from the first record and a block inverse), so a prediction costs one
+Durbin-Levinson recursion and FFT solves, no n x n matrix.
 """
 
 from __future__ import annotations
@@ -26,11 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.timeseries.noise import (
-    GappedPrecision,
-    increment_autocovariance,
-    increment_covariance_column,
-)
+from geodesy.timeseries.noise import RecordPrecision, increment_autocovariance
 
 
 def summed_increment_variance(kappa: float, m_max: int) -> FloatArray:
@@ -74,13 +70,12 @@ def conditional_powerlaw(
     target_X : (q, p) float
         The design at the targets.
     """
-    scale = a_m2 + b_m2
     lags = np.abs(days[:, None] - target_days[None, :])
     extent = int(max(days.max(), np.abs(target_days).max(), lags.max()))
     V = summed_increment_variance(kappa, extent)
     c_star = 0.5 * a_m2 * (V[days][:, None] + V[np.abs(target_days)][None, :] - V[lags])
-    solved = _solve_records(
-        kappa, a_m2 / scale, b_m2, scale, days, np.column_stack([c_star, residuals_m])
+    solved = RecordPrecision.of(kappa, a_m2, b_m2, days).solve(
+        np.column_stack([c_star, residuals_m])
     )
     W, weights = solved[:, :-1], solved[:, -1]
     mean = c_star.T @ weights
@@ -91,22 +86,3 @@ def conditional_powerlaw(
         + np.einsum("qi,ij,qj->q", G, cov_beta, G)
     )
     return mean, np.maximum(variance, 0.0)
-
-
-def _solve_records(
-    kappa: float, fraction: float, b_m2: float, scale: float, days: np.ndarray, u: FloatArray
-) -> FloatArray:
-    """``Cov(y)^-1 u`` for ``u`` (n, q) on the records: ``y = (y_0, y_0 + z)`` with
-    ``Cov(y_0, z) = [[b, -b 1^T], [-b 1, C_z]]``, inverted by blocks around the fast
-    ``C_z^-1``."""
-    observed = days[1:]
-    P = GappedPrecision.of(
-        increment_covariance_column(kappa, fraction, int(observed[-1])), observed - 1
-    )
-    u0, v = u[0], u[1:] - u[0]
-    both = P.solve(np.column_stack([np.ones(len(v)), v])) / scale
-    g, cz_v = both[:, 0], both[:, 1:]
-    schur = b_m2 - b_m2**2 * float(g.sum())  # Var(w_0 | z)
-    out0 = (u0 + b_m2 * (g @ v)) / schur
-    out_z = cz_v + b_m2 * np.outer(g, out0)
-    return np.vstack([out0 - out_z.sum(axis=0), out_z])

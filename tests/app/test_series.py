@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from geodesy.timeseries import fit_trajectory, midas_velocity, read_series
+from geodesy.timeseries import find_steps, fit_trajectory, midas_velocity, read_series
 from geodesy.timeseries.document import trajectory_document
 from tests.app.conftest import DATA, assert_problem, wait_job
 
@@ -29,6 +29,22 @@ def test_a_short_series_is_fitted_at_once(client) -> None:
     assert out["result"]["velocity_sigma_mm_per_yr"] == expected["velocity_sigma_mm_per_yr"]
     assert out["result"]["midas_velocity_mm_per_yr"] == expected["midas_velocity_mm_per_yr"]
     assert client.get(f"/v1/series/fits/{out['id']}").json() == out
+
+
+def test_a_step_search(client) -> None:
+    """find_steps: MXTM's Puebla earthquake (2017-09-19 18:14 UTC) is found within three
+    days after it, as the library finds it; without the option the fields are null."""
+    path = SERIES / "MXTM.NA.tenv3"
+    r = _post(client, path, noise="flicker+white", find_steps="true")
+    assert r.status_code == 201, r.text
+    out = r.json()["result"]
+    search = find_steps(read_series(path), noise="flicker+white")
+    assert [st["epoch"] for st in out["steps_found"]] == [st.epoch for st in search.steps]
+    assert 0 < out["steps_found"][0]["epoch"] - 2017.7151 < 3.5 / 365  # 2017-09-19 00:00
+    assert out["step_penalty"] == search.penalty
+    assert out["velocity_mm_per_yr"] == search.trajectory.velocity_mm_per_yr.tolist()
+    plain = _post(client, path, noise="white").json()["result"]
+    assert plain["steps_found"] is None and plain["step_penalty"] is None
 
 
 def test_a_long_series_is_a_job(app_client) -> None:
