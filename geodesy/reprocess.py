@@ -10,21 +10,20 @@ an error row; the others go on.
 :func:`analyze_epochs` runs the deformation analysis of each epoch the same way (a
 monitoring network's backfill).
 
-Dask is an optional dependency (``pip install geodesy[dask]``); without a scheduler
-nothing of it is imported.
+The chunks run through :func:`geodesy.parallel.map_chunks`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TypeVar
 
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
+from geodesy.parallel import map_chunks
 from geodesy.stations import StationSet
 
 CHUNK_EPOCHS = 50
@@ -67,8 +66,8 @@ class EpochEstimate:
 
 
 def estimate_chunk(
-    reference: StationSet,
     keys: Sequence[str],
+    reference: StationSet,
     read: Reader,
     options: EstimationOptions,
     select: Selector | None = None,
@@ -142,7 +141,8 @@ def reprocess(
         ``scheduler`` given and Dask not installed (``pip install geodesy[dask]``).
     """
     opts = options or EstimationOptions()
-    return _run_chunks(estimate_chunk, reference, keys, read, opts, select, scheduler, progress)
+    shared = (reference, read, opts, select)
+    return map_chunks(estimate_chunk, _chunks(keys), shared, scheduler=scheduler, progress=progress)
 
 
 @dataclass(frozen=True)
@@ -161,8 +161,8 @@ class EpochAnalysis:
 
 
 def analyze_chunk(
-    reference: StationSet,
     keys: Sequence[str],
+    reference: StationSet,
     read: Reader,
     options: AnalysisOptions,
     select: Selector | None = None,
@@ -196,47 +196,9 @@ def analyze_epochs(
     :func:`reprocess`; each analysis is independent of the others, so the results are
     those of analysing the epochs one by one."""
     opts = options or AnalysisOptions()
-    return _run_chunks(analyze_chunk, reference, keys, read, opts, None, scheduler, progress)
+    shared = (reference, read, opts, None)
+    return map_chunks(analyze_chunk, _chunks(keys), shared, scheduler=scheduler, progress=progress)
 
 
-Row = TypeVar("Row")
-
-
-def _run_chunks(
-    work: Callable[..., list[Row]],
-    reference: StationSet,
-    keys: Sequence[str],
-    read: Reader,
-    options: object,
-    select: Selector | None,
-    scheduler: str | None,
-    progress: Callable[[int], object] | None,
-) -> list[Row]:
-    """``work(reference, chunk, read, options, select)`` over the chunks of ``keys``, here
-    or as the tasks of the Dask ``scheduler``; the rows in the order of ``keys``."""
-    chunks = [list(keys[k : k + CHUNK_EPOCHS]) for k in range(0, len(keys), CHUNK_EPOCHS)]
-    if scheduler is None:
-        rows: list[Row] = []
-        for chunk in chunks:
-            rows += work(reference, chunk, read, options, select)
-            if progress is not None:
-                progress(len(chunk))
-        return rows
-    try:
-        from distributed import Client, as_completed
-    except ImportError as err:  # pragma: no cover - the extra is installed by make test
-        raise ImportError(
-            "a Dask scheduler needs the dask extra: pip install 'geodesy[dask]'"
-        ) from err
-    with Client(scheduler) as client:
-        ref = client.scatter(reference, broadcast=True)
-        futures = [
-            client.submit(work, ref, chunk, read, options, select, pure=False) for chunk in chunks
-        ]
-        sizes = {f.key: len(c) for f, c in zip(futures, chunks, strict=True)}
-        done = {}
-        for future in as_completed(futures):
-            done[future.key] = future.result()
-            if progress is not None:
-                progress(sizes[future.key])
-        return [row for f in futures for row in done[f.key]]
+def _chunks(keys: Sequence[str]) -> list[list[str]]:
+    return [list(keys[k : k + CHUNK_EPOCHS]) for k in range(0, len(keys), CHUNK_EPOCHS)]

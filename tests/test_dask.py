@@ -148,3 +148,34 @@ def test_monitor_backfill_on_a_cluster_equals_the_in_process_run(
     assert counts[prefix].state_counts["memory"] - before == 2
     assert documents["remote"] == documents["local"]
     assert {s["state"] for s in documents["local"][0]} == {"ok", "alarm"}
+
+
+def test_series_velocity_on_a_cluster_equals_the_in_process_run(
+    tmp_path: Path, cluster, capsys
+) -> None:
+    """``geodesy series velocity --scheduler``: 12 series (the real ones, copied, and a
+    broken file) fitted as chunks of 10 on the workers, with a step list; the CSV equals
+    the in-process one byte for byte."""
+    series = DATA / "timeseries"
+    files = []
+    for k in range(11):
+        name = ("MXTM.NA.tenv3", "P156.pbo.final_igs08.pos")[k % 2]
+        copy = tmp_path / f"{k:02d}_{name}"
+        copy.write_bytes((series / name).read_bytes())
+        files.append(str(copy))
+    broken = tmp_path / "broken.tenv3"
+    broken.write_text("nonsense\n")
+    files.insert(4, str(broken))
+    steps = tmp_path / "steps.txt"
+    steps.write_text("MXTM  17SEP19  2  501.1872  120.50  7.1  us2000ar20\n")
+    args = ["series", "velocity", *files, "--noise", "flicker+white", "--steps", str(steps)]
+    local, remote = tmp_path / "local.csv", tmp_path / "remote.csv"
+    assert main([*args, "-o", str(local)]) == 3
+    counts = cluster.scheduler.task_prefixes
+    before = counts["velocity_chunk"].state_counts["memory"] if "velocity_chunk" in counts else 0
+    assert main([*args, "-o", str(remote), "--scheduler", cluster.scheduler_address]) == 3
+    assert counts["velocity_chunk"].state_counts["memory"] - before == 2
+    err = capsys.readouterr().err
+    assert "broken.tenv3" in err and "series velocity 12/12" in err
+    assert remote.read_bytes() == local.read_bytes()
+    assert len(local.read_text().splitlines()) == 1 + 2 * 11

@@ -18,13 +18,10 @@ from geodesy.exceptions import GeodesyError
 from geodesy.timeseries import (
     NOISE_MODELS,
     SERIES_FORMATS,
-    find_steps,
-    fit_trajectory,
     midas_velocity,
-    read_series,
-    screen_outliers,
 )
 from geodesy.timeseries.document import trajectory_document
+from geodesy.timeseries.velocities import SeriesOptions, fit_file
 
 STORED_NAME = "uploaded-series-file.txt"
 """The temporary file's name: replaced by the uploaded name in messages, so it must not
@@ -124,27 +121,17 @@ def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / STORED_NAME
         path.write_text(req.text)
+        options = SeriesOptions(
+            format=req.format,
+            noise=req.noise,  # type: ignore[arg-type]
+            periods_yr=req.periods_yr,
+            steps=req.steps,  # epochs only: no path of this machine is read
+            reference_epoch=req.reference_epoch,
+            screen_outliers=req.screen_outliers,
+            find_steps=req.find_steps,
+        )
         try:
-            series = read_series(path, req.format)
-            if req.screen_outliers:
-                series = screen_outliers(series, periods_yr=req.periods_yr, steps=req.steps)
-            search = None
-            if req.find_steps:
-                search = find_steps(
-                    series,
-                    noise=req.noise,  # type: ignore[arg-type]
-                    periods_yr=req.periods_yr,
-                    steps=req.steps,
-                )
-                fit = search.trajectory
-            else:
-                fit = fit_trajectory(
-                    series,
-                    noise=req.noise,  # type: ignore[arg-type]
-                    periods_yr=req.periods_yr,
-                    steps=req.steps,
-                    reference_epoch=req.reference_epoch,
-                )
+            series, fit, search = fit_file(path, options)
             try:
                 midas = midas_velocity(series, steps=fit.steps)
             except GeodesyError:

@@ -20,20 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
-from geodesy.timeseries.readers import SERIES_FORMATS, read_series
-from geodesy.timeseries.series import TimeSeries
-from geodesy.timeseries.steps import read_steps, station_steps
-from geodesy.timeseries.stepsearch import StepSearch, find_steps
+from geodesy.timeseries.readers import SERIES_FORMATS
+from geodesy.timeseries.stepsearch import StepSearch
 from geodesy.timeseries.trajectory import (
     NOISE_MODELS,
     Trajectory,
     fit_trajectory,
-    screen_outliers,
 )
+from geodesy.timeseries.velocities import SeriesOptions, fit_file, station_velocities
 
 VELOCITY_COLUMNS = (
     "station", "method", "first_epoch", "last_epoch", "records",
@@ -89,26 +86,13 @@ def parser() -> argparse.ArgumentParser:
     vel = sub.add_parser("velocity", parents=[common], help="velocities of many stations")
     vel.add_argument("files", metavar="FILES", nargs="+")
     vel.add_argument("-o", "--output", required=True, help="CSV, one row per station and method")
+    vel.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="fit the stations as tasks of this dask.distributed scheduler (tcp://host:8786; "
+        "pip install 'geodesy[dask]'); default: in this process. The rows are the same.",
+    )
     return p
-
-
-def _steps(text: str, series: TimeSeries) -> list[EpochLike]:
-    """The steps of ``series``: its station's in a step list if ``text`` names a file
-    (those outside the series' span dropped, with a note: a list covers every epoch of
-    a station), else ``text`` as comma-separated epochs (all of them kept, so a step
-    outside the series is an error)."""
-    if not (text and Path(text).is_file()):
-        return [s.strip() for s in text.split(",") if s.strip()]
-    dates = station_steps(read_steps(text), series.station)
-    first, last = float(series.epochs[0]), float(series.epochs[-1])
-    inside = [d for d in dates if first < parse_epoch(d) <= last]
-    if len(inside) < len(dates):
-        print(
-            f"geodesy: {series.station}: {len(dates) - len(inside)} of its {len(dates)} steps "
-            f"in {text} lie outside the series ({first:.4f}-{last:.4f}) and are not fitted.",
-            file=sys.stderr,
-        )
-    return list(inside)
 
 
 def _table(
@@ -180,32 +164,25 @@ def _table(
     return "\n".join(rows) + "\n"
 
 
-def _read(path: str, args: argparse.Namespace) -> TimeSeries:
-    s = read_series(path, args.format)
-    if args.screen_outliers:
-        s = screen_outliers(s, periods_yr=args.periods, steps=_steps(args.steps, s))
-    return s
-
-
-def _trajectory(
-    s: TimeSeries, args: argparse.Namespace, steps: list[EpochLike]
-) -> tuple[Trajectory, StepSearch | None]:
-    """The fit of ``s`` with the options of ``args``; searched for steps if asked."""
-    if args.find_steps:
-        search = find_steps(s, noise=args.noise, periods_yr=args.periods, steps=steps)
-        return search.trajectory, search
-    reference = getattr(args, "reference_epoch", None)
-    return fit_trajectory(
-        s, noise=args.noise, periods_yr=args.periods, steps=steps, reference_epoch=reference
-    ), None
+def _options(args: argparse.Namespace) -> SeriesOptions:
+    """``--steps`` naming a file is a step list, else comma-separated epochs."""
+    is_list = bool(args.steps) and Path(args.steps).is_file()
+    return SeriesOptions(
+        format=args.format,
+        noise=args.noise,
+        periods_yr=tuple(args.periods),
+        steps=() if is_list else tuple(s.strip() for s in args.steps.split(",") if s.strip()),
+        step_list=args.steps if is_list else None,
+        reference_epoch=getattr(args, "reference_epoch", None),
+        screen_outliers=args.screen_outliers,
+        find_steps=args.find_steps,
+    )
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    s = _read(args.file, args)
+    s, fit, search = fit_file(args.file, _options(args))
     for note in s.notes:
         print(f"geodesy: {note}", file=sys.stderr)
-    steps = _steps(args.steps, s)
-    fit, search = _trajectory(s, args, steps)
     options = {
         "periods_yr": args.periods,
         "steps": fit.steps,
@@ -228,8 +205,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from geodesy.report.figures import trajectory  # matplotlib only when drawing
 
-    s = _read(args.file, args)
-    fit, _ = _trajectory(s, args, _steps(args.steps, s))
+    s, fit, _ = fit_file(args.file, _options(args))
     with open(args.output, "wb") as fh:
         fh.write(trajectory(s, fit))
     print(f"geodesy: figure written to {args.output}", file=sys.stderr)
@@ -237,45 +213,36 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_velocity(args: argparse.Namespace) -> int:
-    rows = []
-    failed = 0
-    for k, path in enumerate(args.files, start=1):
-        try:
-            s = _read(path, args)
-            fit, _ = _trajectory(s, args, _steps(args.steps, s))
-            first, last, n = float(s.epochs[0]), float(s.epochs[-1]), len(s)
-            rows.append(
-                [
-                    s.station,
-                    args.noise,
-                    first,
-                    last,
-                    n,
-                    *fit.velocity_mm_per_yr,
-                    *fit.velocity_sigma_mm_per_yr,
-                ]
-            )
-            m = midas_velocity(s, steps=fit.steps)
-            rows.append(
-                [
-                    s.station,
-                    "midas",
-                    first,
-                    last,
-                    n,
-                    *m.velocity_mm_per_yr,
-                    *m.velocity_sigma_mm_per_yr,
-                ]
-            )
-        except GeodesyError as err:
-            failed += 1
-            print(f"geodesy: {path}: {err}", file=sys.stderr)
-        print(f"geodesy: series velocity {k}/{len(args.files)}", file=sys.stderr, flush=True)
+    from geodesy.cli import progress  # the bar of geodesy batch
+
+    bar = progress(len(args.files), "series velocity")
+    try:
+        rows = station_velocities(
+            args.files, _options(args), scheduler=args.scheduler, progress=bar.update
+        )
+    finally:
+        bar.close()
+    failed = [r for r in rows if r.error is not None]
+    for r in failed:
+        print(f"geodesy: {r.path}: {r.error}", file=sys.stderr)
     with open(args.output, "w", newline="") as fh:
         out = csv.writer(fh)
         out.writerow(VELOCITY_COLUMNS)
-        out.writerows(rows)
-    print(f"geodesy: {len(rows)} rows written to {args.output}", file=sys.stderr)
+        for r in rows:
+            if r.error is None:
+                out.writerow(
+                    [
+                        r.station,
+                        r.method,
+                        r.first_epoch,
+                        r.last_epoch,
+                        r.records,
+                        *r.velocity_mm_per_yr,
+                        *r.sigma_mm_per_yr,
+                    ]
+                )
+    written = len(rows) - len(failed)
+    print(f"geodesy: {written} rows written to {args.output}", file=sys.stderr)
     return 3 if failed else 0
 
 

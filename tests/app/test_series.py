@@ -74,3 +74,10 @@ def test_bad_uploads_name_the_file_and_field(client, tmp_path: Path) -> None:
     sinex = DATA / "sinex" / "BKG08457.SNX"  # not a series: the message keeps its words
     body = assert_problem(_post(client, sinex), 422, "BKG08457.SNX: line 1: the series format")
     assert "'series'" in body["detail"]
+
+
+def test_steps_are_epochs_never_a_path_of_the_server(client) -> None:
+    """The CLI reads a step list from a path; the service takes epochs only, so a path
+    is a bad epoch and no file of the server is read."""
+    r = _post(client, SERIES / "MXTM.NA.tenv3", noise="white", steps="/etc/passwd")
+    assert r.status_code == 422 and "/etc/passwd" in r.text and "root" not in r.text
