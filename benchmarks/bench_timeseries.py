@@ -1,6 +1,7 @@
 """Time-series fits: the fast exact likelihood against the dense one, and many stations.
 
-Run: ``.venv/bin/python benchmarks/bench_timeseries.py [--stations 100] [--noise white]``.
+Run: ``.venv/bin/python benchmarks/bench_timeseries.py [--stations 100] [--noise white]
+[--dask-workers 2]``.
 One component of a 10-year daily series (3,652 days, 5 % missing, flicker + white noise
 drawn from the model): the time of one likelihood evaluation by
 :func:`geodesy.timeseries.noise.component_likelihood` (O(N^2) Durbin-Levinson plus FFTs
@@ -9,14 +10,14 @@ and one matrix product for the missing days) and by
 same run, with their ratio; then whole fits (``powerlaw+white``, ``flicker+white``) with
 the number of evaluations. Last,
 ``geodesy series velocity`` over N synthetic 10-year three-component stations written as
-series CSV files: wall time and peak memory of the process (resource.getrusage).
+series CSV files, in one process and on a local Dask cluster: wall time and the peak
+memory of the command (its own resource.getrusage).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime as dt
-import resource
 import subprocess
 import sys
 import tempfile
@@ -52,7 +53,10 @@ def synthetic(
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--stations", type=int, default=100)
-    p.add_argument("--noise", default="white", help="noise model of the many-station run")
+    p.add_argument("--noise", default="powerlaw+white", help="noise model of the many-station run")
+    p.add_argument(
+        "--dask-workers", type=int, default=2, help="also on a local Dask cluster (0: not)"
+    )
     args = p.parse_args()
     rng = np.random.default_rng(3)
     n_days = 3652
@@ -100,28 +104,55 @@ def main() -> None:
             path = Path(tmp) / f"S{k:03d}.csv"
             write_series(synthetic(rng, sim, n_days, f"S{k:03d}"), path)
             files.append(str(path))
-        t0 = time.perf_counter()
-        out = Path(tmp) / "v.csv"
-        cmd = [
-            sys.executable,
-            "-m",
-            "geodesy.cli",
-            "series",
-            "velocity",
-            *files,
-            "--noise",
-            args.noise,
-            "-o",
-            str(out),
-        ]
-        subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
-        wall = time.perf_counter() - t0
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        print(
-            f"geodesy series velocity, {args.stations} stations x 10 years, --noise {args.noise} "
-            f"and MIDAS: {wall:.1f} s ({wall / args.stations:.2f} s per station), "
-            f"peak {peak:.0f} MiB"
-        )
+        runs = [("in this process", [])]
+        cluster = None
+        if args.dask_workers:
+            from distributed import LocalCluster
+
+            cluster = LocalCluster(
+                n_workers=args.dask_workers,
+                threads_per_worker=1,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=40,
+            )
+            runs.append(
+                (f"Dask, {args.dask_workers} workers", ["--scheduler", cluster.scheduler_address])
+            )
+        for label, extra in runs:
+            out = Path(tmp) / "v.csv"
+            command = ["series", "velocity", *files, "--noise", args.noise, "-o", str(out), *extra]
+            t0 = time.perf_counter()
+            done = subprocess.run(
+                [sys.executable, "-c", _SELF_MEASURED, *command],
+                check=True,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            wall = time.perf_counter() - t0
+            peak = done.stderr.strip().splitlines()[-1]
+            print(
+                f"geodesy series velocity, {args.stations} stations x 10 years, --noise "
+                f"{args.noise} and MIDAS, {label}: {wall:.1f} s "
+                f"({wall / args.stations:.2f} s per station), peak RSS of the command {peak}"
+            )
+        if cluster is not None:
+            cluster.close()
+
+
+# The command measures its own peak: VmHWM of /proc/self/status belongs to the process's
+# memory since its exec, while ru_maxrss keeps the high-water mark of the (large) parent
+# it was forked from. Linux only, like the project's machine.
+_SELF_MEASURED = """
+import sys
+from geodesy.cli import main
+try:
+    code = main(sys.argv[1:])
+finally:
+    status = open("/proc/self/status").read().split("VmHWM:")[1].split()[0]
+    print(f"{int(status) / 1024:.0f} MiB", file=sys.stderr)
+sys.exit(code)
+"""
 
 
 if __name__ == "__main__":
