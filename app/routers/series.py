@@ -27,7 +27,8 @@ def post_series_fit(
     file: Annotated[
         UploadFile,
         File(
-            description="One series: NGL tenv3/tenv/txyz2, PBO pos, SIO neu/xyz, JPL series, CSV."
+            description="One series: NGL tenv3/tenv/txyz2, PBO pos, GAGE CSV, SIO neu/xyz, "
+            "JPL series, CSV."
         ),
     ],
     format: Annotated[str | None, Form(description="Format; detected when not given.")] = None,

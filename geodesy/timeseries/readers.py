@@ -17,6 +17,14 @@ Each layout below was taken from real files (``data/timeseries/``, sources in
     YYYYMMDD, HHMMSS, MJD, X..Ryz, NLat, Elong, Height, dN, dE, dU, Sn, Se, Su, Rne,
     Rnu, Reu, Soln; the header's XYZ reference position and frame. The dN/dE/dU
     columns and their covariance are taken as they are.
+``gage`` (GAGE/UNAVCO/PBO position CSV, format 1.x)
+    ``key, value`` header lines (``4-character ID``, ``Reference Frame``, ``Reference
+    position, LAT North Latitude, LON East Longitude, H meters elevation``), then
+    ``Date, North (mm), East (mm), Vertical (mm), North Std. Deviation (mm), ...,
+    Quality,``: columns found by name, units (mm or m) from the name. No correlations
+    in the format (E/N/U uncorrelated). Files cut down to fewer columns are read and
+    say so in their notes: without standard deviations 1 mm is assumed (1 m for up),
+    without Vertical the up component is 0 with a 1 m sigma.
 ``neu`` (SIO)
     decimal year, year, day of year, N, E, U, sig_n, sig_e, sig_u (m), ``#`` comment
     header (a PBO-style header gives the reference position and frame). Records need
@@ -60,7 +68,7 @@ from geodesy.timeseries.series import (
     enu_from_ecef,
 )
 
-SERIES_FORMATS = ("tenv3", "tenv", "txyz2", "pos", "neu", "series", "xyz", "csv")
+SERIES_FORMATS = ("tenv3", "tenv", "txyz2", "pos", "gage", "neu", "series", "xyz", "csv")
 """Formats :func:`read_series` reads."""
 _MJD0 = np.datetime64("1858-11-17T00:00:00", "s")
 
@@ -362,6 +370,79 @@ def _read_pos(path: str | Path) -> TimeSeries:
     return _series(t, site, "pos", when, enu, cov, reference, frame)
 
 
+_GAGE_COLUMN = re.compile(r"^(north|east|vertical)( std\. deviation)? \((mm|m)\)$")
+_GAGE_POSITION = re.compile(
+    r"reference position,\s*(\S+) north latitude,\s*(\S+) east longitude,\s*(\S+) meters"
+)
+_GAGE_ASSUMED_SIGMA_M = {"east": 1e-3, "north": 1e-3, "vertical": 1.0}
+
+
+def _read_gage(path: str | Path) -> TimeSeries:
+    text = read_text_lines(path)
+    head = next(
+        (k for k, ln in enumerate(text) if ln.split(",")[0].strip().lower() == "date"), None
+    )
+    if head is None:
+        raise file_error(path, "no 'Date, North (mm), ...' header line: not a GAGE CSV file?")
+    meta = {
+        ln.partition(",")[0].strip().lower(): ln.partition(",")[2].strip() for ln in text[:head]
+    }
+    site = meta.get("4-character id") or None
+    if site is None:
+        raise file_error(path, "no '4-character ID' header line.", line=head + 1)
+    frame = meta.get("reference frame") or (
+        text[0].rsplit(":", 1)[1].strip() if "Reference Frame" in text[0] else None
+    )
+    reference = None
+    for number, line in enumerate(text[:head], start=1):
+        if m := _GAGE_POSITION.match(line.strip().lower()):
+            lat, lon, h = (
+                parse_float(m.group(k), path, number, "Reference position") for k in (1, 2, 3)
+            )
+            reference = geodetic2ecef(np.array([lon]), np.array([lat]), np.array([h]))[0]
+    fields = tuple(f.strip() for f in text[head].split(",") if f.strip())
+    rows, numbers = [], []
+    for number, line in enumerate(text[head + 1 :], start=head + 2):
+        if not line.strip():
+            continue
+        parts = [f.strip() for f in line.split(",")]
+        parts = parts[: len(fields)] + [""] * (len(fields) - len(parts))
+        rows.append(parts)
+        numbers.append(number)
+    if not rows:
+        raise file_error(path, "no data records.")
+    t = _Table(str(path), fields, np.array(rows, dtype=str), np.array(numbers))
+    columns = {}
+    for k, name in enumerate(fields):
+        if m := _GAGE_COLUMN.match(name.lower()):
+            columns[m.group(1), bool(m.group(2))] = (k, 1e-3 if m.group(3) == "mm" else 1.0)
+    notes = []
+    enu, sig = np.zeros((len(rows), 3)), np.zeros((len(rows), 3))
+    for c, comp in enumerate(("east", "north", "vertical")):
+        if (comp, False) not in columns:
+            if comp != "vertical":
+                raise file_error(path, f"no {comp.title()} column.", line=head + 1)
+            notes.append(f"{site}: no Vertical column: up taken as 0 with a 1 m sigma.")
+        else:
+            k, unit = columns[comp, False]
+            enu[:, c] = t.numbers([k])[:, 0] * unit
+        if (comp, True) in columns:
+            k, unit = columns[comp, True]
+            sig[:, c] = t.numbers([k])[:, 0] * unit
+        else:
+            sig[:, c] = _GAGE_ASSUMED_SIGMA_M[comp]
+            if (comp, False) in columns:
+                notes.append(
+                    f"{site}: no {comp.title()} Std. Deviation column: "
+                    f"{_GAGE_ASSUMED_SIGMA_M[comp] * 1e3:g} mm assumed (the white-noise "
+                    "weights; the correlated models estimate their own)."
+                )
+    names = tuple(f"{c.title()} Std. Deviation" for c in ("east", "north", "vertical"))
+    cov = _covariance(t, sig, np.zeros_like(sig), (*names, "", "", ""))
+    when = _noon(_dates(t, 0, "%Y-%m-%d").astype("datetime64[D]"))
+    return _series(t, site, "gage", when, enu, cov, reference, frame, notes=tuple(notes))
+
+
 def _read_neu(path: str | Path) -> TimeSeries:
     text = read_text_lines(path)
     reference, frame, site = _header(text, path)
@@ -458,6 +539,7 @@ _READERS: dict[str, Callable[[str | Path], TimeSeries]] = {
     "tenv": _read_tenv,
     "txyz2": _read_txyz2,
     "pos": _read_pos,
+    "gage": _read_gage,
     "neu": _read_neu,
     "series": _read_jpl_series,
     "xyz": _read_xyz,
@@ -475,6 +557,8 @@ def detect_series_format(path: str | Path) -> str:
     """
     text = read_text_lines(path)[:200]
     pbo = any(ln.lstrip("#").startswith("PBO Station Position Time Series") for ln in text[:2])
+    if any(ln.lower().startswith("date, north") for ln in text[:40]):
+        return "gage"
     if pbo and any(_POS_RECORD.match(ln) for ln in text):
         return "pos"
     if any(ln.startswith(",".join(SERIES_CSV_COLUMNS[:3])) for ln in text[:4]):

@@ -22,6 +22,7 @@ REAL = [  # file, format, station, records, first epoch, sorted note
     ("LHAS.series", "series", "LHAS", 400, 1995.3796, False),
     ("USUD.icd.final_igs08.pos.neu", "neu", "USUD", 393, 1999.0014, True),
     ("yell.xyz", "xyz", "yell", 400, 1992.6243, False),
+    ("P403.pbo.nam08.csv", "gage", "P403", 400, 2005.7000, False),
 ]
 
 
@@ -98,6 +99,44 @@ def test_csv_round_trip(tmp_path: Path) -> None:
             np.testing.assert_array_equal(back.reference_xyz_m, s.reference_xyz_m)
 
 
+def test_gage_csv_values_as_printed() -> None:
+    """P403: line 14 ``2005-09-14,7.43, 8.65, 2.37, 1.85, 1.34, 5.6, repro,`` (N, E, U and
+    their sigmas, mm); the header's reference position and frame."""
+    s = read_series(DATA / "P403.pbo.nam08.csv")
+    np.testing.assert_allclose(s.enu_m[1], [8.65e-3, 7.43e-3, 2.37e-3], rtol=1e-15)
+    np.testing.assert_allclose(s.sigma_enu_m[1], [1.34e-3, 1.85e-3, 5.6e-3], rtol=1e-15)
+    assert s.lines[1] == 14 and s.frame == "NAM08" and s.notes == ()
+    lon, lat, h = ecef2geodetic(s.reference_xyz_m[None])
+    np.testing.assert_allclose([lat[0], lon[0], h[0]], [48.0623223017, -124.1408746693, 284.67725])
+    np.testing.assert_array_equal(s.cov_enu_m2[1], np.diag(s.sigma_enu_m[1] ** 2))
+
+
+def _cut(tmp_path: Path, keep: list[int]) -> Path:
+    """P403 with only the columns ``keep`` of its header and records (a cut-down file)."""
+    lines = (DATA / "P403.pbo.nam08.csv").read_text().splitlines()
+    out = lines[:11]
+    for line in lines[11:]:
+        parts = line.split(",")
+        out.append(",".join(parts[k] for k in keep) + ",")
+    path = tmp_path / "P403.cut.csv"
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
+def test_gage_csv_cut_down_says_so(tmp_path: Path) -> None:
+    full = read_series(DATA / "P403.pbo.nam08.csv")
+    no_sigma = read_series(_cut(tmp_path, [0, 1, 2, 3, 7]))
+    np.testing.assert_array_equal(no_sigma.enu_m, full.enu_m)
+    np.testing.assert_allclose(no_sigma.sigma_enu_m[0], [1e-3, 1e-3, 1.0])
+    assert len(no_sigma.notes) == 3 and "no East Std. Deviation column: 1 mm" in no_sigma.notes[0]
+    horizontal = read_series(_cut(tmp_path, [0, 1, 2, 4, 5]))
+    np.testing.assert_array_equal(horizontal.enu_m[:, :2], full.enu_m[:, :2])
+    np.testing.assert_array_equal(horizontal.enu_m[:, 2], 0.0)
+    assert horizontal.notes == ("P403: no Vertical column: up taken as 0 with a 1 m sigma.",)
+    with pytest.raises(StationFileError, match="no East column"):
+        read_series(_cut(tmp_path, [0, 1, 3]), "gage")
+
+
 def _edited(tmp_path: Path, name: str, line: int, old: str, new: str) -> Path:
     lines = (DATA / name).read_text().splitlines()
     assert old in lines[line - 1]
@@ -149,6 +188,27 @@ def _edited(tmp_path: Path, name: str, line: int, old: str, new: str) -> Path:
             r"line 38, field 'YYYYMMDD': not a date: '20060608 126000'",
         ),
         (
+            "P403.pbo.nam08.csv",
+            15,
+            "7.06",
+            "7.O6",
+            r"line 15, field 'North \(mm\)': expected a number",
+        ),
+        (
+            "P403.pbo.nam08.csv",
+            16,
+            "2005-09-16",
+            "2005-09-31",
+            r"line 16, field 'Date': not a date",
+        ),
+        (
+            "P403.pbo.nam08.csv",
+            17,
+            "1.56",
+            "-1.56",
+            r"line 17, field 'North Std. Deviation': negative standard deviation",
+        ),
+        (
             "USUD.icd.final_igs08.pos.neu",
             40,
             "1999.0041 1999   2",
@@ -176,5 +236,5 @@ def test_unknown_and_empty(tmp_path: Path) -> None:
     p.write_text("# only a comment\n")
     with pytest.raises(StationFileError, match="no data records"):
         read_series(p)
-    with pytest.raises(StationFileError, match="unknown series format 'gage'"):
-        read_series(DATA / "LHAS.tenv", format="gage")
+    with pytest.raises(StationFileError, match="unknown series format 'col'"):
+        read_series(DATA / "LHAS.tenv", format="col")
