@@ -155,17 +155,17 @@ class ToeplitzInverse:
         return cls(n, size, x, b, fa, fb, float(x[0]), logdet)
 
     def differenced_rows(self, days: np.ndarray) -> tuple[FloatArray, FloatArray]:
-        """Rows ``(A^T D e_j)^T`` and ``(B^T D e_j)^T`` (len(days), n) for ``j`` in ``days``,
-        ``D e_j = e_j - e_{j+1}``: ``(A^T e_j)_k = x_{j-k}`` for ``k <= j``, else 0."""
+        """Rows ``(A^T D e_j)^T`` and ``(B^T D e_j)^T`` (len(days), n) for ``j`` in ``days``
+        (``j < n - 1``: the last day of the grid always has a record), ``D e_j = e_j -
+        e_{j+1}``: ``(A^T e_j)_k = x_{j-k}`` for ``k <= j``, else 0, so row ``j`` is
+        ``d_{j+1-k}`` with ``d_i = x_{i-1} - x_i`` (``x_{-1} = 0``): one gather from a
+        window of the reversed ``d``."""
         out = []
         for f in (self.x, self.b):
-            windows = np.lib.stride_tricks.sliding_window_view(
-                np.concatenate([f[::-1], np.zeros(self.n + 1)]), self.n
-            )
-            rows = windows[self.n - 1 - days].copy()
-            nxt = np.where(days + 1 < self.n, self.n - 2 - days, self.n + 1)  # n + 1: zeros
-            rows -= windows[nxt]  # the e_{j+1} of D e_j (there is none for j = n - 1)
-            out.append(rows)
+            d = np.concatenate([[0.0], f]) - np.concatenate([f, [0.0]])  # d_0 .. d_n
+            padded = np.concatenate([d[::-1], np.zeros(self.n)])
+            windows = np.lib.stride_tricks.sliding_window_view(padded, self.n)
+            out.append(windows[self.n - 1 - days])  # window s, element k: d_{n - s - k}
         return out[0], out[1]
 
     def _lower(self, f: np.ndarray, v: FloatArray) -> FloatArray:

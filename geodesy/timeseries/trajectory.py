@@ -348,7 +348,9 @@ def _correlated(
     H = _curvature(loglik, x, fx, g, axes)
     kappa, fraction = noise_of(x)
     beta, cov = _with_level(fit(kappa, fraction), fraction, X, y)
-    theta_cov = _concave_inverse(H)
+    # a parameter held on its bound (no white noise, say) is not estimated: its row out
+    inside = np.array([a.lower + a.h < v < a.upper - a.h for a, v in zip(axes, x, strict=True)])
+    theta_cov = _concave_inverse(H, inside)
     if theta_cov is not None:
         # Kackar & Harville (1984): the noise parameters are estimated, so the spread of
         # the GLS estimate with them adds J Cov(theta) J^T to its plug-in covariance, J the
@@ -361,8 +363,11 @@ def _correlated(
         )
         cov = cov + J @ theta_cov @ J.T
     kappa_sigma = 0.0
-    if fixed is None:
-        kappa_sigma = float(np.sqrt(theta_cov[0, 0])) if theta_cov is not None else float("nan")
+    if fixed is None:  # NaN: no curvature, or the index on a bound
+        known = theta_cov is not None and inside[0]
+        kappa_sigma = (
+            float(np.sqrt(theta_cov[0, 0])) if theta_cov is not None and known else float("nan")
+        )
     best = fit(kappa, fraction)
     s2 = best.scale_m2
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
@@ -398,17 +403,22 @@ def _with_level(
 @dataclass(frozen=True)
 class _Axis:
     """A searched parameter: the stencil's step, bounds, the forward-gradient step
-    (about the resolution the parameter needs) and the largest step of the search."""
+    (about the resolution the parameter needs), the largest step of the search, and
+    beyond which |value| its bound is tried when the gradient points there (None: never)."""
 
     h: float
     lower: float
     upper: float
     tol: float
     largest: float
+    probe: float | None = None
 
 
 _INDEX = _Axis(0.02, *KAPPA_BOUNDS, tol=1e-3, largest=0.5)
-_SHARE = _Axis(0.05, -12.0, 12.0, tol=2.5e-3, largest=2.0)  # logit of the power law's share
+# The logit of the power law's share. Towards a bound (no white noise, or no power law)
+# the log-likelihood approaches its limit like exp(-|u|): Newton's steps stay near 1 and
+# would creep for ten iterations, so past |u| = 3 the bound itself is tried.
+_SHARE = _Axis(0.05, -12.0, 12.0, tol=2.5e-3, largest=2.0, probe=3.0)
 
 
 def _maximise(
@@ -438,6 +448,13 @@ def _maximise(
     x = np.clip(x, lo, hi)
     fx = f(x)
     g, H = _stencil(f, x, fx, h)
+
+    def gradient(x: FloatArray, fx: float, H: FloatArray) -> FloatArray:
+        # forward differences less their leading error (H_ii t / 2), so that on a quadratic
+        # the gradients are exact and the rank-one updates leave an exact Hessian alone
+        g = np.array([(f(x + e) - fx) / e[i] for i, e in enumerate(np.diag(tol))])
+        return g - 0.5 * np.diag(H) * tol
+
     for _ in range(max_iter):
         lam, V = np.linalg.eigh(H)
         lam = -np.maximum(np.abs(lam), 1e-8 * max(1.0, float(np.abs(lam).max())))
@@ -465,15 +482,35 @@ def _maximise(
         else:
             break  # no ascent along the step: x is the maximum to f's resolution
         step, x, fx = trial - x, trial, f_new
-        # forward differences less their leading error (H_ii t / 2), so that on a quadratic
-        # the gradients are exact and the rank-one updates leave an exact Hessian alone
-        g_new = np.array([(f(x + e) - fx) / e[i] for i, e in enumerate(np.diag(tol))])
-        g_new -= 0.5 * np.diag(H) * tol
+        g_new = gradient(x, fx, H)
         r = (g_new - g) - H @ step  # symmetric rank one: H step = the gradient's change
         if abs(r @ step) > 1e-8 * np.linalg.norm(r) * np.linalg.norm(step):
             H = H + np.outer(r, r) / (r @ step)
         g = g_new
+        for i, bound in _probes(axes, x, g, lo, hi):
+            edge = x.copy()
+            edge[i] = bound
+            f_edge = f(edge)
+            if f_edge >= fx:
+                x, fx = edge, f_edge
+                g = gradient(x, fx, H)
     return x, fx, g
+
+
+def _probes(
+    axes: Sequence[_Axis], x: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray
+) -> list[tuple[int, float]]:
+    """The coordinates past their axis' probe whose gradient points at the bound they are
+    not yet on, with that bound."""
+    out = []
+    for i, a in enumerate(axes):
+        if a.probe is None:
+            continue
+        if x[i] > a.probe and g[i] > 0 and x[i] < hi[i]:
+            out.append((i, float(hi[i])))
+        elif x[i] < -a.probe and g[i] < 0 and x[i] > lo[i]:
+            out.append((i, float(lo[i])))
+    return out
 
 
 def _curvature(
@@ -517,12 +554,16 @@ def _stencil(
     return g, H
 
 
-def _concave_inverse(H: FloatArray) -> FloatArray | None:
-    """``(-H)^-1``, the covariance of maximum-likelihood estimates from the Hessian ``H``
-    of the log-likelihood; ``None`` where it is not concave (a maximum on a bound)."""
-    if not np.all(np.linalg.eigvalsh(H) < 0):
+def _concave_inverse(H: FloatArray, free: np.ndarray) -> FloatArray | None:
+    """The covariance of maximum-likelihood estimates from the Hessian ``H`` of the
+    log-likelihood: ``(-H)^-1`` over the ``free`` parameters, zero rows and columns for
+    those on a bound; ``None`` where it is not concave or nothing is free."""
+    sub = H[np.ix_(free, free)]
+    if not free.any() or not np.all(np.linalg.eigvalsh(sub) < 0):
         return None
-    return np.asarray(np.linalg.inv(-H), dtype=np.float64)
+    out = np.zeros_like(H)
+    out[np.ix_(free, free)] = np.linalg.inv(-sub)
+    return out
 
 
 OUTLIER_IQR_FACTOR = 3.0
