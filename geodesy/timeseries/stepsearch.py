@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.epochs import EpochLike, parse_epoch
+from geodesy.epochs import EpochLike, decimal_year, parse_epoch, to_datetime
 from geodesy.exceptions import OptionError
-from geodesy.timeseries.noise import DAY_YR, RecordPrecision
+from geodesy.timeseries.noise import RecordPrecision
 from geodesy.timeseries.series import TimeSeries, days_since_first
 from geodesy.timeseries.trajectory import (
     ComponentFit,
@@ -107,7 +107,7 @@ def find_steps(
         best = int(np.argmax(statistic))
         if not statistic[best] > penalty:
             break
-        epoch = float(series.epochs[best]) - 0.5 * DAY_YR  # 00:00 of the record's day
+        epoch = decimal_year(to_datetime(float(series.epochs[best])).date())  # its day, 00:00
         found.append((epoch, float(statistic[best])))
         fit = refit([*known, *(e for e, _ in found)])
     kept = []

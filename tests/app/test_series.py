@@ -68,7 +68,7 @@ def test_bad_uploads_name_the_file_and_field(client, tmp_path: Path) -> None:
     body = assert_problem(_post(client, bad, noise="white"), 422, "LHAS.tenv, line 3, field 'east'")
     assert "/tmp" not in body["detail"]
     assert_problem(_post(client, SERIES / "LHAS.tenv", noise="pink"), 422, "noise")
-    assert_problem(_post(client, SERIES / "LHAS.tenv", format="gage"), 422, "format")
+    assert_problem(_post(client, SERIES / "LHAS.tenv", format="col"), 422, "format")
     assert_problem(_post(client, SERIES / "LHAS.tenv", periods="a,b"), 422, "periods")
     assert_problem(client.get("/v1/series/fits/nope"), 404)
     sinex = DATA / "sinex" / "BKG08457.SNX"  # not a series: the message keeps its words

@@ -15,7 +15,7 @@ from geodesy import OptionError
 from geodesy.cli import main
 from geodesy.epochs import decimal_year
 from geodesy.timeseries import TimeSeries, fit_trajectory
-from geodesy.timeseries.noise import DAY_YR, NoiseSimulator
+from geodesy.timeseries.noise import NoiseSimulator
 from geodesy.timeseries.prediction import summed_increment_variance
 from geodesy.timeseries.series import days_since_first
 from geodesy.timeseries.stepsearch import _scan, find_steps
@@ -71,7 +71,7 @@ def test_a_step_in_flicker_noise_is_found_and_sized() -> None:
     search = find_steps(s, noise="flicker+white", periods_yr=())
     assert len(search.steps) == 1
     step = search.steps[0]
-    day = days_since_first(np.array([s.epochs[0], step.epoch + 0.5 * DAY_YR]))[1]
+    day = days_since_first(np.array([s.epochs[0], step.epoch]))[1]  # 00:00: rounds to the day
     assert abs(day - 700) <= 3
     truth = np.array([8.0, -6.0, 4.0])
     assert np.all(np.abs(step.size_mm - truth) < 3 * step.sigma_mm + 0.5), step
