@@ -568,6 +568,11 @@ class SeriesComponentOut(_Model):
     sigmas_mm: dict[str, float] = Field(description="Their standard deviations, same units.")
     noise: SeriesNoiseOut
     log_likelihood: float = Field(description="Restricted log-likelihood of the component.")
+    velocity_dof: float | None = Field(
+        None,
+        description="Degrees of freedom of the velocity's variance (n - p under white noise, "
+        "Satterthwaite's under estimated correlated noise; null: infinite).",
+    )
 
 
 class SeriesStepOut(_Model):
@@ -591,6 +596,10 @@ class SeriesFitOut(_Model):
     axes: list[str] = Field(description="Component order of every vector: east, north, up.")
     velocity_mm_per_yr: List3
     velocity_sigma_mm_per_yr: List3
+    velocity_interval95_mm_per_yr: List3 = Field(
+        description="Half-widths of the 95 % intervals of the velocity, mm/yr (Student's t "
+        "with velocity_dof times the sigma)."
+    )
     midas_velocity_mm_per_yr: List3 | None = Field(None, description="MIDAS velocity, mm/yr.")
     midas_velocity_sigma_mm_per_yr: List3 | None = None
     aic: float

@@ -8,7 +8,9 @@ noise drawn in 1-2 mm, 5 % of the days missing (the model of
 :mod:`geodesy.timeseries.noise`, drawn by :class:`~geodesy.timeseries.noise.NoiseSimulator`).
 Each series is fitted with ``"powerlaw+white"``, ``"flicker+white"``, ``"white"`` and
 MIDAS; printed per method: the fraction of trials whose 95 % interval
-(``1.96 sigma``) covers the true velocity, the median sigma, the RMS error, and for
+(``Trajectory.velocity_interval95_mm_per_yr``: Student's t with the velocity's degrees of
+freedom; 1.96 sigma for MIDAS) covers the true velocity, the same for 1.96 sigma, the
+median sigma, the RMS error, and for
 ``"powerlaw+white"`` the mean estimated index and its scatter.
 """
 
@@ -41,7 +43,7 @@ def calendar_epochs(first: dt.date, days: np.ndarray) -> np.ndarray:
 def run(trials: int, years: int, seed: int = 20) -> dict[str, dict[str, float]]:
     rng = np.random.default_rng(seed)
     n_days = round(years * 365.25)
-    results: dict[str, list[tuple[float, float]]] = {m: [] for m in METHODS}
+    results: dict[str, list[tuple[float, float, float]]] = {m: [] for m in METHODS}
     kappas = []
     unit = NoiseSimulator.of(-1.0, 1.0, 0.0, n_days)  # flicker of unit amplitude, scaled below
     for _ in range(-(-trials // 3)):
@@ -62,18 +64,25 @@ def run(trials: int, years: int, seed: int = 20) -> dict[str, dict[str, float]]:
         for model in METHODS[:3]:
             f = fit_trajectory(s, noise=model, periods_yr=(1.0,))
             results[model].extend(
-                zip(f.velocity_mm_per_yr, f.velocity_sigma_mm_per_yr, strict=True)
+                zip(
+                    f.velocity_mm_per_yr,
+                    f.velocity_sigma_mm_per_yr,
+                    f.velocity_interval95_mm_per_yr,
+                    strict=True,
+                )
             )
             if model == "powerlaw+white":
                 kappas.extend(c.noise.kappa for c in f.components)
         m = midas_velocity(s)
-        results["midas"].extend(zip(m.velocity_mm_per_yr, m.velocity_sigma_mm_per_yr, strict=True))
+        sd = m.velocity_sigma_mm_per_yr
+        results["midas"].extend(zip(m.velocity_mm_per_yr, sd, 1.96 * sd, strict=True))
     out = {}
     for model, rows in results.items():
-        v, sd = np.array(rows).T
+        v, sd, half = np.array(rows).T
         err = v - TRUE_VELOCITY_MM_PER_YR
         out[model] = {
-            "coverage": float(np.mean(np.abs(err) <= 1.96 * sd)),
+            "coverage": float(np.mean(np.abs(err) <= half)),
+            "coverage_196": float(np.mean(np.abs(err) <= 1.96 * sd)),
             "median_sigma": float(np.median(sd)),
             "rms_error": float(np.sqrt(np.mean(err**2))),
         }
@@ -92,11 +101,17 @@ def main() -> None:
     elapsed = time.perf_counter() - t0
     n = 3 * -(-args.trials // 3)
     print(f"{n} trials (components) of {args.years}-year daily series ({elapsed:.0f} s)\n")
-    print("| method | 95 % coverage | median sigma (mm/yr) | RMS error (mm/yr) |")
-    print("|---|---|---|---|")
+    print(
+        "| method | 95 % interval covers the truth | +-1.96 sigma covers it | median sigma "
+        "(mm/yr) | RMS error (mm/yr) |"
+    )
+    print("|---|---|---|---|---|")
     for model in METHODS:
         r = out[model]
-        print(f"| {model} | {r['coverage']:.3f} | {r['median_sigma']:.3f} | {r['rms_error']:.3f} |")
+        print(
+            f"| {model} | {r['coverage']:.3f} | {r['coverage_196']:.3f} | "
+            f"{r['median_sigma']:.3f} | {r['rms_error']:.3f} |"
+        )
     r = out["powerlaw+white"]
     print(
         f"\nestimated spectral index: mean {r['kappa_mean']:.3f}, sd {r['kappa_sd']:.3f} (truth -1)"

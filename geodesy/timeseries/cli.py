@@ -36,6 +36,7 @@ VELOCITY_COLUMNS = (
     "station", "method", "first_epoch", "last_epoch", "records",
     "ve_mm_per_yr", "vn_mm_per_yr", "vu_mm_per_yr",
     "sigma_ve_mm_per_yr", "sigma_vn_mm_per_yr", "sigma_vu_mm_per_yr",
+    "interval95_ve_mm_per_yr", "interval95_vn_mm_per_yr", "interval95_vu_mm_per_yr",
 )  # fmt: skip
 
 
@@ -117,6 +118,10 @@ def _table(
             fit.velocity_mm_per_yr,
             fit.velocity_sigma_mm_per_yr,
         )
+    )
+    rows.append(
+        f"{'95 % interval [mm/yr]':<34}"
+        + "".join(f"{'+-':>11}{h:>5.2f}" for h in fit.velocity_interval95_mm_per_yr)
     )
     if white is not None:
         rows.append(
@@ -239,6 +244,7 @@ def _cmd_velocity(args: argparse.Namespace) -> int:
                         r.records,
                         *r.velocity_mm_per_yr,
                         *r.sigma_mm_per_yr,
+                        *r.interval95_mm_per_yr,
                     ]
                 )
     written = len(rows) - len(failed)

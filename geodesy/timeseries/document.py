@@ -3,6 +3,7 @@ and the service's ``POST /v1/series/fit`` returns): mm, mm/yr, decimal years, E/
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from geodesy.timeseries.midas import MidasVelocity
@@ -33,6 +34,7 @@ def trajectory_document(
                     "white_mm": c.noise.white_mm,
                 },
                 "log_likelihood": c.log_likelihood,
+                "velocity_dof": c.velocity_dof if math.isfinite(c.velocity_dof) else None,
             }
         )
     return {
@@ -45,6 +47,7 @@ def trajectory_document(
         "axes": list(ENU),
         "velocity_mm_per_yr": fit.velocity_mm_per_yr.tolist(),
         "velocity_sigma_mm_per_yr": fit.velocity_sigma_mm_per_yr.tolist(),
+        "velocity_interval95_mm_per_yr": fit.velocity_interval95_mm_per_yr.tolist(),
         "midas_velocity_mm_per_yr": None if midas is None else midas.velocity_mm_per_yr.tolist(),
         "midas_velocity_sigma_mm_per_yr": (
             None if midas is None else midas.velocity_sigma_mm_per_yr.tolist()

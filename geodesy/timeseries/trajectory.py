@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+import scipy.stats
 from scipy.special import expit, logit
 
 from geodesy._typing import FloatArray
@@ -99,6 +100,10 @@ class ComponentFit:
     noise: NoiseEstimate
     log_likelihood: float
     residuals_m: FloatArray
+    velocity_dof: float = float("inf")
+    """Degrees of freedom of the velocity's variance: ``n - p`` under white noise (its
+    variance factor is estimated), Satterthwaite's ``2 / Var(log V)`` under estimated
+    correlated noise; the 95 % interval is Student's t with them."""
 
     @property
     def sigmas(self) -> FloatArray:
@@ -128,6 +133,14 @@ class Trajectory:
     def velocity_sigma_mm_per_yr(self) -> FloatArray:
         """Standard deviations (3,) of :attr:`velocity_mm_per_yr`, mm/yr."""
         return np.array([c.sigmas[1] for c in self.components]) * 1e3
+
+    @property
+    def velocity_interval95_mm_per_yr(self) -> FloatArray:
+        """Half-widths (3,) of the 95 % intervals of :attr:`velocity_mm_per_yr`, mm/yr:
+        Student's t with :attr:`ComponentFit.velocity_dof` times the sigma (1.96 sigma
+        when the noise is known, a little more when it is estimated)."""
+        dof = np.array([c.velocity_dof for c in self.components])
+        return scipy.stats.t.ppf(0.975, dof) * self.velocity_sigma_mm_per_yr
 
     @property
     def n_parameters(self) -> int:
@@ -312,9 +325,8 @@ def _white(
         len(y) * np.log(2 * np.pi * factor) + 2 * np.sum(np.log(sigma)) + float(r @ r) / factor
     )
     white = float(np.sqrt(factor) * np.median(sigma) * 1e3)
-    return ComponentFit(
-        comp, names, beta, cov, NoiseEstimate("white", 0.0, 0.0, white), ll, y - X @ beta
-    )
+    noise = NoiseEstimate("white", 0.0, 0.0, white)
+    return ComponentFit(comp, names, beta, cov, noise, ll, y - X @ beta, float(dof))
 
 
 def _correlated(
@@ -351,16 +363,24 @@ def _correlated(
     # a parameter held on its bound (no white noise, say) is not estimated: its row out
     inside = np.array([a.lower + a.h < v < a.upper - a.h for a, v in zip(axes, x, strict=True)])
     theta_cov = _concave_inverse(H, inside)
+    velocity_dof = float("inf")
     if theta_cov is not None:
-        # Kackar & Harville (1984): the noise parameters are estimated, so the spread of
-        # the GLS estimate with them adds J Cov(theta) J^T to its plug-in covariance, J the
-        # estimate's sensitivity to them (from the curvature's points: no evaluation more)
-        J = np.column_stack(
-            [
-                (_with_level(fit(*noise_of(x + e)), noise_of(x + e)[1], X, y)[0] - beta) / e[i]
-                for i, e in enumerate(np.diag([a.h for a in axes]))
-            ]
-        )
+        # The curvature's points x + h e_i give the estimates' sensitivity to the noise
+        # parameters (no evaluation more). Kackar & Harville (1984): the spread of the GLS
+        # estimate with estimated noise adds J Cov(theta) J^T to its plug-in covariance.
+        # Satterthwaite: the plug-in velocity variance V itself is uncertain, Var(log V)
+        # = grad^T Cov(theta) grad, worth the degrees of freedom 2 / Var(log V) of a
+        # chi-square; the velocity's 95 % interval takes Student's t with them.
+        shifted = [
+            _with_level(fit(*noise_of(x + e)), noise_of(x + e)[1], X, y)
+            for e in np.diag([a.h for a in axes])
+        ]
+        h = np.array([a.h for a in axes])
+        J = np.column_stack([b - beta for b, _ in shifted]) / h
+        grad = np.array([np.log(c[1, 1] / cov[1, 1]) for _, c in shifted]) / h
+        spread = float(grad @ theta_cov @ grad)
+        if spread > 0:
+            velocity_dof = 2.0 / spread
         cov = cov + J @ theta_cov @ J.T
     kappa_sigma = 0.0
     if fixed is None:  # NaN: no curvature, or the index on a bound
@@ -373,7 +393,9 @@ def _correlated(
     amplitude = float(np.sqrt(s2 * fraction / DAY_YR ** (-kappa / 2.0)) * 1e3)
     white = float(np.sqrt(s2 * (1.0 - fraction)) * 1e3)
     noise = NoiseEstimate(model, kappa, amplitude, white, kappa_sigma)
-    return ComponentFit(comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta)
+    return ComponentFit(
+        comp, names, beta, cov, noise, best.log_likelihood, y - X @ beta, velocity_dof
+    )
 
 
 def _with_level(

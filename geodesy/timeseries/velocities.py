@@ -105,6 +105,8 @@ class VelocityRow:
     records: int = 0
     velocity_mm_per_yr: FloatArray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
     sigma_mm_per_yr: FloatArray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
+    interval95_mm_per_yr: FloatArray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
+    """Half-widths of the 95 % intervals (1.96 sigma for MIDAS)."""
     error: str | None = None
 
 
@@ -118,9 +120,19 @@ def velocity_chunk(paths: Sequence[str], options: SeriesOptions) -> list[Velocit
         except (GeodesyError, OSError) as err:
             rows.append(VelocityRow(str(path), error=str(err)))
             continue
-        for method, v, sd in (
-            (options.noise, fit.velocity_mm_per_yr, fit.velocity_sigma_mm_per_yr),
-            ("midas", m.velocity_mm_per_yr, m.velocity_sigma_mm_per_yr),
+        for method, v, sd, half in (
+            (
+                options.noise,
+                fit.velocity_mm_per_yr,
+                fit.velocity_sigma_mm_per_yr,
+                fit.velocity_interval95_mm_per_yr,
+            ),
+            (
+                "midas",
+                m.velocity_mm_per_yr,
+                m.velocity_sigma_mm_per_yr,
+                1.96 * m.velocity_sigma_mm_per_yr,
+            ),
         ):
             rows.append(
                 VelocityRow(
@@ -132,6 +144,7 @@ def velocity_chunk(paths: Sequence[str], options: SeriesOptions) -> list[Velocit
                     records=len(s),
                     velocity_mm_per_yr=v,
                     sigma_mm_per_yr=sd,
+                    interval95_mm_per_yr=half,
                 )
             )
     return rows

@@ -7,6 +7,7 @@ import datetime as dt
 
 import numpy as np
 import pytest
+import scipy.stats
 
 from geodesy import InputShapeError, OptionError
 from geodesy.epochs import decimal_year
@@ -178,3 +179,26 @@ def test_the_search_stops_at_the_box() -> None:
     upper = trajectory._INDEX.upper - trajectory._INDEX.h
     assert x[0] == pytest.approx(upper) and x[1] == pytest.approx(0.5, abs=5e-3)
     assert all(c[0] <= trajectory._INDEX.upper for c in calls)
+
+
+def test_velocity_intervals_take_student_t() -> None:
+    """White noise: n - p degrees of freedom (the variance factor is estimated). Estimated
+    power-law noise: Satterthwaite's, from the spread of the plug-in velocity variance over
+    the noise parameters, so the interval is wider than 1.96 sigma."""
+    rng = np.random.default_rng(12)
+    days = np.concatenate([[0], np.sort(rng.choice(np.arange(1, 1500), 1400, replace=False))])
+    t = _noon("2012-01-01", days)
+    draw = NoiseSimulator.of(-1.0, 3e-3, 1.5e-3, 1500).draw
+    s = _series(t, np.column_stack([0.004 * (t - 2012) + draw(rng, days) for _ in range(3)]))
+    white = fit_trajectory(s, noise="white", periods_yr=(1.0,))
+    assert [c.velocity_dof for c in white.components] == [len(s) - 4] * 3
+    np.testing.assert_allclose(
+        white.velocity_interval95_mm_per_yr,
+        scipy.stats.t.ppf(0.975, len(s) - 4) * white.velocity_sigma_mm_per_yr,
+    )
+    free = fit_trajectory(s, noise="powerlaw+white", periods_yr=(1.0,))
+    dof = np.array([c.velocity_dof for c in free.components])
+    assert np.all((dof > 2) & (dof < 200)), dof
+    ratio = free.velocity_interval95_mm_per_yr / free.velocity_sigma_mm_per_yr
+    np.testing.assert_allclose(ratio, scipy.stats.t.ppf(0.975, dof))
+    assert np.all(ratio > 1.96)
