@@ -2,7 +2,10 @@
 
 Library only (the service and the CLI call it): :func:`read_series` gives a
 :class:`TimeSeries` of ENU displacements with covariances; :mod:`.midas` the robust
-MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model.
+MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model
+(:mod:`.noise` the fast likelihood, :mod:`.prediction` where the station is expected);
+:mod:`.steps` step lists and :mod:`.stepsearch` the search for undocumented steps;
+:mod:`.velocities` files to trajectories and velocities, many at once.
 """
 
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
