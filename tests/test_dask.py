@@ -154,8 +154,8 @@ def test_series_velocity_on_a_cluster_equals_the_in_process_run(
     tmp_path: Path, cluster, capsys
 ) -> None:
     """``geodesy series velocity --scheduler``: 12 series (the real ones, copied, and a
-    broken file) fitted as chunks of 10 on the workers, with a step list; the CSV equals
-    the in-process one byte for byte."""
+    broken file) fitted one a task on the workers, with a step list; the CSV equals the
+    in-process one byte for byte."""
     series = DATA / "timeseries"
     files = []
     for k in range(11):
@@ -174,7 +174,7 @@ def test_series_velocity_on_a_cluster_equals_the_in_process_run(
     counts = cluster.scheduler.task_prefixes
     before = counts["velocity_chunk"].state_counts["memory"] if "velocity_chunk" in counts else 0
     assert main([*args, "-o", str(remote), "--scheduler", cluster.scheduler_address]) == 3
-    assert counts["velocity_chunk"].state_counts["memory"] - before == 2
+    assert counts["velocity_chunk"].state_counts["memory"] - before == 12
     err = capsys.readouterr().err
     assert "broken.tenv3" in err and "series velocity 12/12" in err
     assert remote.read_bytes() == local.read_bytes()

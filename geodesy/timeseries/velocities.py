@@ -28,8 +28,10 @@ from geodesy.timeseries.steps import read_steps, station_steps
 from geodesy.timeseries.stepsearch import StepSearch, find_steps
 from geodesy.timeseries.trajectory import NoiseModel, Trajectory, fit_trajectory, screen_outliers
 
-CHUNK_FILES = 10
-"""Series per chunk (per Dask task): a power-law fit takes about a second a station."""
+CHUNK_FILES = 1
+"""Series per chunk (per Dask task). A power-law fit takes seconds a station (a 20-year
+series about ten), against milliseconds of a task's overhead: one file a task keeps the
+workers balanced and the progress moving."""
 
 
 @dataclass(frozen=True)
