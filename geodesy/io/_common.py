@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,41 @@ def read_text_lines(path: str | Path) -> list[str]:
     if b"\x00" in data:
         raise file_error(p, "binary content (NUL bytes); expected a text file.")
     return data.decode("utf-8", errors="replace").splitlines()
+
+
+def split_records(
+    path: str | Path,
+    fields: tuple[str, ...],
+    min_fields: int,
+    is_record: Callable[[str], bool],
+    text: list[str] | None = None,
+) -> tuple[list[list[str]], list[int]]:
+    """The blank-separated fields of the lines ``is_record`` accepts, and their line
+    numbers (1-based); ``text`` the file's lines when they were read already.
+
+    Raises
+    ------
+    StationFileError
+        A record with fewer than ``min_fields`` fields (the first missing one named), or
+        no record at all.
+    """
+    rows, numbers = [], []
+    for number, line in enumerate(read_text_lines(path) if text is None else text, start=1):
+        if not is_record(line):
+            continue
+        parts = line.split()
+        if len(parts) < min_fields:
+            raise file_error(
+                path,
+                f"expected at least {min_fields} fields, got {len(parts)}.",
+                line=number,
+                field=fields[len(parts)] if len(parts) < len(fields) else None,
+            )
+        rows.append(parts)
+        numbers.append(number)
+    if not rows:
+        raise file_error(path, "no data records.")
+    return rows, numbers
 
 
 def parse_float(

@@ -33,8 +33,8 @@ from geodesy.io._common import (
     checked_covariances,
     file_error,
     parse_float,
-    read_text_lines,
     select_record,
+    split_records,
 )
 from geodesy.stations import StationSet
 
@@ -49,26 +49,10 @@ TXYZ2_FIELDS = (
 )  # fmt: skip
 
 
-def _records(
-    path: str | Path, fields: tuple[str, ...], min_fields: int
-) -> tuple[list[list[str]], list[int]]:
-    rows, lines = [], []
-    for number, text in enumerate(read_text_lines(path), start=1):
-        parts = text.split()
-        if not parts or parts[0] in ("site", "STATION") or text.lstrip().startswith("#"):
-            continue  # header line of newer files, blank lines
-        if len(parts) < min_fields:
-            raise file_error(
-                path,
-                f"expected at least {min_fields} fields, got {len(parts)}.",
-                line=number,
-                field=fields[len(parts)] if len(parts) < len(fields) else None,
-            )
-        rows.append(parts)
-        lines.append(number)
-    if not rows:
-        raise file_error(path, "no data records.")
-    return rows, lines
+def is_record(line: str) -> bool:
+    """A data line of an NGL series: not blank, not the header of newer files, no comment."""
+    parts = line.split(maxsplit=1)
+    return bool(parts) and parts[0] not in ("site", "STATION") and not line.lstrip().startswith("#")
 
 
 def _numbers(
@@ -106,7 +90,7 @@ def read_tenv3(
         Too few fields (a file without latitude/longitude/height columns),
         non-numeric values, bad sigmas or correlations, no record at the epoch.
     """
-    rows, lines = _records(path, TENV3_FIELDS, len(TENV3_FIELDS))
+    rows, lines = split_records(path, TENV3_FIELDS, len(TENV3_FIELDS), is_record)
     site = _one_site(rows, lines, path)
     values = _numbers(rows, lines, [2, *range(14, 23)], TENV3_FIELDS, path)
     k = select_record(values[:, 0], None if epoch is None else parse_epoch(epoch), path, lines)
@@ -137,7 +121,7 @@ def read_txyz2(
     path: str | Path, *, epoch: EpochLike | None = None, frame: str | None = None
 ) -> StationSet:
     """The record of an NGL ``.txyz2`` file at ``epoch`` as a one-station set."""
-    rows, lines = _records(path, TXYZ2_FIELDS, 12)
+    rows, lines = split_records(path, TXYZ2_FIELDS, 12, is_record)
     site = _one_site(rows, lines, path)
     values = _numbers(rows, lines, list(range(2, 12)), TXYZ2_FIELDS, path)
     k = select_record(values[:, 0], None if epoch is None else parse_epoch(epoch), path, lines)
@@ -161,5 +145,5 @@ def read_txyz2(
 def record_epochs(path: str | Path, fmt: str) -> tuple[str, np.ndarray]:
     """Site and record epochs (decimal years) of a ``tenv3`` or ``txyz2`` file."""
     fields, minimum = (TENV3_FIELDS, len(TENV3_FIELDS)) if fmt == "tenv3" else (TXYZ2_FIELDS, 12)
-    rows, lines = _records(path, fields, minimum)
+    rows, lines = split_records(path, fields, minimum, is_record)
     return _one_site(rows, lines, path), _numbers(rows, lines, [2], fields, path)[:, 0]

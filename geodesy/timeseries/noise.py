@@ -79,6 +79,18 @@ def increment_autocovariance(kappa: float, n: int) -> FloatArray:
     return out
 
 
+def summed_increment_variance(kappa: float, m_max: int) -> FloatArray:
+    """``V(0..m_max)`` (m_max + 1,): the variance of the sum of ``m`` consecutive unit-scale
+    increments of power-law noise of index ``kappa`` (``V(0) = 0``)."""
+    gamma = increment_autocovariance(kappa, m_max + 1)
+    h = np.arange(m_max + 1)
+    # V(m) = m gamma(0) + 2 sum_{h=1}^{m-1} (m - h) gamma(h)
+    c1 = np.concatenate([[0.0], np.cumsum(gamma[1:])])
+    c2 = np.concatenate([[0.0], np.cumsum(h[1:] * gamma[1:])])
+    m = h[1:]
+    return np.concatenate([[0.0], m * gamma[0] + 2.0 * (m * c1[m - 1] - c2[m - 1])])
+
+
 def increment_covariance_column(kappa: float, fraction: float, n: int) -> FloatArray:
     """First column (n,) of ``T~ = fraction * Gamma_kappa + (1 - fraction) * [2, -1, 0...]``:
     the increments' covariance per unit total variance scale (``a = s2 f``, ``b = s2 (1 - f)``)."""
@@ -422,15 +434,10 @@ def structure_function_start(
     lags, mean_square = lags[keep], mean_square[keep]
     if lags.size < 3:
         return -1.0, 0.5
-    h = np.arange(int(lags[-1]))
     best = (np.inf, -1.0, 0.5)
     searched = [kappa] if kappa is not None else np.arange(*KAPPA_BOUNDS, 0.05)[1:]
     for k in searched:
-        gamma = increment_autocovariance(float(k), len(h))
-        # V(m) = m gamma(0) + 2 sum_{h<m} (m - h) gamma(h) = m gamma(0) + 2 (m C1 - C2)(m - 1)
-        c1 = np.concatenate([[0.0], np.cumsum(gamma[1:])])
-        c2 = np.concatenate([[0.0], np.cumsum(h[1:] * gamma[1:])])
-        v = lags * gamma[0] + 2.0 * (lags * c1[lags - 1] - c2[lags - 1])
+        v = summed_increment_variance(float(k), int(lags[-1]))[lags]
         A = np.column_stack([v, 2.0 * np.ones_like(v)]) / mean_square[:, None]
         coef, misfit = scipy.optimize.nnls(A, np.ones_like(v))
         if misfit < best[0] and coef.sum() > 0:

@@ -26,19 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.timeseries.noise import RecordPrecision, increment_autocovariance
-
-
-def summed_increment_variance(kappa: float, m_max: int) -> FloatArray:
-    """``V(0..m_max)`` (m_max + 1,): the variance of the sum of ``m`` consecutive unit-scale
-    increments of power-law noise of index ``kappa`` (``V(0) = 0``)."""
-    gamma = increment_autocovariance(kappa, m_max + 1)
-    h = np.arange(m_max + 1)
-    # V(m) = m gamma(0) + 2 sum_{h=1}^{m-1} (m - h) gamma(h)
-    c1 = np.concatenate([[0.0], np.cumsum(gamma[1:])])
-    c2 = np.concatenate([[0.0], np.cumsum(h[1:] * gamma[1:])])
-    m = h[1:]
-    return np.concatenate([[0.0], m * gamma[0] + 2.0 * (m * c1[m - 1] - c2[m - 1])])
+from geodesy.timeseries.noise import RecordPrecision, summed_increment_variance
 
 
 def conditional_powerlaw(

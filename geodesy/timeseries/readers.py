@@ -58,8 +58,9 @@ from geodesy._typing import FloatArray
 from geodesy.covariance import cov_from_sigma_corr
 from geodesy.exceptions import StationFileError
 from geodesy.frames import geodetic2ecef
-from geodesy.io._common import file_error, parse_float, read_text_lines
+from geodesy.io._common import file_error, parse_float, read_text_lines, split_records
 from geodesy.io.ngl import TENV3_FIELDS, TXYZ2_FIELDS
+from geodesy.io.ngl import is_record as ngl_record
 from geodesy.io.pbo import POS_FIELDS
 from geodesy.timeseries.series import (
     SERIES_CSV_COLUMNS,
@@ -103,23 +104,8 @@ def _table(
     is_record: Callable[[str], bool],
     lines_text: list[str] | None = None,
 ) -> _Table:
-    text = read_text_lines(path) if lines_text is None else lines_text
-    rows, numbers = [], []
-    for number, line in enumerate(text, start=1):
-        if not is_record(line):
-            continue
-        parts = line.split()
-        if len(parts) < min_fields:
-            raise file_error(
-                path,
-                f"expected at least {min_fields} fields, got {len(parts)}.",
-                line=number,
-                field=fields[len(parts)] if len(parts) < len(fields) else None,
-            )
-        rows.append(parts[: len(fields)] + [""] * (len(fields) - len(parts)))
-        numbers.append(number)
-    if not rows:
-        raise file_error(path, "no data records.")
+    rows, numbers = split_records(path, fields, min_fields, is_record, lines_text)
+    rows = [parts[: len(fields)] + [""] * (len(fields) - len(parts)) for parts in rows]
     return _Table(str(path), fields, np.array(rows, dtype=str), np.array(numbers))
 
 
@@ -247,11 +233,6 @@ def _series(
     )
 
 
-def _ngl_record(line: str) -> bool:
-    parts = line.split(maxsplit=1)
-    return bool(parts) and parts[0] not in ("site", "STATION") and not line.lstrip().startswith("#")
-
-
 TENV3, TXYZ2, POS = TENV3_FIELDS, TXYZ2_FIELDS, POS_FIELDS
 TENV = (
     "site", "date", "decimal_year", "mjd", "gps_week", "day", "east", "north", "up", "antenna",
@@ -283,7 +264,7 @@ def _mjd_noon(table: _Table, col: int) -> np.ndarray:
 
 
 def _read_tenv3(path: str | Path) -> TimeSeries:
-    t = _table(path, TENV3, len(TENV3), _ngl_record)
+    t = _table(path, TENV3, len(TENV3), ngl_record)
     site = _one_site(t)
     v = t.numbers([7, 8, 9, 10, 11, 12, *range(14, 23)])
     enu = np.column_stack([v[:, 0] + v[:, 1], v[:, 2] + v[:, 3], v[:, 4] + v[:, 5]])
@@ -295,7 +276,7 @@ def _read_tenv3(path: str | Path) -> TimeSeries:
 
 
 def _read_tenv(path: str | Path) -> TimeSeries:
-    t = _table(path, TENV, len(TENV), _ngl_record)
+    t = _table(path, TENV, len(TENV), ngl_record)
     site = _one_site(t)
     v = t.numbers(list(range(6, 9)) + list(range(10, 16)))
     cov = _covariance(t, v[:, 3:6], v[:, 6:9], TENV[10:16])
@@ -317,14 +298,14 @@ def _from_xyz(
 
 
 def _read_txyz2(path: str | Path) -> TimeSeries:
-    t = _table(path, TXYZ2, 12, _ngl_record)
+    t = _table(path, TXYZ2, 12, ngl_record)
     site = _one_site(t)
     when = _noon(_dates(t, 1, "%y%b%d"))
     return _from_xyz(t, site, "txyz2", when, t.numbers(list(range(3, 12))), (0, 2, 1))
 
 
 def _read_xyz(path: str | Path) -> TimeSeries:
-    t = _table(path, XYZ, len(XYZ), _ngl_record)
+    t = _table(path, XYZ, len(XYZ), ngl_record)
     site = _one_site(t)
     when = _dates(t, 1, "%Y-%m-%dT%H:%M:%S")
     return _from_xyz(t, site, "xyz", when, t.numbers(list(range(2, 11))), (0, 1, 2))
