@@ -28,7 +28,7 @@ import numpy as np
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, decimal_year, parse_epoch, to_datetime
 from geodesy.exceptions import OptionError
-from geodesy.timeseries.noise import RecordPrecision
+from geodesy.timeseries.noise import RecordPrecision, one_blas_thread
 from geodesy.timeseries.series import TimeSeries, days_since_first
 from geodesy.timeseries.trajectory import (
     ComponentFit,
@@ -97,9 +97,10 @@ def find_steps(
 
     fit = refit(known)
     for _ in range(max_steps):
-        statistic = np.sum(
-            [_scan(c, fit, series, days, k) for k, c in enumerate(fit.components)], axis=0
-        )
+        with one_blas_thread():  # as the fits run (see there)
+            statistic = np.sum(
+                [_scan(c, fit, series, days, k) for k, c in enumerate(fit.components)], axis=0
+            )
         # statistic[i]: a step before record i; every segment keeps its records
         bounds = np.searchsorted(series.epochs, [*known, *(e for e, _ in found)])
         for b in (0, n, *bounds):

@@ -196,9 +196,10 @@ class Trajectory:
                 cov[:, k, k] = np.einsum("ni,ij,nj->n", A, c.covariance, A)
                 continue
             a, b = c.noise.variances_m2
-            mean, variance = conditional_powerlaw(
-                c.noise.kappa, a, b, days, c.residuals_m, X, c.covariance, target_days, A
-            )
+            with one_blas_thread():  # as the fit runs (see there)
+                mean, variance = conditional_powerlaw(
+                    c.noise.kappa, a, b, days, c.residuals_m, X, c.covariance, target_days, A
+                )
             pos[:, k] += mean
             cov[:, k, k] = variance
         return pos, cov
@@ -546,13 +547,8 @@ def _curvature(
     ``n (n + 1) / 2`` evaluations: one-sided second differences with the stencil's steps
     (the gradient is known) and forward cross terms."""
     h = np.array([a.h for a in axes])
-    E = np.diag(h)
-    plus = np.array([f(x + e) for e in E])
-    H = np.diag(2.0 * (plus - fx - g * h) / h**2)
-    for i in range(len(x)):
-        for j in range(i + 1, len(x)):
-            H[i, j] = H[j, i] = (f(x + E[i] + E[j]) - plus[i] - plus[j] + fx) / (h[i] * h[j])
-    return H
+    plus = np.array([f(x + e) for e in np.diag(h)])
+    return _cross_terms(f, x, fx, h, plus, 2.0 * (plus - fx - g * h) / h**2)
 
 
 LIKELIHOOD_TOL = 1e-3
@@ -564,16 +560,29 @@ def _stencil(
 ) -> tuple[FloatArray, FloatArray]:
     """Gradient and Hessian of ``f`` at ``x`` from central differences (steps ``h``) and
     forward ones for the cross terms."""
-    n = len(x)
     E = np.diag(h)
     plus = np.array([f(x + e) for e in E])
     minus = np.array([f(x - e) for e in E])
     g = (plus - minus) / (2 * h)
-    H = np.diag((plus - 2 * fx + minus) / h**2)
-    for i in range(n):
-        for j in range(i + 1, n):
+    return g, _cross_terms(f, x, fx, h, plus, (plus - 2 * fx + minus) / h**2)
+
+
+def _cross_terms(
+    f: Callable[[FloatArray], float],
+    x: FloatArray,
+    fx: float,
+    h: FloatArray,
+    plus: FloatArray,
+    diagonal: FloatArray,
+) -> FloatArray:
+    """The Hessian with ``diagonal`` and forward-difference cross terms, from ``f`` at
+    ``x``, at ``x + h_i e_i`` (``plus``) and at ``x + h_i e_i + h_j e_j``."""
+    E = np.diag(h)
+    H = np.diag(diagonal)
+    for i in range(len(x)):
+        for j in range(i + 1, len(x)):
             H[i, j] = H[j, i] = (f(x + E[i] + E[j]) - plus[i] - plus[j] + fx) / (h[i] * h[j])
-    return g, H
+    return H
 
 
 def _concave_inverse(H: FloatArray, free: np.ndarray) -> FloatArray | None:
