@@ -71,11 +71,13 @@ def find_steps(
     periods_yr: Sequence[float] = (1.0, 0.5),
     steps: Sequence[EpochLike] = (),
     postseismic: Sequence[Postseismic] = (),
+    reference_epoch: EpochLike | None = None,
     max_steps: int = 5,
 ) -> StepSearch:
     """Search ``series`` for steps not in ``steps`` (module docstring); at most
-    ``max_steps``. Screen outliers first (:func:`~geodesy.timeseries.screen_outliers`):
-    a lone wild record looks like a step and its return.
+    ``max_steps``. The other options are those of :func:`fit_trajectory`. Screen
+    outliers first (:func:`~geodesy.timeseries.screen_outliers`): a lone wild record
+    looks like a step and its return.
 
     Raises
     ------
@@ -92,7 +94,12 @@ def find_steps(
 
     def refit(epochs: list[float]) -> Trajectory:
         return fit_trajectory(
-            series, noise=noise, periods_yr=periods_yr, steps=epochs, postseismic=postseismic
+            series,
+            noise=noise,
+            periods_yr=periods_yr,
+            steps=epochs,
+            postseismic=postseismic,
+            reference_epoch=reference_epoch,
         )
 
     fit = refit(known)

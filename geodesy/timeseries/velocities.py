@@ -82,7 +82,13 @@ def fit_file(
     if options.screen_outliers:
         series = screen_outliers(series, periods_yr=options.periods_yr, steps=steps)
     if options.find_steps:
-        search = find_steps(series, noise=options.noise, periods_yr=options.periods_yr, steps=steps)
+        search = find_steps(
+            series,
+            noise=options.noise,
+            periods_yr=options.periods_yr,
+            steps=steps,
+            reference_epoch=options.reference_epoch,
+        )
         return series, search.trajectory, search
     fit = fit_trajectory(
         series,

@@ -105,3 +105,13 @@ def test_the_cli_reports_the_steps_it_found(capsys) -> None:
     doc = json.loads(capsys.readouterr().out)
     assert doc["step_penalty"] == pytest.approx(4 * np.log(548))
     assert all(st["statistic"] > doc["step_penalty"] for st in doc["steps_found"])
+
+
+def test_the_reference_epoch_reaches_the_search(capsys) -> None:
+    """--reference-epoch with --find-steps: the position parameter is at that epoch."""
+    mxtm = str(Path(__file__).resolve().parents[3] / "data" / "timeseries" / "MXTM.NA.tenv3")
+    args = ["series", "fit", mxtm, "--noise", "white", "--find-steps", "--json"]
+    assert main([*args, "--reference-epoch", "2018.0"]) == 0
+    assert json.loads(capsys.readouterr().out)["reference_epoch"] == 2018.0
+    assert main(args) == 0
+    assert json.loads(capsys.readouterr().out)["reference_epoch"] != 2018.0
