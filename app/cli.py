@@ -16,6 +16,7 @@ that did not converge.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from functools import partial
@@ -25,15 +26,31 @@ from typing import BinaryIO
 from app.config import Settings
 from app.db import Database
 from app.errors import ProblemError
-from app.schemas import DatasetRef, LevelsIn, NetworkIn, StatusOut, ThresholdsIn
+from app.schemas import (
+    LevelsIn,
+    NetworkIn,
+    PersistenceIn,
+    ReferenceIn,
+    StatusOut,
+    ThresholdsIn,
+    TrainingIn,
+)
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
 from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_OK, EXIT_USAGE, option_flags, progress
-from geodesy.exceptions import GeodesyError
-from geodesy.io import FORMATS
+from geodesy.exceptions import GeodesyError, OptionError
+from geodesy.io import FORMATS, read_stations
+from geodesy.monitoring import (
+    ALIGN_RULES,
+    DEFAULT_PERSISTENCE,
+    REFERENCE_MODELS,
+    Persistence,
+    TrainingWindow,
+)
 from geodesy.options import AnalysisOptions
 from geodesy.report.monitoring import render_monitoring_html
+from geodesy.timeseries import NOISE_MODELS, SERIES_FORMATS
 
 DEFAULT_WARNING_MM = (10.0, 30.0)
 DEFAULT_ALARM_MM = (20.0, 60.0)
@@ -48,6 +65,22 @@ def _levels(text: str) -> tuple[float, float]:
     if not (h > 0 and v > 0):
         raise argparse.ArgumentTypeError(f"levels must be positive, got {text!r}")
     return h, v
+
+
+def _training(text: str) -> TrainingWindow:
+    """argparse type: ``START/END``."""
+    try:
+        return TrainingWindow.parse(text)
+    except (OptionError, ValueError) as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _persistence(text: str) -> Persistence:
+    """argparse type: ``K/M``."""
+    try:
+        return Persistence.parse(text)
+    except OptionError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def parser() -> argparse.ArgumentParser:
@@ -70,9 +103,38 @@ def parser() -> argparse.ArgumentParser:
     )
     init.add_argument("name", metavar="NAME")
     init.add_argument(
+        "--reference-model",
+        choices=REFERENCE_MODELS,
+        default="epoch",
+        help="what each epoch is analysed against: one reference epoch; each station's mean "
+        "position, or its trajectory (velocity, seasons) fitted over --training and predicted "
+        "(default: %(default)s)",
+    )
+    init.add_argument(
+        "--training",
+        metavar="START/END",
+        type=_training,
+        help="training window of the mean and trajectory models (ISO dates or decimal years)",
+    )
+    init.add_argument(
+        "--noise",
+        choices=NOISE_MODELS,
+        default="powerlaw+white",
+        help="noise model of the trajectories (default: %(default)s)",
+    )
+    init.add_argument(
         "--reference", metavar="FILE", help="reference epoch (default: the first ingested)"
     )
     init.add_argument("--reference-epoch", help="epoch of FILE if it gives none, or its record")
+    init.add_argument(
+        "--persistence",
+        metavar="K/M",
+        type=_persistence,
+        default=DEFAULT_PERSISTENCE,
+        help="a station changes state when K of its last M epochs say so (hysteresis); 1/1: "
+        "each epoch decides (a campaign of a few epochs) (default: "
+        f"{DEFAULT_PERSISTENCE.epochs}/{DEFAULT_PERSISTENCE.of})",
+    )
     init.add_argument(
         "--warning-mm",
         type=_levels,
@@ -101,6 +163,38 @@ def parser() -> argparse.ArgumentParser:
         help="dask.distributed scheduler (tcp://host:8786) that runs the analyses "
         "(default: GEODESY_DASK_SCHEDULER; unset: in this process)",
     )
+    imp = sub.add_parser(
+        "import",
+        parents=[store],
+        help="import station time series (one station a file) as network epochs, one backfill",
+    )
+    imp.add_argument("name", metavar="NAME")
+    imp.add_argument("files", metavar="SERIES_FILE", nargs="+")
+    imp.add_argument(
+        "--format", choices=SERIES_FORMATS, help="series format (default: detected per file)"
+    )
+    imp.add_argument(
+        "--positions",
+        metavar="FILE",
+        help="station positions for series of displacements only (a station file of any "
+        "format; default: the network's reference epoch)",
+    )
+    imp.add_argument(
+        "--align",
+        choices=ALIGN_RULES,
+        default="day",
+        help="records to network epochs: one a UTC day (at noon), or records at the same "
+        "time (default: %(default)s)",
+    )
+    imp.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask.distributed scheduler that runs the analyses (default: GEODESY_DASK_SCHEDULER)",
+    )
+    imp.add_argument("--json", action="store_true", help="what the import did, as JSON")
+    alerts = sub.add_parser("alerts", parents=[store], help="the network's alerts")
+    alerts.add_argument("name", metavar="NAME")
+    alerts.add_argument("--json", action="store_true", help="the document of GET .../alerts")
     status = sub.add_parser("status", parents=[store], help="the latest state of every station")
     status.add_argument("name", metavar="NAME")
     status.add_argument("--json", action="store_true", help="the service's status document")
@@ -139,6 +233,17 @@ def _cmd_init(args: argparse.Namespace) -> int:
         raise ProblemError(409, "Conflict", f"a network named {args.name!r} exists")
     options = AnalysisOptions.from_mapping(vars(args))
     (hw, vw), (ha, va) = args.warning_mm, args.alarm_mm
+    fitted = args.reference_model in ("mean", "trajectory")
+    if fitted != (args.training is not None):
+        need = "needs --training START/END" if fitted else "takes no --training"
+        raise ProblemError(
+            422, "Invalid request", f"--reference-model {args.reference_model} {need}"
+        )
+    if fitted and args.reference:
+        raise ProblemError(
+            422, "Invalid request", f"--reference-model {args.reference_model} takes no --reference"
+        )
+    window = args.training
     request = NetworkIn(
         name=args.name,
         options=options.as_dict(),
@@ -146,6 +251,14 @@ def _cmd_init(args: argparse.Namespace) -> int:
             horizontal_mm=LevelsIn(warning=hw, alarm=ha),
             vertical_mm=LevelsIn(warning=vw, alarm=va),
         ),
+        reference=ReferenceIn(
+            model=args.reference_model,
+            training=None
+            if window is None
+            else TrainingIn(start=str(window.start), end=str(window.end)),
+            noise=args.noise,
+        ),
+        persistence=PersistenceIn(epochs=args.persistence.epochs, of=args.persistence.of),
         webhook_url=args.webhook_url,
     )
     if args.reference:
@@ -153,7 +266,7 @@ def _cmd_init(args: argparse.Namespace) -> int:
             dataset = _add_file(store, args.reference, None)
         except OSError as err:
             raise ProblemError(422, "Invalid file", f"{args.reference}: {err}") from None
-        request.reference = DatasetRef(dataset=dataset, epoch=args.reference_epoch)
+        request.reference = ReferenceIn(dataset=dataset, epoch=args.reference_epoch)
         try:
             net = networks.create(request)
         except BaseException:
@@ -161,8 +274,17 @@ def _cmd_init(args: argparse.Namespace) -> int:
             raise
     else:
         net = networks.create(request)
-    where = "first epoch ingested" if net.reference_epoch is None else f"{net.reference_epoch:.5f}"
-    print(f"network {net.name!r} ({net.id}), reference epoch: {where}")
+    if net.reference.model != "epoch":
+        where = (
+            f"{net.reference.model} of each station, fitted on {window.start:.4f}-"
+            f"{window.end:.4f} when the first epoch after it arrives"
+        )
+    elif net.reference_epoch is None:
+        where = "the first epoch ingested"
+    else:
+        where = f"the epoch {net.reference_epoch:.5f}"
+    persistence = f"{net.persistence.epochs} of {net.persistence.of} epochs"
+    print(f"network {net.name!r} ({net.id}), reference: {where}; persistence {persistence}")
     return EXIT_OK
 
 
@@ -208,6 +330,65 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return EXIT_INPUT if failed else EXIT_OK
+
+
+def _cmd_import(args: argparse.Namespace) -> int:
+    networks, _ = _service(args)
+    net = networks.by_name(args.name)
+    positions = None
+    if args.positions:
+        try:
+            positions = read_stations(args.positions)
+        except (GeodesyError, OSError) as err:
+            raise ProblemError(422, "Invalid file", f"{args.positions}: {err}") from None
+    bar = None
+
+    def expect(total: int) -> None:
+        nonlocal bar
+        bar = progress(total, "import")
+
+    try:
+        out = networks.import_series(
+            net.id,
+            [(path, Path(path)) for path in args.files],
+            args.format,
+            positions=positions,
+            align=args.align,
+            scheduler=args.scheduler or Settings().dask_scheduler,
+            expect=expect,
+            progress=lambda n: bar.update(n) if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    for f in out.files:
+        if f.error is not None:
+            print(f"geodesy monitor: {f.error}", file=sys.stderr)
+    for line in out.failed:
+        print(f"geodesy monitor: {line}", file=sys.stderr)
+    if args.json:
+        print(out.model_dump_json(indent=2))
+    bad = sum(f.error is not None for f in out.files)
+    print(
+        f"geodesy monitor: {len(out.files) - bad} of {len(out.files)} files, {out.epochs} epochs: "
+        f"{out.ingested} ingested, {out.skipped} already there, {len(out.failed)} failed; "
+        f"{out.alerts} alerts",
+        file=sys.stderr,
+    )
+    return EXIT_INPUT if bad or out.failed else EXIT_OK
+
+
+def _cmd_alerts(args: argparse.Namespace) -> int:
+    networks, _ = _service(args)
+    net = networks.by_name(args.name)
+    alerts = networks.alerts(net.id)
+    if args.json:
+        print(json.dumps([a.model_dump() for a in alerts], indent=2))
+        return EXIT_OK
+    for a in alerts:
+        start = "" if a.run_start_epoch is None else f" (since {a.run_start_epoch:.5f})"
+        print(f"{a.epoch:.5f} {a.station}: {a.previous_state} -> {a.state}{start}")
+    return EXIT_OK
 
 
 def _fmt(values: Sequence[float | None] | None, width: int = 7) -> str:
@@ -260,7 +441,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"init": _cmd_init, "ingest": _cmd_ingest, "status": _cmd_status, "report": _cmd_report}
+COMMANDS = {
+    "init": _cmd_init,
+    "ingest": _cmd_ingest,
+    "import": _cmd_import,
+    "alerts": _cmd_alerts,
+    "status": _cmd_status,
+    "report": _cmd_report,
+}
 
 
 def monitor(argv: Sequence[str]) -> int:

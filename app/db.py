@@ -110,6 +110,10 @@ class Network(Base):
     thresholds: Mapped[dict[str, Any]] = mapped_column(JSON)
     reference_dataset: Mapped[str | None] = mapped_column(String(32), nullable=True)
     reference_epoch: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # {"model", "training": {"start", "end"} (decimal years), "noise"}; None: model epoch
+    reference: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    # {"epochs": k, "of": m}; None: 1 of 1 (networks made before persistence)
+    persistence: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     webhook_url: Mapped[str | None] = mapped_column(String(2000), nullable=True)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
@@ -135,7 +139,8 @@ class StationEpoch(Base):
     station: Mapped[str] = mapped_column(String(64), primary_key=True)
     epoch_key: Mapped[int] = mapped_column(BigInteger, primary_key=True)
     epoch: Mapped[float] = mapped_column(Float)
-    state: Mapped[str] = mapped_column(String(16))
+    state: Mapped[str] = mapped_column(String(16))  # held (geodesy.monitoring.hold_states)
+    raw_state: Mapped[str | None] = mapped_column(String(16), nullable=True)
     d1_mm: Mapped[float] = mapped_column(Float)
     d2_mm: Mapped[float] = mapped_column(Float)
     d3_mm: Mapped[float] = mapped_column(Float)
@@ -160,6 +165,18 @@ class StationSummary(Base):
     t_min: Mapped[float] = mapped_column(Float)
     t_max: Mapped[float] = mapped_column(Float)
     sums: Mapped[list[float]] = mapped_column(JSON)
+    # {"level": held level, "raw": [[epoch, raw state], ...]} of the last m epochs with a level
+    window: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+
+
+class ReferenceModelRow(Base):
+    """A network's fitted reference model (``geodesy.monitoring.ReferenceModel.as_dict``)."""
+
+    __tablename__ = "reference_models"
+    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    fitted_key: Mapped[int] = mapped_column(BigInteger)  # the epoch whose arrival fitted it
+    model: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class Alert(Base):
@@ -172,6 +189,7 @@ class Alert(Base):
     epoch: Mapped[float] = mapped_column(Float)
     state: Mapped[str] = mapped_column(String(16))
     previous_state: Mapped[str] = mapped_column(String(16))
+    run_start_epoch: Mapped[float | None] = mapped_column(Float, nullable=True)
     displacement_mm: Mapped[list[float]] = mapped_column(JSON)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
     # webhook: "none" (no URL), "pending", "delivered" or "failed" after its attempts

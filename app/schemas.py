@@ -15,7 +15,15 @@ from pydantic import (
 )
 
 from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
+from geodesy.monitoring import (
+    DEFAULT_PERSISTENCE,
+    AlignRule,
+    ReferenceModelName,
+    State,
+    TrainingWindow,
+)
 from geodesy.options import AnalysisOptions, EstimationOptions, OptionField, option_fields
+from geodesy.timeseries import NoiseModel
 
 # strict scalars: no numeric strings, no booleans as numbers (ints are fine as floats)
 Number = Annotated[float, Strict()]
@@ -438,15 +446,88 @@ class ThresholdsIn(_Model):
     vertical_mm: LevelsIn = Field(description="Of the absolute vertical displacement (mm).")
 
 
+class TrainingIn(_Model):
+    start: EpochText = Field(description="First epoch of the training window (ISO date).")
+    end: EpochText = Field(description="Last epoch of the training window (ISO date).")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TrainingIn:
+        TrainingWindow(parse_epoch(self.start), parse_epoch(self.end))  # raises if start >= end
+        return self
+
+    def window(self) -> TrainingWindow:
+        return TrainingWindow(parse_epoch(self.start), parse_epoch(self.end))
+
+
+class ReferenceIn(_Model):
+    """What every epoch of a network is analysed against (geodesy.monitoring.reference)."""
+
+    model: ReferenceModelName = Field(
+        "epoch",
+        description="epoch: one reference epoch (dataset, or the first epoch ingested); mean: "
+        "each station's weighted mean position over the training window; trajectory: each "
+        "station's trajectory (position, velocity, annual and semi-annual terms) fitted over "
+        "the training window with the noise model and predicted at every later epoch with "
+        "its prediction covariance.",
+    )
+    dataset: str | None = Field(
+        None,
+        min_length=1,
+        max_length=64,
+        pattern=r"^[0-9A-Za-z_-]+$",
+        description="Dataset id of the reference epoch (model epoch).",
+    )
+    epoch: EpochText | None = Field(
+        None, description="Epoch to read of the dataset (ISO date or decimal year)."
+    )
+    training: TrainingIn | None = Field(
+        None, description="Training window of the mean and trajectory models (required there)."
+    )
+    noise: NoiseModel = Field(
+        "powerlaw+white", description="Noise model of the trajectories (model trajectory)."
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ReferenceIn:
+        fitted = self.model in ("mean", "trajectory")
+        if fitted and self.training is None:
+            raise ValueError(f"the {self.model} model needs a training window")
+        if fitted and self.dataset is not None:
+            raise ValueError(f"the {self.model} model is fitted on the epochs: no dataset")
+        if not fitted and self.training is not None:
+            raise ValueError(f"the {self.model} model has no training window")
+        return self
+
+
+class PersistenceIn(_Model):
+    """A station enters a higher state when `epochs` of its last `of` epochs reach it, and
+    returns to a lower one only when fewer than `epochs` of them do."""
+
+    epochs: int = Field(DEFAULT_PERSISTENCE.epochs, ge=1, le=1000, description="k.")
+    of: int = Field(DEFAULT_PERSISTENCE.of, ge=1, le=1000, description="m, at least k.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> PersistenceIn:
+        if self.epochs > self.of:
+            raise ValueError("epochs must be at most of")
+        return self
+
+
 class NetworkIn(_Model):
     name: str = Field(min_length=1, max_length=200, description="Name of the network.")
     options: AnalysisOptionsIn = Field(
         default_factory=lambda: AnalysisOptionsIn(),
-        description="Analysis options of every epoch against the reference epoch.",
+        description="Analysis options of every epoch against its reference.",
     )
     thresholds: ThresholdsIn
-    reference: DatasetRef | None = Field(
-        None, description="Reference epoch; without it the first epoch ingested is the reference."
+    reference: ReferenceIn | None = Field(
+        None,
+        description="The reference model; without it: model epoch, the first epoch ingested "
+        "is the reference.",
+    )
+    persistence: PersistenceIn = Field(
+        default_factory=lambda: PersistenceIn(),
+        description="How many of a station's last epochs decide its state (1 of 1: each epoch).",
     )
     webhook_url: str | None = Field(
         None,
@@ -456,13 +537,25 @@ class NetworkIn(_Model):
     )
 
 
+class ReferenceOut(_Model):
+    model: ReferenceModelName
+    training_start: float | None = Field(None, description="Decimal year.")
+    training_end: float | None = Field(None, description="Decimal year.")
+    noise: str | None = Field(None, description="Noise model of the trajectories.")
+    fitted_epoch: float | None = Field(
+        None, description="The epoch whose arrival fitted the model (decimal year); null: not yet."
+    )
+
+
 class NetworkOut(_Model):
     id: str
     name: str
     options: dict[str, Any] = Field(description="The analysis options (geodesy.AnalysisOptions).")
     thresholds: ThresholdsIn
     reference_dataset: str | None
-    reference_epoch: float | None = Field(description="Decimal year.")
+    reference_epoch: float | None = Field(description="Decimal year (model epoch).")
+    reference: ReferenceOut
+    persistence: PersistenceIn
     webhook_url: str | None
     epochs: int = Field(description="Epochs ingested, the reference included.")
     created: str
@@ -471,6 +564,11 @@ class NetworkOut(_Model):
 class AlertOut(_Model):
     station: str
     epoch: float = Field(description="Decimal year of the epoch that changed the state.")
+    run_start_epoch: float | None = Field(
+        None,
+        description="Decimal year of the first of the epochs that decided the change (with "
+        "persistence k of m: the first of the k).",
+    )
     state: str
     previous_state: str
     displacement_enu_mm: List3 = Field(description="At that epoch (mm; see the network's axes).")
@@ -496,13 +594,39 @@ class EpochSummary(_Model):
 class EpochIngestOut(_Model):
     epoch: float = Field(description="Decimal year.")
     dataset: str = Field(description="Dataset id of the stored epoch.")
-    analysis: EpochSummary | None = Field(description="null for the reference epoch.")
+    analysis: EpochSummary | None = Field(
+        description="null for the reference epoch, and for a training epoch before the model."
+    )
     alerts: list[AlertOut]
+
+
+class SeriesFileOut(_Model):
+    name: str = Field(description="The file as uploaded or named.")
+    station: str | None = Field(None, description="Its station (null: the file failed).")
+    records: int = Field(0, description="Records that went into network epochs.")
+    error: str | None = Field(None, description="Why the file was left out (nothing of it kept).")
+
+
+class SeriesImportOut(_Model):
+    """What a series import did (POST /v1/networks/{id}/series, geodesy monitor import)."""
+
+    align: AlignRule = Field(description="How records became network epochs (day or epoch).")
+    files: list[SeriesFileOut]
+    epochs: int = Field(description="Network epochs the records make.")
+    ingested: int = Field(description="Epochs ingested.")
+    skipped: int = Field(description="Epochs the network has already (409), left as they were.")
+    failed: list[str] = Field(description="Epochs that could not be analysed, and why.")
+    alerts: int = Field(description="Alerts the import raised.")
 
 
 class StationStatusOut(_Model):
     id: str
-    state: Literal["ok", "moved", "warning", "alarm", "no_data"]
+    state: State = Field(
+        description="Held state (persistence): ok, moved, warning, alarm; no_data (not in the "
+        "latest epoch), training (the latest epoch is in the training window), no_model."
+    )
+    raw_state: State | None = Field(None, description="The latest epoch's own state.")
+    reason: str | None = Field(None, description="Why the station has no model (no_model).")
     epoch: float | None = Field(description="Epoch of the station's latest data (decimal year).")
     displacement_enu_mm: NullableList3 = Field(
         description="From the reference epoch (mm), E, N, U (x, y, z for local frames)."
@@ -510,12 +634,16 @@ class StationStatusOut(_Model):
     sigma_enu_mm: NullableList3 = Field(description="Its standard deviations (mm).")
     p_value: float | None
     velocity_enu_mm_per_yr: NullableList3 | None = Field(
-        None, description="Linear trend of the series (mm/yr), from 3 epochs on."
+        None,
+        description="Velocity (mm/yr): of the trajectory model (its noise model), else the "
+        "linear trend of the displacements from 3 epochs on; velocity_model says which.",
     )
     velocity_sigma_enu_mm_per_yr: NullableList3 | None = None
+    velocity_model: str | None = Field(None, description="Where the velocity comes from.")
 
 
 class StatusOut(_Model):
+    reference: ReferenceOut
     reference_epoch: float | None
     latest_epoch: float | None
     axes: Literal["enu", "xyz"] | None
@@ -525,9 +653,10 @@ class StatusOut(_Model):
 
 class SeriesPoint(_Model):
     epoch: float
-    displacement_enu_mm: List3
+    displacement_enu_mm: List3 = Field(description="From the station's reference (mm).")
     sigma_enu_mm: List3
-    state: str
+    state: str = Field(description="Held state (see persistence).")
+    raw_state: str | None = Field(None, description="The epoch's own state.")
 
 
 class SeriesOut(_Model):

@@ -15,12 +15,13 @@ The chunks run through :func:`geodesy.parallel.map_chunks`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
-from geodesy.exceptions import GeodesyError
+from geodesy.exceptions import GeodesyError, InputShapeError
+from geodesy.monitoring.reference import ReferenceModel
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.parallel import map_chunks
@@ -162,27 +163,54 @@ class EpochAnalysis:
 
 def analyze_chunk(
     keys: Sequence[str],
-    reference: StationSet,
+    reference: StationSet | ReferenceModel,
     read: Reader,
     options: AnalysisOptions,
     select: Selector | None = None,
 ) -> list[EpochAnalysis]:
     """Read, pair and analyse the epochs ``keys`` (one task of :func:`analyze_epochs`)."""
-    out = []
+    out: dict[str, EpochAnalysis] = {}
+    read_sets: dict[str, StationSet] = {}
     for key in keys:
         try:
-            stations = read(key)
-            pair = pair_epochs(reference, stations)
+            read_sets[key] = read(key)
+        except (GeodesyError, OSError) as err:
+            out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+    expected = _expected(reference, read_sets, out)
+    for key, stations in read_sets.items():
+        if key in out:
+            continue
+        try:
+            pair = pair_epochs(expected[key], stations)
             pair = pair if select is None else select(pair)
             result = pair.analyze(options)
-            out.append(EpochAnalysis(key, result, n_stations=len(stations), epoch=stations.epoch))
+            out[key] = EpochAnalysis(key, result, n_stations=len(stations), epoch=stations.epoch)
         except (GeodesyError, OSError) as err:
-            out.append(EpochAnalysis(key, None, str(err), type(err).__name__))
-    return out
+            out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+    return [out[key] for key in keys]
+
+
+def _expected(
+    reference: StationSet | ReferenceModel,
+    read_sets: Mapping[str, StationSet],
+    failed: dict[str, EpochAnalysis],
+) -> dict[str, StationSet]:
+    """The reference of each epoch read: the one reference epoch, or the model's
+    expected positions at the epoch (one prediction for the whole chunk)."""
+    if isinstance(reference, StationSet):
+        return dict.fromkeys(read_sets, reference)
+    dated = {}
+    for key, stations in read_sets.items():
+        if stations.epoch is None:
+            err = InputShapeError(f"{key}: the epoch is unknown; the reference model needs it")
+            failed[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+        else:
+            dated[key] = stations.epoch
+    return dict(zip(dated, reference.at(list(dated.values())), strict=True)) if dated else {}
 
 
 def analyze_epochs(
-    reference: StationSet,
+    reference: StationSet | ReferenceModel,
     keys: Sequence[str],
     read: Reader,
     options: AnalysisOptions | None = None,
@@ -192,7 +220,9 @@ def analyze_epochs(
 ) -> list[EpochAnalysis]:
     """The deformation analysis (:func:`~geodesy.deformation.analyze_deformation`) of every
     epoch of ``keys`` against ``reference``, in the order of ``keys``: a monitoring
-    network's backfill. Chunks, ``read``, ``scheduler`` and ``progress`` as
+    network's backfill. ``reference`` is one reference epoch, or a reference model
+    (:class:`geodesy.monitoring.ReferenceModel`) whose expected positions at each
+    epoch are its reference. Chunks, ``read``, ``scheduler`` and ``progress`` as
     :func:`reprocess`; each analysis is independent of the others, so the results are
     those of analysing the epochs one by one."""
     opts = options or AnalysisOptions()

@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from importlib.resources import as_file, files
 from importlib.resources.abc import Traversable
 from pathlib import Path
@@ -103,3 +104,105 @@ def synthetic_monitoring_epochs(
             )
         )
     return out
+
+
+@dataclass(frozen=True)
+class MovingNetwork:
+    """A synthetic GNSS network whose stations all move (SYNTHETIC, not measured).
+
+    Attributes
+    ----------
+    epochs : list of StationSet
+        One per day, ECEF metres, covariances m^2 (the white noise only: the flicker
+        noise is not in them, as in real daily solutions).
+    velocities_enu_mm_per_yr : (n, 3) ndarray
+    step_station, creep_station : str
+    step_epoch, creep_start : float
+        Decimal years.
+    step_enu_mm : (3,) ndarray
+    creep_enu_mm_per_yr : (3,) ndarray
+    """
+
+    epochs: list[StationSet]
+    velocities_enu_mm_per_yr: np.ndarray
+    step_station: str
+    step_epoch: float
+    step_enu_mm: np.ndarray
+    creep_station: str
+    creep_start: float
+    creep_enu_mm_per_yr: np.ndarray
+
+
+def synthetic_moving_network(
+    years: float = 6.0, stations: int = 12, seed: int = 2026, start: float = 2020.0
+) -> MovingNetwork:
+    """Daily epochs of a network of moving GNSS stations (SYNTHETIC, not measured).
+
+    ``stations`` stations 3 to 30 km apart around 38 N 23 E, from ``start``: each with
+    its own velocity (-30 to +30 mm/yr per horizontal component, -5 to +5 Up), an
+    annual term (1-2 mm horizontal, 3-6 mm Up, own phase), flicker noise (1.5 mm/yr^0.25
+    horizontal, 4 Up) and white noise (1.5 mm horizontal, 4 mm Up). ``S04`` steps 20 mm
+    East (and -12 North) at 4.5 yr; ``S09`` creeps off its trajectory at 12 mm/yr East
+    from 3.5 yr. 3 % of the days are missing at random, each station its own.
+    """
+    from geodesy.frames import ecef2enu_matrix, geodetic2ecef
+    from geodesy.timeseries.noise import NoiseSimulator
+
+    rng = np.random.default_rng(seed)
+    n_days = round(years * 365.25)
+    lon = 23.0 + rng.uniform(-0.15, 0.15, stations)
+    lat = 38.0 + rng.uniform(-0.12, 0.12, stations)
+    h = 300.0 + rng.uniform(-100.0, 400.0, stations)
+    xyz = geodetic2ecef(lon, lat, h)
+    R = ecef2enu_matrix(lon, lat)
+    white = np.array([1.5e-3, 1.5e-3, 4e-3])
+    cov = np.swapaxes(R, 1, 2) @ (white**2 * np.eye(3)) @ R
+    velocity = np.column_stack(
+        [
+            rng.uniform(-30, 30, stations),
+            rng.uniform(-30, 30, stations),
+            rng.uniform(-5, 5, stations),
+        ]
+    )
+    annual = np.column_stack(
+        [rng.uniform(1, 2, stations), rng.uniform(1, 2, stations), rng.uniform(3, 6, stations)]
+    )
+    phase = rng.uniform(0, 2 * np.pi, (stations, 3))
+    days = np.arange(n_days + 1)
+    t = start + days / 365.25
+    horizontal = NoiseSimulator.of(-1.0, 1.5e-3, 0.0, n_days).draw
+    vertical = NoiseSimulator.of(-1.0, 4e-3, 0.0, n_days).draw
+    enu = np.empty((n_days + 1, stations, 3))
+    for k in range(stations):
+        for c in range(3):
+            wander = (vertical if c == 2 else horizontal)(rng, days)
+            enu[:, k, c] = (
+                1e-3 * velocity[k, c] * (t - start)
+                + 1e-3 * annual[k, c] * np.sin(2 * np.pi * (t - start) + phase[k, c])
+                + wander
+                + white[c] * rng.standard_normal(n_days + 1)
+            )
+    step_k, creep_k = 4, 9
+    step, creep = np.array([20.0, -12.0, 0.0]), np.array([12.0, 0.0, 0.0])
+    step_epoch, creep_start = start + 4.5, start + 3.5
+    enu[:, step_k] += 1e-3 * step * (t >= step_epoch)[:, None]
+    enu[:, creep_k] += 1e-3 * np.outer(np.clip(t - creep_start, 0.0, None), creep)
+    present = rng.random((n_days + 1, stations)) > 0.03
+    ids = np.array([f"S{k:02d}" for k in range(stations)])
+    out = []
+    for d in days:
+        keep = present[d]
+        pos = xyz[keep] + np.einsum("nji,nj->ni", R[keep], enu[d, keep])
+        out.append(
+            StationSet(
+                tuple(ids[keep]),
+                pos,
+                cov[keep],
+                np.full(int(keep.sum()), t[d]),
+                frame="ITRF2014",
+                source="synthetic moving network",
+            )
+        )
+    return MovingNetwork(
+        out, velocity, ids[step_k], step_epoch, step, ids[creep_k], creep_start, creep
+    )

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any
+import tempfile
+from functools import partial
+from pathlib import Path
+from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
@@ -20,11 +23,16 @@ from app.schemas import (
     NetworkIn,
     NetworkOut,
     ParametersOut,
+    SeriesImportOut,
     SeriesOut,
     StatusOut,
 )
 from app.services.convert import epoch_to_stations
 from app.services.networks import series_csv
+from geodesy.exceptions import GeodesyError
+from geodesy.io import read_stations
+from geodesy.monitoring import ALIGN_RULES, AlignRule
+from geodesy.timeseries import SERIES_FORMATS
 
 router = APIRouter(tags=["networks"])
 EpochQuery = Annotated[
@@ -111,6 +119,99 @@ async def post_epoch(
         return store.add_stations(sset, name=f"epoch-{body.epoch or 'inline'}").id
 
     return await run_in_threadpool(networks.ingest, network_id, add_inline, body.epoch)
+
+
+_SERIES_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "required": ["files"],
+                    "properties": {
+                        "files": {
+                            "type": "array",
+                            "items": {"type": "string", "format": "binary"},
+                            "description": "Station series, one station a file.",
+                        },
+                        "format": {
+                            "type": "string",
+                            "enum": list(SERIES_FORMATS),
+                            "description": "Series format (default: detected per file).",
+                        },
+                        "align": {
+                            "type": "string",
+                            "enum": list(ALIGN_RULES),
+                            "description": "day: one network epoch a UTC day (at noon); "
+                            "epoch: records at the same time.",
+                        },
+                        "positions": {
+                            "type": "string",
+                            "format": "binary",
+                            "description": "Station file with the positions of series of "
+                            "displacements only (default: the network's reference epoch).",
+                        },
+                    },
+                }
+            }
+        },
+    }
+}
+
+
+@router.post(
+    "/networks/{network_id}/series",
+    response_model=SeriesImportOut,
+    summary="Import station time series as network epochs (one backfill)",
+    openapi_extra=_SERIES_BODY,
+)
+async def post_series(network_id: str, request: Request, networks: NetworksDep) -> SeriesImportOut:
+    if not request.headers.get("content-type", "").startswith("multipart/form-data"):
+        raise ProblemError(422, "Invalid request", "send multipart/form-data with 'files'")
+    form = await request.form()
+    uploads = [f for f in form.getlist("files") if isinstance(f, UploadFile)]
+    if not uploads:
+        raise ProblemError(
+            422, "Invalid request", "no file in the form field 'files'", field="files"
+        )
+    fmt = _choice(form.get("format"), SERIES_FORMATS, "format")
+    align = cast(AlignRule, _choice(form.get("align"), ALIGN_RULES, "align") or "day")
+    positions_file = form.get("positions")
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for k, upload in enumerate(uploads):
+            name = Path(upload.filename or f"series-{k}").name
+            path = Path(tmp) / f"{k:05d}-{name}"
+            path.write_bytes(await upload.read())
+            files.append((name, path))
+        positions = None
+        if isinstance(positions_file, UploadFile):
+            name = Path(positions_file.filename or "positions").name
+            path = Path(tmp) / f"positions-{name}"
+            path.write_bytes(await positions_file.read())
+            try:
+                positions = read_stations(path)
+            except GeodesyError as err:
+                detail = str(err).replace(str(path), name)
+                raise ProblemError(422, "Invalid file", detail, field="positions") from None
+        return await run_in_threadpool(
+            partial(networks.import_series, positions=positions, align=align),
+            network_id,
+            files,
+            fmt,
+        )
+
+
+def _choice(value: object, choices: tuple[str, ...], field: str) -> str | None:
+    """A form field that is one of ``choices``, or None when absent or empty."""
+    if value is None or value == "":
+        return None
+    if not isinstance(value, str) or value not in choices:
+        raise ProblemError(
+            422, "Invalid request", f"{field}: expected one of {list(choices)}", field=field
+        )
+    return value
 
 
 @router.get("/networks/{network_id}/status", response_model=StatusOut, summary="Station states")

@@ -15,7 +15,9 @@ import csv
 import io
 import uuid
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
 from functools import partial
+from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
@@ -23,7 +25,16 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.db import Alert, Database, Network, NetworkEpoch, StationEpoch, StationSummary, now
+from app.db import (
+    Alert,
+    Database,
+    Network,
+    NetworkEpoch,
+    ReferenceModelRow,
+    StationEpoch,
+    StationSummary,
+    now,
+)
 from app.errors import ProblemError, library_problem, named_library_problem
 from app.schemas import (
     AlertOut,
@@ -34,12 +45,17 @@ from app.schemas import (
     NetworkOut,
     ParametersOut,
     ParametersPoint,
+    PersistenceIn,
+    ReferenceIn,
+    ReferenceOut,
+    SeriesFileOut,
+    SeriesImportOut,
     SeriesOut,
     SeriesPoint,
     StationStatusOut,
     StatusOut,
 )
-from app.services.datasets import DatasetStore, _utc, read_stored_epoch
+from app.services.datasets import DatasetFiles, DatasetStore, _utc, read_stored_epoch
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
@@ -48,9 +64,19 @@ from geodesy.frames import AXES_LABELS, LocalAxes
 from geodesy.io import TIME_SERIES_FORMATS
 from geodesy.monitoring import (
     MIN_TREND_EPOCHS,
+    SEVERITY,
+    AlignRule,
+    Held,
+    Persistence,
+    ReferenceModel,
     State,
     StationSeries,
     Thresholds,
+    TrainingWindow,
+    TrajectoryReference,
+    align_series,
+    fit_reference,
+    hold_states,
     station_states,
     trend_from_sums,
 )
@@ -60,6 +86,7 @@ from geodesy.report.monitoring import AlertRecord, MonitoringReport, StationStat
 from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
+from geodesy.timeseries import TimeSeries, read_series
 
 EPOCH_KEY_PER_YEAR = 100_000
 """Epochs closer than 1e-5 yr (5 minutes) are the same epoch."""
@@ -91,16 +118,26 @@ class NetworkService:
     ) -> None:
         """``notify(payload)`` queues the webhook delivery of new alerts (never blocks)."""
         self.db, self.store, self.max_stations, self.notify = db, store, max_stations, notify
+        self._models: dict[str, tuple[tuple[int, float], ReferenceModel]] = {}
 
     # --- networks -------------------------------------------------------------------------
 
     def create(self, req: NetworkIn) -> NetworkOut:
         options = AnalysisOptions.from_mapping(req.options.model_dump())
+        ref = req.reference or ReferenceIn()
         ref_dataset = ref_epoch = None
-        if req.reference is not None:
-            sset = self.store.stations(req.reference.dataset, req.reference.epoch)
-            ref_epoch = _epoch_of(sset.epoch, req.reference.epoch, "reference")
-            ref_dataset = req.reference.dataset
+        stored: dict[str, Any] | None = None
+        if ref.model == "epoch" and ref.dataset is not None:
+            sset = self.store.stations(ref.dataset, ref.epoch)
+            ref_epoch = _epoch_of(sset.epoch, ref.epoch, "reference")
+            ref_dataset = ref.dataset
+        elif ref.training is not None:
+            window = ref.training.window()
+            stored = {
+                "model": ref.model,
+                "training": {"start": window.start, "end": window.end},
+                "noise": ref.noise,
+            }
         net = Network(
             id=uuid.uuid4().hex,
             name=req.name,
@@ -108,6 +145,8 @@ class NetworkService:
             thresholds=req.thresholds.model_dump(),
             reference_dataset=ref_dataset,
             reference_epoch=ref_epoch,
+            reference=stored,
+            persistence=req.persistence.model_dump(),
             webhook_url=req.webhook_url,
         )
         self.db.write(lambda s: s.add(net))
@@ -130,6 +169,8 @@ class NetworkService:
             thresholds=net.thresholds,
             reference_dataset=net.reference_dataset,
             reference_epoch=net.reference_epoch,
+            reference=_reference_out(s, net),
+            persistence=PersistenceIn(**_persistence(net).__dict__),
             webhook_url=net.webhook_url,
             epochs=int(count or 0) + (0 if _reference_has_row(s, net) else 1),
             created=_utc(net.created).isoformat(),
@@ -166,9 +207,17 @@ class NetworkService:
     # --- ingest ---------------------------------------------------------------------------
 
     def ingest(
-        self, network_id: str, add_dataset: Callable[[], str], epoch_text: str | None
+        self,
+        network_id: str,
+        add_dataset: Callable[[], str],
+        epoch_text: str | None,
+        *,
+        scheduler: str | None = None,
     ) -> EpochIngestOut:
         """Store an epoch (``add_dataset`` stores it and returns its id) and analyse it.
+
+        ``scheduler``: the Dask scheduler of the analyses of a refit (the epoch that
+        fits a reference model analyses every stored epoch again).
 
         Raises
         ------
@@ -179,7 +228,7 @@ class NetworkService:
             net = self._row(s, network_id)
         dataset = add_dataset()
         try:
-            return self._ingest(net, dataset, epoch_text)
+            return self._ingest(net, dataset, epoch_text, scheduler=scheduler)
         except BaseException:
             self.store.delete(dataset)
             raise
@@ -196,8 +245,9 @@ class NetworkService:
         """:meth:`ingest` of several epochs (a backfill): for each, what ingest returns or
         the error it raised, in the order given.
 
-        Until the network has a reference the epochs go one by one (the first becomes
-        it). The rest are stored, then analysed as chunks of
+        Until the network has its reference (the first epoch of model ``epoch``; the
+        first epoch after the training window fits a model) the epochs go one by one.
+        The rest are stored, then analysed as chunks of
         :func:`geodesy.reprocess.analyze_epochs`, as the tasks of the Dask ``scheduler``
         when one is given; the writes (states, alerts, series) then go in the order
         given, exactly as ingesting the epochs one by one would. ``progress`` is called
@@ -206,8 +256,10 @@ class NetworkService:
         outcomes: list[EpochIngestOut | Exception | None] = [None] * len(add_datasets)
         tick = progress or (lambda count: None)
         k = 0
-        while k < len(add_datasets) and self.get(network_id).reference_epoch is None:
-            outcomes[k] = _outcome(partial(self.ingest, network_id, add_datasets[k], epoch_text))
+        while k < len(add_datasets) and self._reference_of(network_id) is None:
+            outcomes[k] = _outcome(
+                partial(self.ingest, network_id, add_datasets[k], epoch_text, scheduler=scheduler)
+            )
             tick(2)
             k += 1
         stored: dict[str, str] = {}
@@ -222,7 +274,9 @@ class NetworkService:
         with self.db.session() as s:
             net = self._row(s, network_id)
         try:
-            reference = self._reference(net)
+            reference = self._reference_of(network_id)
+            assert reference is not None  # set by the loop above
+            version = self._model_version(network_id)
             epochs = {key: (self.store.files(ds), epoch_text) for key, ds in stored.items()}
             analyses = analyze_epochs(
                 reference,
@@ -238,8 +292,13 @@ class NetworkService:
             raise
         for analysis in analyses:
             ds = stored[analysis.key]
+            # an epoch of the training window refits the model: the later analyses are
+            # against the old one, and go one by one
+            current = analysis if self._model_version(network_id) == version else None
             try:
-                outcomes[int(analysis.key)] = self._ingest(net, ds, epoch_text, analysis)
+                outcomes[int(analysis.key)] = self._ingest(
+                    net, ds, epoch_text, current, scheduler=scheduler
+                )
             except Exception as err:
                 self.store.delete(ds)
                 outcomes[int(analysis.key)] = err
@@ -252,10 +311,13 @@ class NetworkService:
         dataset: str,
         epoch_text: str | None,
         analysis: EpochAnalysis | None = None,
+        *,
+        scheduler: str | None = None,
     ) -> EpochIngestOut:
         if analysis is not None and analysis.result is not None:
             # read and checked by the analysis (read_stored_epoch): no second parse
             count, data_epoch = analysis.n_stations, analysis.epoch
+            sset = None
         else:
             sset = self.store.stations(dataset, epoch_text)
             count, data_epoch = len(sset), sset.epoch
@@ -271,48 +333,72 @@ class NetworkService:
             raise ProblemError(
                 409, "Conflict", f"network {net.name!r} already has the epoch {epoch:.5f}"
             )
-        if net.reference_dataset is None:  # the first epoch becomes the reference
+        window = _window(net)
+        if window is None and net.reference_dataset is None:  # the first epoch: the reference
             self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
             return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
+        if window is not None and (self._model_version(net.id) is None or window.contains(epoch)):
+            # a training epoch before the model is only stored; the first epoch after the
+            # window fits the model, one inside it refits: every epoch is analysed again
+            row = NetworkEpoch(network_id=net.id, epoch_key=key, epoch=epoch, dataset_id=dataset)
+            self.db.write(lambda s: s.add(row))
+            try:
+                if epoch <= window.end and self._model_version(net.id) is None:
+                    return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
+                return self._refit(net, window, key, scheduler)
+            except BaseException:
+                self.db.write(lambda s: s.execute(_delete_epoch(net.id, key)))
+                raise
         if analysis is None:
-            result = self._analyze(net, sset)
+            assert sset is not None
+            result = self._analyze(net, sset, epoch)
         elif analysis.result is None:
             raise ProblemError(
                 **named_library_problem(analysis.error_type or "", analysis.error or "")
             )
         else:
             result = analysis.result
-        states = station_states(result, _thresholds(net.thresholds))
-        sim = result.similarity
-        parameters = {
-            "parameters": sim.parameters.tolist(),
-            "sigmas": sim.reported_sigmas.tolist(),
-            "centroid_displacement_m": sim.centroid_displacement.tolist(),
-            "centroid_sigma_m": (
-                sim.centroid_displacement_sigma * np.sqrt(sim.reported_factor)
-            ).tolist(),
-            "stable_ids": list(result.stable_ids),
-            "moved_ids": list(result.moved_ids),
-            "decided": result.decided,
-        }
+        training = window is not None and epoch <= window.end
+        alerts, redecided = self.db.write(
+            lambda s: self._record(s, net, key, epoch, dataset, result, training, new_row=True)
+        )
+        self._notify(net, [*alerts, *redecided])
+        return _ingest_out(epoch, dataset, result, alerts)
 
-        def write(s: Session) -> list[Alert]:
-            redecided.clear()  # write() runs again if SQLite was locked
-            ids = [st.id for st in states]
-            summaries = {
-                x.station: x
-                for x in s.scalars(
-                    select(StationSummary).where(
-                        StationSummary.network_id == net.id, StationSummary.station.in_(ids)
-                    )
+    def _record(
+        self,
+        s: Session,
+        net: Network,
+        key: int,
+        epoch: float,
+        dataset: str,
+        result: DeformationResult,
+        training: bool,
+        *,
+        new_row: bool,
+    ) -> tuple[list[Alert], list[Alert]]:
+        """Write an analysed epoch: its row (``new_row``, else update the stored one), the
+        stations' rows, summaries and alerts. Returns the alerts of this epoch and those
+        of later epochs decided again (a backfilled epoch changes what follows it).
+
+        Each station's raw state is the library's (:func:`geodesy.monitoring.station_states`;
+        ``"training"`` in the training window); its held state and the alerts come from
+        :func:`geodesy.monitoring.hold_states` with the network's persistence.
+        """
+        states = station_states(result, _thresholds(net.thresholds))
+        persistence = _persistence(net)
+        parameters = _parameters_of(result)
+        ids = [st.id for st in states]
+        summaries = {
+            x.station: x
+            for x in s.scalars(
+                select(StationSummary).where(
+                    StationSummary.network_id == net.id, StationSummary.station.in_(ids)
                 )
-            }
-            backfill = any(x.latest_key > key for x in summaries.values())
-            if backfill:  # the nearest earlier epoch is somewhere in the series
-                earlier = _neighbours(s, net.id, key, ids, later=False)
-                previous = {r.station: r.state for r in earlier}
-            else:  # in order: each station's state at its latest epoch, from its summary
-                previous = {x.station: x.latest_state for x in summaries.values()}
+            )
+        }
+        backfill = any(x.latest_key > key for x in summaries.values())
+        if new_row:
             s.add(
                 NetworkEpoch(
                     network_id=net.id,
@@ -323,86 +409,129 @@ class NetworkService:
                     axes=result.axes,
                 )
             )
-            alerts = []
-            for st in states:
-                d, sd = st.displacement_mm, st.sigma_mm
-                s.add(
-                    StationEpoch(
-                        network_id=net.id,
-                        station=st.id,
-                        epoch_key=key,
-                        epoch=epoch,
-                        state=st.state,
-                        d1_mm=float(d[0]),
-                        d2_mm=float(d[1]),
-                        d3_mm=float(d[2]),
-                        s1_mm=float(sd[0]),
-                        s2_mm=float(sd[1]),
-                        s3_mm=float(sd[2]),
-                        p_value=st.p_value,
-                    )
+        else:
+            row = s.get(NetworkEpoch, (net.id, key))
+            assert row is not None
+            row.parameters, row.axes = parameters, result.axes
+        origin = _series_origin(net, epoch)
+        alerts: list[Alert] = []
+        for st in states:
+            raw: State = "training" if training else st.state
+            d, sd = st.displacement_mm, st.sigma_mm
+            window = _window_of(summaries.get(st.id))
+            if backfill:  # decided below, from the station's whole series
+                held = Held(raw, window.level)
+            else:
+                history = window.raw
+                held = hold_states(
+                    [r for _, r in history] + [raw],
+                    persistence,
+                    initial=window.level,
+                    context=len(history),
+                )[0]
+                if held.level != window.level:
+                    starts = [e for e, _ in history] + [epoch]
+                    start = starts[held.run_start] if held.run_start is not None else epoch
+                    alerts.append(_new_alert(net, st.id, epoch, held.level, window.level, d, start))
+            s.add(
+                StationEpoch(
+                    network_id=net.id,
+                    station=st.id,
+                    epoch_key=key,
+                    epoch=epoch,
+                    state=held.state,
+                    raw_state=raw,
+                    d1_mm=float(d[0]),
+                    d2_mm=float(d[1]),
+                    d3_mm=float(d[2]),
+                    s1_mm=float(sd[0]),
+                    s2_mm=float(sd[1]),
+                    s3_mm=float(sd[2]),
+                    p_value=st.p_value,
                 )
-                before = previous.get(st.id, "ok")
-                if st.state != before:
-                    alerts.append(new_alert(st.id, epoch, st.state, before, d.tolist()))
-                _accumulate(summaries, s, net, st.id, key, st.state, epoch - origin, d, sd)
-            s.add_all(alerts)
-            if not backfill:
-                return alerts
-            # a backfilled epoch is the new "previous" of the next later epoch: its alerts
-            # are decided again, so that the alerts are the transitions in epoch order
-            new_state = {st.id: st.state for st in states}
-            for later in _neighbours(s, net.id, key, ids, later=True):
-                s.execute(
-                    sa_delete(Alert).where(
-                        Alert.network_id == net.id,
-                        Alert.station == later.station,
-                        Alert.epoch == later.epoch,
-                    )
-                )
-                if later.state != new_state[later.station]:
-                    redecided.append(
-                        new_alert(
-                            later.station,
-                            later.epoch,
-                            later.state,
-                            new_state[later.station],
-                            _d(later),
-                        )
-                    )
-            s.add_all(redecided)
-            return alerts
-
-        def new_alert(station: str, at: float, state: str, before: str, d_mm: list[float]) -> Alert:
-            return Alert(
-                id=uuid.uuid4().hex,
-                network_id=net.id,
-                station=station,
-                epoch=at,
-                state=state,
-                previous_state=before,
-                displacement_mm=d_mm,
-                created=now(),
-                delivery="pending" if net.webhook_url else "none",
-                delivery_attempts=0,
             )
-
+            x = _accumulate(summaries, s, net, st.id, key, held.state, epoch - origin, d, sd)
+            if not backfill:
+                x.window = window.after(epoch, raw, held.level, persistence).as_json()
+        s.add_all(alerts)
+        if not backfill:
+            return alerts, []
+        s.flush()
         redecided: list[Alert] = []
-        origin = net.reference_epoch or epoch
-        alerts = self.db.write(write)
-        if net.webhook_url and (alerts or redecided):
-            self.notify({"network": net.id, "alerts": [a.id for a in (*alerts, *redecided)]})
-        summary = EpochSummary(
-            decided=result.decided,
-            stable_ids=list(result.stable_ids),
-            moved_ids=list(result.moved_ids),
-            global_test=GlobalTestOut(**vars(result.global_test)),
-            parameters=parameters["parameters"],
-            sigmas=parameters["sigmas"],
-        )
-        return EpochIngestOut(
-            epoch=epoch, dataset=dataset, analysis=summary, alerts=[alert_out(a) for a in alerts]
-        )
+        for station in ids:
+            now_, later = _redecide(s, net, station, key, persistence)
+            alerts += now_
+            redecided += later
+        return alerts, redecided
+
+    def _refit(
+        self, net: Network, window: TrainingWindow, trigger: int, scheduler: str | None
+    ) -> EpochIngestOut:
+        """Fit the network's reference model on the epochs of its training window and
+        analyse every stored epoch against it again (states, alerts and series anew).
+        Returns what the epoch ``trigger`` gave."""
+        spec = cast(dict[str, Any], net.reference)
+        with self.db.session() as s:
+            rows = s.scalars(
+                select(NetworkEpoch)
+                .where(NetworkEpoch.network_id == net.id)
+                .order_by(NetworkEpoch.epoch_key)
+            ).all()
+        read: dict[str, tuple[DatasetFiles, float]] = {
+            r.dataset_id: (self.store.files(r.dataset_id), r.epoch) for r in rows
+        }
+        training = [
+            read_network_epoch(read, self.max_stations, r.dataset_id)
+            for r in rows
+            if window.contains(r.epoch)
+        ]
+        try:
+            model = fit_reference(training, spec["model"], noise=spec["noise"])
+            analyses = analyze_epochs(
+                model,
+                list(read),
+                partial(read_network_epoch, read, self.max_stations),
+                AnalysisOptions.from_mapping(net.options),
+                scheduler=scheduler,
+            )
+        except GeodesyError as err:
+            raise ProblemError(**library_problem(err)) from None
+        by_dataset = {a.key: a for a in analyses}
+        trigger_row = next(r for r in rows if r.epoch_key == trigger)
+        mine = by_dataset[trigger_row.dataset_id]
+        if mine.result is None:
+            raise ProblemError(**named_library_problem(mine.error_type or "", mine.error or ""))
+
+        def write(s: Session) -> tuple[list[Alert], list[Alert]]:
+            for table in (StationEpoch, Alert, StationSummary):
+                s.execute(sa_delete(table).where(table.network_id == net.id))
+            s.merge(ReferenceModelRow(network_id=net.id, fitted_key=trigger, model=model.as_dict()))
+            out: tuple[list[Alert], list[Alert]] = ([], [])
+            later: list[Alert] = []
+            for r in rows:
+                result = by_dataset[r.dataset_id].result
+                if result is None:  # analysed before, not now: kept, without states
+                    r.parameters = None
+                    s.merge(r)
+                    continue
+                got = self._record(
+                    s, net, r.epoch_key, r.epoch, r.dataset_id, result,
+                    r.epoch <= window.end, new_row=False,
+                )  # fmt: skip
+                if r.epoch_key == trigger:
+                    out = got
+                else:
+                    later += got[0]
+            return out[0], later
+
+        alerts, later = self.db.write(write)
+        self._models.pop(net.id, None)
+        self._notify(net, [*alerts, *later])
+        return _ingest_out(trigger_row.epoch, trigger_row.dataset_id, mine.result, alerts)
+
+    def _notify(self, net: Network, alerts: Sequence[Alert]) -> None:
+        if net.webhook_url and alerts:
+            self.notify({"network": net.id, "alerts": [a.id for a in alerts]})
 
     def _set_reference(self, s: Session, network_id: str, dataset: str, epoch: float, key: int):
         net = s.get(Network, network_id)
@@ -411,19 +540,123 @@ class NetworkService:
         net.reference_dataset, net.reference_epoch = dataset, epoch
         s.add(NetworkEpoch(network_id=network_id, epoch_key=key, epoch=epoch, dataset_id=dataset))
 
+    def _model_version(self, network_id: str) -> tuple[int, float] | None:
+        """Which fit of the network's model is stored (None: no model)."""
+        with self.db.session() as s:
+            row = s.execute(
+                select(ReferenceModelRow.fitted_key, ReferenceModelRow.created).where(
+                    ReferenceModelRow.network_id == network_id
+                )
+            ).first()
+        return None if row is None else (row[0], _utc(row[1]).timestamp())
+
+    def _model(self, network_id: str) -> ReferenceModel | None:
+        """The network's fitted reference model (kept in memory per fit)."""
+        version = self._model_version(network_id)
+        if version is None:
+            return None
+        cached = self._models.get(network_id)
+        if cached is not None and cached[0] == version:
+            return cached[1]
+        with self.db.session() as s:
+            row = s.get(ReferenceModelRow, network_id)
+            assert row is not None
+            model = ReferenceModel.from_dict(row.model)
+        self._models[network_id] = (version, model)
+        return model
+
+    def _reference_of(self, network_id: str) -> StationSet | ReferenceModel | None:
+        """What the network's next epoch is analysed against: its reference epoch, its
+        fitted model, or None when there is none yet."""
+        with self.db.session() as s:
+            net = self._row(s, network_id)
+        if net.reference is not None:
+            return self._model(net.id)
+        return None if net.reference_dataset is None else self._reference(net)
+
     def _reference(self, net: Network) -> StationSet:
         """The stations of the network's reference epoch."""
         row = self.store.get_row(net.reference_dataset or "")
         ref_epoch = str(net.reference_epoch) if row.format in TIME_SERIES_FORMATS else None
         return self.store.stations(row.id, ref_epoch)
 
-    def _analyze(self, net: Network, sset: StationSet) -> DeformationResult:
-        reference = self._reference(net)
+    def _analyze(self, net: Network, sset: StationSet, epoch: float) -> DeformationResult:
+        model = self._model(net.id) if net.reference is not None else None
         try:
+            reference = self._reference(net) if model is None else model.at([epoch])[0]
             pair = pair_epochs(reference, sset)
             return pair.analyze(AnalysisOptions.from_mapping(net.options))
         except GeodesyError as err:
             raise ProblemError(**library_problem(err)) from None
+
+    def import_series(
+        self,
+        network_id: str,
+        files: Sequence[tuple[str, Path]],
+        fmt: str | None = None,
+        *,
+        positions: StationSet | None = None,
+        align: AlignRule = "day",
+        scheduler: str | None = None,
+        expect: Callable[[int], object] | None = None,
+        progress: Callable[[int], object] | None = None,
+    ) -> SeriesImportOut:
+        """Station series files (one station each, any format of
+        :func:`geodesy.timeseries.read_series`) into the network, as one backfill.
+
+        The records are cut into network epochs (:func:`geodesy.monitoring.align_series`,
+        rule ``align``) and ingested by :meth:`ingest_many` in time order. A file that
+        cannot be read or placed is reported and nothing of it goes in; the others go in.
+        Displacement-only files take their stations' positions from ``positions``, else
+        from the network's reference epoch. ``expect(total)`` is called once with the
+        count of progress steps, ``progress`` as :meth:`ingest_many` calls it.
+        """
+        with self.db.session() as s:
+            net = self._row(s, network_id)
+        series: list[TimeSeries] = []
+        errors: dict[str, str] = {}
+        for name, path in files:
+            try:
+                series.append(replace(read_series(path, fmt), source=name))
+            except (GeodesyError, OSError) as err:
+                errors[name] = str(err).replace(str(path), name)
+        if positions is None and net.reference_dataset is not None:
+            positions = self._reference(net)
+        aligned = align_series(series, positions=positions, rule=align)
+        errors.update(aligned.failed)
+        if expect is not None:
+            expect(2 * len(aligned.epochs))
+        adds = [
+            partial(_add_epoch, self.store, sset, f"{net.name}: {sset.source}")
+            for sset in aligned.epochs
+        ]
+        outcomes = self.ingest_many(network_id, adds, None, scheduler=scheduler, progress=progress)
+        done = [o for o in outcomes if isinstance(o, EpochIngestOut)]
+        skipped = [o for o in outcomes if isinstance(o, ProblemError) and o.status == 409]
+        failed = [
+            f"{sset.source}: {getattr(o, 'detail', o)}"
+            for sset, o in zip(aligned.epochs, outcomes, strict=True)
+            if isinstance(o, Exception) and not (isinstance(o, ProblemError) and o.status == 409)
+        ]
+        by_name = {s.source: s for s in series}
+        return SeriesImportOut(
+            align=align,
+            files=[
+                SeriesFileOut(name=name, error=errors[name])
+                if name in errors
+                else SeriesFileOut(
+                    name=name,
+                    station=by_name[name].station,
+                    records=aligned.stations.get(by_name[name].station, 0),
+                )
+                for name, _ in files
+            ],
+            epochs=len(aligned.epochs),
+            ingested=len(done),
+            skipped=len(skipped),
+            failed=failed,
+            alerts=sum(len(o.alerts) for o in done),
+        )
 
     # --- queries --------------------------------------------------------------------------
 
@@ -444,26 +677,55 @@ class NetworkService:
             ).all()
             rows = {r.station: r for r in _latest_rows(s, net.id, summaries)}
             lasts = [(rows[x.station], x) for x in summaries]
+            reference = _reference_out(s, net)
+        model = self._model(net.id) if net.reference is not None else None
+        fitted = {m.station: m for m in model.stations} if model is not None else {}
         stations = []
         for last, summary in lasts:
             here = latest is not None and last.epoch_key == latest.epoch_key
             out = StationStatusOut(
                 id=last.station,
-                state=last.state if here else "no_data",
+                state=cast(State, last.state) if here else "no_data",
+                raw_state=cast(State, last.raw_state or last.state) if here else None,
                 epoch=last.epoch,
                 displacement_enu_mm=_d(last) if here else [None, None, None],
                 sigma_enu_mm=_s(last) if here else [None, None, None],
                 p_value=last.p_value if here else None,
             )
+            station_model = fitted.get(last.station)
             span = summary.t_max - summary.t_min
-            if summary.count >= MIN_TREND_EPOCHS and span > 0:
+            if isinstance(station_model, TrajectoryReference):
+                v, sv = station_model.velocity_enu_mm_per_yr
+                out.velocity_enu_mm_per_yr, out.velocity_sigma_enu_mm_per_yr = (
+                    v.tolist(),
+                    sv.tolist(),
+                )
+                out.velocity_model = (
+                    f"trajectory, {station_model.trajectory.noise_model} noise, training window"
+                )
+            elif summary.count >= MIN_TREND_EPOCHS and span > 0:
                 sw, swt, swtt, swy, swyt, swyy = np.array(summary.sums).reshape(6, 3)
                 count = np.full(3, summary.count)
                 trend = trend_from_sums(count, sw, swt, swtt, swy, swyt, swyy, span)
                 out.velocity_enu_mm_per_yr = trend.velocity_mm_per_yr.tolist()
                 out.velocity_sigma_enu_mm_per_yr = trend.sigma_mm_per_yr.tolist()
+                out.velocity_model = "linear trend of the displacements (white noise)"
             stations.append(out)
+        for station, why in model.no_model.items() if model is not None else ():
+            stations.append(
+                StationStatusOut(
+                    id=station,
+                    state="no_model",
+                    reason=why,
+                    epoch=None,
+                    displacement_enu_mm=[None, None, None],
+                    sigma_enu_mm=[None, None, None],
+                    p_value=None,
+                )
+            )
+        stations.sort(key=lambda st: st.id)
         return StatusOut(
+            reference=reference,
             reference_epoch=net.reference_epoch,
             latest_epoch=None if latest is None else latest.epoch,
             axes=None if latest is None else latest.axes,
@@ -478,7 +740,7 @@ class NetworkService:
             self._row(s, network_id)
             c = StationEpoch
             query = select(
-                c.epoch, c.d1_mm, c.d2_mm, c.d3_mm, c.s1_mm, c.s2_mm, c.s3_mm, c.state
+                c.epoch, c.d1_mm, c.d2_mm, c.d3_mm, c.s1_mm, c.s2_mm, c.s3_mm, c.state, c.raw_state
             ).where(c.network_id == network_id, c.station == station)
             if start is not None:
                 query = query.where(c.epoch_key >= epoch_key(start))
@@ -503,6 +765,7 @@ class NetworkService:
                     displacement_enu_mm=[r[1], r[2], r[3]],
                     sigma_enu_mm=[r[4], r[5], r[6]],
                     state=r[7],
+                    raw_state=r[8] or r[7],
                 )
                 for r in rows
             ],
@@ -602,6 +865,185 @@ def _outcome(ingest: Callable[[], EpochIngestOut]) -> EpochIngestOut | Exception
         return err
 
 
+def _add_epoch(store: DatasetStore, sset: StationSet, name: str) -> str:
+    return store.add_stations(sset, name=name).id
+
+
+def read_network_epoch(
+    epochs: dict[str, tuple[DatasetFiles, float]], max_stations: int, key: str
+) -> StationSet:
+    """The stored epoch ``key`` of ``epochs`` (dataset files, the epoch it was ingested at),
+    as a refit reads it (picklable with partial, for Dask): a time series at that epoch,
+    and the epoch set where the file gives none."""
+    files, epoch = epochs[key]
+    text = str(epoch) if files.format in TIME_SERIES_FORMATS else None
+    sset = read_stored_epoch({key: (files, text)}, max_stations, key)
+    return sset if sset.epoch is not None else replace(sset, epochs=np.full(len(sset), epoch))
+
+
+def _persistence(net: Network) -> Persistence:
+    """The network's persistence (1 of 1 for a network made before there was one)."""
+    return Persistence(**net.persistence) if net.persistence else Persistence()
+
+
+def _window(net: Network) -> TrainingWindow | None:
+    """The training window of a mean or trajectory model (None: model epoch)."""
+    if net.reference is None:
+        return None
+    return TrainingWindow(net.reference["training"]["start"], net.reference["training"]["end"])
+
+
+def _reference_out(s: Session, net: Network) -> ReferenceOut:
+    spec = net.reference
+    if spec is None:
+        return ReferenceOut(model="epoch")
+    fitted = s.scalar(
+        select(ReferenceModelRow.fitted_key).where(ReferenceModelRow.network_id == net.id)
+    )
+    return ReferenceOut(
+        model=spec["model"],
+        training_start=spec["training"]["start"],
+        training_end=spec["training"]["end"],
+        noise=spec["noise"],
+        fitted_epoch=None if fitted is None else fitted / EPOCH_KEY_PER_YEAR,
+    )
+
+
+def _series_origin(net: Network, epoch: float) -> float:
+    """The time origin of a network's velocity sums (yr): near the data."""
+    if net.reference_epoch is not None:
+        return net.reference_epoch
+    window = _window(net)
+    return epoch if window is None else window.start
+
+
+def _parameters_of(result: DeformationResult) -> dict[str, Any]:
+    """What an epoch's row keeps of its analysis (the similarity, the stable points)."""
+    sim = result.similarity
+    return {
+        "parameters": sim.parameters.tolist(),
+        "sigmas": sim.reported_sigmas.tolist(),
+        "centroid_displacement_m": sim.centroid_displacement.tolist(),
+        "centroid_sigma_m": (
+            sim.centroid_displacement_sigma * np.sqrt(sim.reported_factor)
+        ).tolist(),
+        "stable_ids": list(result.stable_ids),
+        "moved_ids": list(result.moved_ids),
+        "decided": result.decided,
+    }
+
+
+def _ingest_out(
+    epoch: float, dataset: str, result: DeformationResult, alerts: Sequence[Alert]
+) -> EpochIngestOut:
+    parameters = _parameters_of(result)
+    summary = EpochSummary(
+        decided=result.decided,
+        stable_ids=list(result.stable_ids),
+        moved_ids=list(result.moved_ids),
+        global_test=GlobalTestOut(**vars(result.global_test)),
+        parameters=parameters["parameters"],
+        sigmas=parameters["sigmas"],
+    )
+    return EpochIngestOut(
+        epoch=epoch, dataset=dataset, analysis=summary, alerts=[alert_out(a) for a in alerts]
+    )
+
+
+def _delete_epoch(network_id: str, key: int) -> Any:
+    return sa_delete(NetworkEpoch).where(
+        NetworkEpoch.network_id == network_id, NetworkEpoch.epoch_key == key
+    )
+
+
+def _new_alert(
+    net: Network,
+    station: str,
+    at: float,
+    state: str,
+    before: str,
+    d_mm: Sequence[float] | FloatArray,
+    run_start: float,
+) -> Alert:
+    return Alert(
+        id=uuid.uuid4().hex,
+        network_id=net.id,
+        station=station,
+        epoch=at,
+        state=state,
+        previous_state=before,
+        run_start_epoch=run_start,
+        displacement_mm=[float(v) for v in d_mm],
+        created=now(),
+        delivery="pending" if net.webhook_url else "none",
+        delivery_attempts=0,
+    )
+
+
+@dataclass(frozen=True)
+class _Window:
+    """A station's held level and the raw states of its last epochs with a level (the
+    ``m - 1`` the next epoch's window needs), as its summary keeps them."""
+
+    level: State
+    raw: tuple[tuple[float, State], ...] = ()
+
+    def after(self, epoch: float, raw: State, level: State, persistence: Persistence) -> _Window:
+        entries = (*self.raw, (epoch, raw)) if raw in SEVERITY else self.raw
+        keep = persistence.of - 1
+        return _Window(level, entries[-keep:] if keep else ())
+
+    def as_json(self) -> dict[str, Any]:
+        return {"level": self.level, "raw": [[e, r] for e, r in self.raw]}
+
+
+def _window_of(x: StationSummary | None) -> _Window:
+    if x is None:
+        return _Window("ok")
+    if x.window:
+        return _Window(x.window["level"], tuple((e, r) for e, r in x.window["raw"]))
+    # a summary from before persistence (decided 1 of 1): its latest state
+    return _Window(x.latest_state if x.latest_state in SEVERITY else "ok")
+
+
+def _redecide(
+    s: Session, net: Network, station: str, key: int, persistence: Persistence
+) -> tuple[list[Alert], list[Alert]]:
+    """A station's held states and alerts from the epoch ``key`` on, decided again from its
+    whole series (after a backfill): the alerts at ``key``, and those after it."""
+    rows = s.scalars(
+        select(StationEpoch)
+        .where(StationEpoch.network_id == net.id, StationEpoch.station == station)
+        .order_by(StationEpoch.epoch_key)
+    ).all()
+    raw = [cast(State, r.raw_state or r.state) for r in rows]
+    held = hold_states(raw, persistence)
+    at = next(r.epoch for r in rows if r.epoch_key == key)
+    s.execute(
+        sa_delete(Alert).where(
+            Alert.network_id == net.id, Alert.station == station, Alert.epoch >= at
+        )
+    )
+    here: list[Alert] = []
+    later: list[Alert] = []
+    level: State = "ok"
+    for r, h in zip(rows, held, strict=True):
+        if r.epoch_key >= key and h.level != level:
+            start = r.epoch if h.run_start is None else rows[h.run_start].epoch
+            alert = _new_alert(net, station, r.epoch, h.level, level, _d(r), start)
+            (here if r.epoch_key == key else later).append(alert)
+        r.state = h.state
+        level = h.level
+    s.add_all([*here, *later])
+    summary = s.get(StationSummary, (net.id, station))
+    if summary is not None:
+        keep = persistence.of - 1
+        levelled = [(r.epoch, x) for r, x in zip(rows, raw, strict=True) if x in SEVERITY]
+        summary.window = _Window(level, tuple(levelled[-keep:]) if keep else ()).as_json()
+        summary.latest_state = held[-1].state
+    return here, later
+
+
 def _vector(v: Sequence[float | None] | None) -> FloatArray | None:
     """A (3,) array, or None for a missing vector (no data at the latest epoch)."""
     if v is None or any(x is None for x in v):
@@ -644,30 +1086,6 @@ def _epoch_of(data_epoch: float | None, given: str | None, label: str) -> float:
     return epoch
 
 
-def _neighbours(
-    s: Session, network_id: str, key: int, stations: list[str], *, later: bool
-) -> list[StationEpoch]:
-    """Each station's row at its nearest epoch before ``key`` (or after, ``later``)."""
-    nearest = func.min(StationEpoch.epoch_key) if later else func.max(StationEpoch.epoch_key)
-    side = StationEpoch.epoch_key > key if later else StationEpoch.epoch_key < key
-    picked = (
-        select(StationEpoch.station, nearest.label("k"))
-        .where(StationEpoch.network_id == network_id, side)
-        .group_by(StationEpoch.station)
-        .subquery()
-    )
-    rows = s.scalars(
-        select(StationEpoch)
-        .join(
-            picked,
-            (StationEpoch.station == picked.c.station) & (StationEpoch.epoch_key == picked.c.k),
-        )
-        .where(StationEpoch.network_id == network_id)
-    ).all()
-    wanted = set(stations)
-    return [r for r in rows if r.station in wanted]
-
-
 def _latest_rows(
     s: Session, network_id: str, summaries: Iterable[StationSummary]
 ) -> list[StationEpoch]:
@@ -691,9 +1109,9 @@ def _accumulate(
     t: float,
     d: np.ndarray,
     sd: np.ndarray,
-) -> None:
+) -> StationSummary:
     """Add one epoch (``t`` yr from the reference, d and sd in mm, the station's ``state``
-    there) to a station's summary."""
+    there) to a station's summary, and return the summary."""
     w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0) ** 2, 0.0)  # no weight for sigma 0
     add = np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d])
     x = summaries.get(station)
@@ -715,6 +1133,7 @@ def _accumulate(
     x.t_min, x.t_max = min(x.t_min, t), max(x.t_max, t)
     if key >= x.latest_key:
         x.latest_key, x.latest_state = key, state
+    return x
 
 
 def _d(r: StationEpoch) -> list[float]:
@@ -729,6 +1148,7 @@ def alert_out(a: Alert) -> AlertOut:
     return AlertOut(
         station=a.station,
         epoch=a.epoch,
+        run_start_epoch=a.run_start_epoch,
         state=a.state,
         previous_state=a.previous_state,
         displacement_enu_mm=list(a.displacement_mm),

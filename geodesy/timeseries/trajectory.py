@@ -21,9 +21,10 @@ daily solutions are one per day).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import scipy.stats
@@ -203,6 +204,73 @@ class Trajectory:
             pos[:, k] += mean
             cov[:, k, k] = variance
         return pos, cov
+
+    def as_dict(self) -> dict[str, Any]:
+        """The trajectory as JSON-ready values (lists, floats; a non-finite degrees of
+        freedom or index sigma as None, which strict JSON has no number for);
+        :meth:`from_dict` reads it back, predictions included, digit for digit."""
+        return {
+            "station": self.station,
+            "reference_epoch": self.reference_epoch,
+            "periods_yr": list(self.periods_yr),
+            "steps": list(self.steps),
+            "postseismic": [dataclasses.asdict(p) for p in self.postseismic],
+            "epochs": self.epochs.tolist(),
+            "noise_model": self.noise_model,
+            "notes": list(self.notes),
+            "components": [
+                {
+                    "component": c.component,
+                    "names": list(c.names),
+                    "parameters": c.parameters.tolist(),
+                    "covariance": c.covariance.tolist(),
+                    "noise": {
+                        **dataclasses.asdict(c.noise),
+                        "kappa_sigma": _finite(c.noise.kappa_sigma),
+                    },
+                    "log_likelihood": c.log_likelihood,
+                    "residuals_m": c.residuals_m.tolist(),
+                    "velocity_dof": _finite(c.velocity_dof),
+                }
+                for c in self.components
+            ],
+        }
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> Trajectory:
+        """The trajectory :meth:`as_dict` gave."""
+        comps = [
+            ComponentFit(
+                c["component"],
+                tuple(c["names"]),
+                np.array(c["parameters"], dtype=float),
+                np.array(c["covariance"], dtype=float),
+                NoiseEstimate(**{**c["noise"], "kappa_sigma": _number(c["noise"]["kappa_sigma"])}),
+                float(c["log_likelihood"]),
+                np.array(c["residuals_m"], dtype=float),
+                _number(c["velocity_dof"], float("inf")),
+            )
+            for c in values["components"]
+        ]
+        return cls(
+            values["station"],
+            float(values["reference_epoch"]),
+            tuple(values["periods_yr"]),
+            tuple(values["steps"]),
+            tuple(Postseismic(**p) for p in values["postseismic"]),
+            (comps[0], comps[1], comps[2]),
+            np.array(values["epochs"], dtype=float),
+            values["noise_model"],
+            tuple(values["notes"]),
+        )
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _number(x: float | None, missing: float = float("nan")) -> float:
+    return missing if x is None else float(x)
 
 
 def design_matrix(

@@ -85,7 +85,10 @@ def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) ->
     alerts = client.get(f"/v1/networks/{net}/alerts").json()
     assert {a["station"] for a in alerts} == {CREEP, JUMP}, alerts
     jump = [a for a in alerts if a["station"] == JUMP]
-    assert jump[0]["state"] == "alarm" and round((jump[0]["epoch"] - T0) * 365.25) == 40
+    # the default persistence, 3 of 5: alarmed at the third epoch of the jump, which the
+    # alert says began at day 40 (days 30-44 came as a backfill: decided again)
+    assert jump[0]["state"] == "alarm" and round((jump[0]["epoch"] - T0) * 365.25) == 42
+    assert round((jump[0]["run_start_epoch"] - T0) * 365.25) == 40
     creep = [a for a in alerts if a["station"] == CREEP]
     assert [a["state"] for a in creep][-1] == "alarm"
     assert creep[0]["previous_state"] == "ok"
@@ -95,7 +98,10 @@ def test_a_network_names_the_creeping_and_the_jumping_station(client, epochs) ->
     k = int(CREEP[1:])
     seen = [1e3 * np.hypot(*(truth_enu_m(d)[k] - NOISE_ENU_M[0][k])[:2]) for d in range(DAYS)]
     day_of = {a["state"]: round((a["epoch"] - T0) * 365.25) for a in creep}
-    assert abs(day_of["alarm"] - next(d for d in range(DAYS) if seen[d] >= 20.0)) <= 2, day_of
+    crossing = next(d for d in range(DAYS) if seen[d] >= 20.0)
+    assert abs(day_of["alarm"] - (crossing + 2)) <= 2, day_of  # 3 of 5: two epochs later
+    start_of = {a["state"]: round((a["run_start_epoch"] - T0) * 365.25) for a in creep}
+    assert abs(start_of["alarm"] - crossing) <= 2, start_of
     if "warning" in day_of:  # significance may come after the warning level is passed
         assert day_of["warning"] >= next(d for d in range(DAYS) if seen[d] >= 10.0) - 2
 
@@ -195,7 +201,8 @@ def test_alerts_go_to_the_webhook_with_retries(
     receiver = Receiver(fail)
     try:
         with app_client(webhook_attempts=3, webhook_backoff_s=0.05) as client:
-            net = _network(client, webhook_url=receiver.url)
+            # 1 of 1: the epoch with the motion alerts at once
+            net = _network(client, webhook_url=receiver.url, persistence={"epochs": 1, "of": 1})
             client.post(f"/v1/networks/{net}/epochs", json=epochs[0])
             started = time.monotonic()
             r = client.post(f"/v1/networks/{net}/epochs", json=epochs[45])  # both moved

@@ -1,9 +1,10 @@
-"""Monitoring: the state of every station against warning and alarm levels, and its velocity.
+"""The state of a station at one epoch against warning and alarm levels, and its velocity.
 
-A monitoring network compares each new epoch with a reference epoch
-(:func:`geodesy.analyze_deformation`); this module turns the station records of such
-an analysis into the states a dashboard shows, and a station's displacement series
-into a velocity.
+A monitoring network compares each new epoch with its reference (one epoch, or each
+station's expected position, :mod:`geodesy.monitoring.reference`) by
+:func:`geodesy.analyze_deformation`; this module turns the station records of such an
+analysis into the raw states of that epoch (:mod:`geodesy.monitoring.persistence`
+holds them over epochs), and a station's displacement series into a velocity.
 
 State rules (on each station's motion relative to the similarity of the other stable
 stations, :attr:`geodesy.deformation.StationRecord.motion_enu_m`, in the reporting axes
@@ -15,7 +16,13 @@ of the analysis):
 * ``"moved"``: significant, below both warning levels;
 * ``"warning"``: significant, at or over a warning level (horizontal or vertical);
 * ``"alarm"``: significant, at or over an alarm level;
-* ``"no_data"``: the station is not in the epoch (set by the caller).
+* ``"no_data"``: the station is not in the epoch (set by the caller);
+* ``"training"``: the epoch is in (or before) the training window of the reference
+  model: shown, never alerted;
+* ``"no_model"``: the reference model has no expected position for the station (too
+  little data in the training window).
+
+The first four are *levels* (ordered, :data:`LEVELS`); the others are not.
 
 A displacement over a level that the test does not find significant stays ``"ok"``:
 the levels classify motions the data can tell from noise.
@@ -24,7 +31,7 @@ the levels classify motions the data can tell from noise.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import Literal, cast, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,8 +40,10 @@ from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import InputShapeError, OptionError
 
-State = Literal["ok", "moved", "warning", "alarm", "no_data"]
-STATES: tuple[State, ...] = ("ok", "moved", "warning", "alarm", "no_data")
+State = Literal["ok", "moved", "warning", "alarm", "no_data", "training", "no_model"]
+STATES: tuple[State, ...] = get_args(State)
+LEVELS: tuple[State, ...] = ("ok", "moved", "warning", "alarm")
+"""The states that are levels, in increasing severity."""
 MIN_TREND_EPOCHS = 3
 """Fewest epochs a velocity is estimated from."""
 

@@ -1,0 +1,77 @@
+"""Monitoring: what a network's stations do, epoch after epoch, against their reference.
+
+* :mod:`.states`: the raw state of each station at one epoch (levels, significance)
+  and the velocity of a displacement series;
+* :mod:`.persistence`: states that hold (``k`` of the last ``m`` epochs, hysteresis)
+  and the transitions a service turns into alerts;
+* :mod:`.alignment`: station series cut into network epochs;
+* :mod:`.reference`: the reference models (one epoch, a mean, each station's
+  trajectory) and where they expect each station.
+
+All of it is pure: the service (``app``) stores what these functions return.
+"""
+
+from geodesy.monitoring.alignment import ALIGN_RULES, Alignment, AlignRule, align_series
+from geodesy.monitoring.persistence import (
+    DEFAULT_PERSISTENCE,
+    SEVERITY,
+    Held,
+    Persistence,
+    false_entry_rate,
+    hold_states,
+)
+from geodesy.monitoring.reference import (
+    REFERENCE_MODELS,
+    MeanReference,
+    ReferenceModel,
+    ReferenceModelName,
+    StationReference,
+    TrainingWindow,
+    TrajectoryReference,
+    fit_reference,
+)
+from geodesy.monitoring.states import (
+    LEVELS,
+    MIN_TREND_EPOCHS,
+    STATES,
+    State,
+    StationSeries,
+    StationState,
+    Thresholds,
+    Trend,
+    linear_trend,
+    station_states,
+    trend_from_sums,
+)
+
+__all__ = [
+    "ALIGN_RULES",
+    "DEFAULT_PERSISTENCE",
+    "LEVELS",
+    "MIN_TREND_EPOCHS",
+    "REFERENCE_MODELS",
+    "SEVERITY",
+    "STATES",
+    "AlignRule",
+    "Alignment",
+    "Held",
+    "MeanReference",
+    "Persistence",
+    "ReferenceModel",
+    "ReferenceModelName",
+    "State",
+    "StationReference",
+    "StationSeries",
+    "StationState",
+    "Thresholds",
+    "TrainingWindow",
+    "TrajectoryReference",
+    "Trend",
+    "align_series",
+    "false_entry_rate",
+    "fit_reference",
+    "hold_states",
+    "linear_trend",
+    "station_states",
+    "trend_from_sums",
+]

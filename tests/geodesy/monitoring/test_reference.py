@@ -1,0 +1,123 @@
+"""Reference models (geodesy.monitoring.reference): the mean and the trajectory of each
+station over a training window, where they expect it later, and with what covariance."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from geodesy.frames import ecef2enu_matrix, geodetic2ecef
+from geodesy.monitoring import ReferenceModel, TrainingWindow, fit_reference
+from geodesy.stations import StationSet
+
+LON, LAT = np.array([10.0, 10.1, 10.2]), np.array([45.0, 45.05, 44.95])
+XYZ = geodetic2ecef(LON, LAT, np.array([300.0, 350.0, 420.0]))
+R = ecef2enu_matrix(LON, LAT)  # ECEF -> ENU per station
+IDS = ("A", "B", "C")
+
+
+def _epochs(
+    t: np.ndarray,
+    enu_of_t,
+    sigma_enu_m: np.ndarray,
+    rng: np.random.Generator | None = None,
+    ids: tuple[str, ...] = IDS,
+) -> list[StationSet]:
+    """One station set per epoch: the ENU motion ``enu_of_t(t) -> (3, 3)`` plus noise."""
+    cov = np.swapaxes(R, 1, 2) @ (sigma_enu_m**2 * np.eye(3)) @ R
+    out = []
+    for tk in t:
+        enu = enu_of_t(tk)
+        if rng is not None:
+            enu = enu + rng.standard_normal((3, 3)) * sigma_enu_m
+        xyz = XYZ + np.einsum("nji,nj->ni", R, enu)
+        keep = [k for k, s in enumerate(IDS) if s in ids]
+        out.append(StationSet(tuple(ids), xyz[keep], cov[keep], np.full(len(keep), tk)))
+    return out
+
+
+def _line(v_mm_per_yr: np.ndarray, t0: float = 2020.0):
+    return lambda t: 1e-3 * v_mm_per_yr * (t - t0)
+
+
+def test_the_mean_of_static_data_and_its_covariance() -> None:
+    rng = np.random.default_rng(1)
+    sigma = np.array([2e-3, 2e-3, 5e-3])
+    training = _epochs(2020.0 + np.arange(50) / 365.25, lambda t: np.zeros((3, 3)), sigma, rng)
+    model = fit_reference(training, "mean")
+    (ref,) = model.at([2024.0])
+    assert ref.ids == IDS
+    enu_err = np.einsum("nij,nj->ni", R, ref.xyz - XYZ)
+    predicted_sd = np.sqrt(np.einsum("nij,njk,nlk->nil", R, ref.cov, R).diagonal(axis1=1, axis2=2))
+    # the mean of 50 epochs: sigma / sqrt(50), and the error within 4 of those
+    assert np.all(predicted_sd >= sigma / np.sqrt(50) * (1 - 1e-9))
+    assert np.all(np.abs(enu_err) < 4 * predicted_sd)
+
+
+def test_a_noise_free_trajectory_is_predicted_exactly_and_survives_json() -> None:
+    v = np.array([[12.0, -30.0, 2.0], [-5.0, 8.0, 0.0], [25.0, 25.0, -3.0]])
+
+    def motion(t):
+        season = 1e-3 * np.array([1.0, 0.5, 4.0]) * np.sin(2 * np.pi * (t - 2020.0) + 0.3)
+        return _line(v)(t) + season
+
+    t = 2020.0 + np.arange(0, 800, 3) / 365.25
+    model = fit_reference(_epochs(t, motion, np.full(3, 1e-3)), "trajectory", noise="white")
+    later = np.array([2023.0, 2025.5])
+    expected = XYZ + np.einsum("nji,nj->ni", R, motion(2025.5))
+    np.testing.assert_allclose(model.at(later)[1].xyz, expected, atol=1e-7)
+    again = ReferenceModel.from_dict(json.loads(json.dumps(model.as_dict())))
+    for a, b in zip(model.at(later), again.at(later), strict=True):
+        np.testing.assert_array_equal(a.xyz, b.xyz)
+        np.testing.assert_array_equal(a.cov, b.cov)
+    velocity, _ = model.stations[0].velocity_enu_mm_per_yr  # type: ignore[union-attr]
+    np.testing.assert_allclose(velocity, v[0], atol=1e-6)
+
+
+def test_the_prediction_covariance_is_that_of_the_errors() -> None:
+    """Monte Carlo (white noise, 120 trials): the error of a prediction 2 years past the
+    training window, in units of its predicted sigma, has unit variance."""
+    rng = np.random.default_rng(7)
+    sigma = np.array([1.5e-3, 1.5e-3, 4e-3])
+    t = 2020.0 + np.arange(0, 400, 4) / 365.25
+    v = np.array([[10.0, -4.0, 1.0], [0.0, 3.0, -2.0], [-8.0, 8.0, 0.0]])
+    truth = XYZ + np.einsum("nji,nj->ni", R, _line(v)(2023.1))
+    z = []
+    for _ in range(120):
+        model = fit_reference(_epochs(t, _line(v), sigma, rng), "trajectory", noise="white")
+        (ref,) = model.at([2023.1])
+        err = np.einsum("nij,nj->ni", R, ref.xyz - truth)
+        sd = np.sqrt(np.einsum("nij,njk,nlk->nil", R, ref.cov, R).diagonal(axis1=1, axis2=2))
+        z.append(err / sd)
+    z = np.array(z).ravel()  # 1,080 standardised errors
+    assert np.mean(z**2) == pytest.approx(1.0, abs=0.15)
+
+
+def test_too_little_training_data_is_no_model_with_how_little() -> None:
+    rng = np.random.default_rng(3)
+    t = 2020.0 + np.arange(0, 500, 5) / 365.25
+    epochs = _epochs(t, _line(np.zeros((3, 3))), np.full(3, 1e-3), rng)
+    # C is in only 6 epochs of the window, over 25 days
+    epochs = [e if k < 6 else _drop(e, "C") for k, e in enumerate(epochs)]
+    model = fit_reference(epochs, "trajectory", noise="white")
+    assert model.ids == ("A", "B")
+    assert model.no_model["C"] == (
+        "6 epochs over 0.07 yr in the training window; the trajectory needs 10 over 1 yr"
+    )
+    assert fit_reference(epochs[:2], "mean").no_model["A"].endswith("the mean needs 3")
+
+
+def _drop(sset: StationSet, station: str) -> StationSet:
+    return sset.subset(tuple(s for s in sset.ids if s != station))
+
+
+def test_training_window_text() -> None:
+    w = TrainingWindow.parse("2015-01-01/2017-01-01")
+    assert (w.start, w.end) == (2015.0, 2017.0)
+    assert w.contains(2015.0) and w.contains(2017.0) and not w.contains(2017.001)
+    with pytest.raises(ValueError, match="start < end"):
+        TrainingWindow.parse("2017-01-01/2015-01-01")
+    with pytest.raises(ValueError, match="START/END"):
+        TrainingWindow.parse("2015-01-01")
