@@ -43,6 +43,7 @@ from geodesy.exceptions import GeodesyError, OptionError
 from geodesy.io import FORMATS, read_stations
 from geodesy.monitoring import (
     ALIGN_RULES,
+    DEFAULT_NOISE,
     DEFAULT_PERSISTENCE,
     REFERENCE_MODELS,
     Persistence,
@@ -119,7 +120,7 @@ def parser() -> argparse.ArgumentParser:
     init.add_argument(
         "--noise",
         choices=NOISE_MODELS,
-        default="powerlaw+white",
+        default=DEFAULT_NOISE,
         help="noise model of the trajectories (default: %(default)s)",
     )
     init.add_argument(

@@ -16,6 +16,7 @@ from pydantic import (
 
 from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
 from geodesy.monitoring import (
+    DEFAULT_NOISE,
     DEFAULT_PERSISTENCE,
     AlignRule,
     ReferenceModelName,
@@ -484,7 +485,9 @@ class ReferenceIn(_Model):
         None, description="Training window of the mean and trajectory models (required there)."
     )
     noise: NoiseModel = Field(
-        "powerlaw+white", description="Noise model of the trajectories (model trajectory)."
+        DEFAULT_NOISE,
+        description="Noise model of the trajectories (model trajectory); flicker+white by "
+        "default: over a short training window a free spectral index is poorly determined.",
     )
 
     @model_validator(mode="after")

@@ -21,6 +21,7 @@ from geodesy.monitoring.persistence import (
     hold_states,
 )
 from geodesy.monitoring.reference import (
+    DEFAULT_NOISE,
     REFERENCE_MODELS,
     MeanReference,
     ReferenceModel,
@@ -46,6 +47,7 @@ from geodesy.monitoring.states import (
 
 __all__ = [
     "ALIGN_RULES",
+    "DEFAULT_NOISE",
     "DEFAULT_PERSISTENCE",
     "LEVELS",
     "MIN_TREND_EPOCHS",

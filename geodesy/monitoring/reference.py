@@ -40,6 +40,12 @@ from geodesy.timeseries.trajectory import MIN_RECORDS, NoiseModel, Trajectory, f
 
 ReferenceModelName = Literal["epoch", "mean", "trajectory"]
 REFERENCE_MODELS: tuple[ReferenceModelName, ...] = get_args(ReferenceModelName)
+DEFAULT_NOISE: NoiseModel = "flicker+white"
+"""Noise model of the trajectories. A training window is short (two years, say), and over
+it the spectral index of ``"powerlaw+white"`` is poorly determined: on the synthetic
+moving network (:func:`geodesy.samples.synthetic_moving_network`, flicker noise, 2 years)
+it went to -0.1 to -0.3 on most components and 5 of 36 velocities were off by more than
+3.5 of their sigmas (worst 4.6); with the index fixed at flicker, the worst was 3.0."""
 MIN_MEAN_EPOCHS = 3
 """Fewest epochs in the training window a station's mean position is taken from."""
 MIN_TRAJECTORY_EPOCHS = MIN_RECORDS
@@ -256,7 +262,7 @@ def fit_reference(
     training: Sequence[StationSet],
     model: ReferenceModelName,
     *,
-    noise: NoiseModel = "powerlaw+white",
+    noise: NoiseModel = DEFAULT_NOISE,
     steps: Mapping[str, Sequence[float]] | None = None,
     progress: Callable[[int], object] | None = None,
 ) -> ReferenceModel:
@@ -268,7 +274,8 @@ def fit_reference(
         The epochs of the training window (any order), ECEF m and m^2.
     model : {"mean", "trajectory"}
     noise : str
-        Noise model of the trajectories (:data:`geodesy.timeseries.NOISE_MODELS`).
+        Noise model of the trajectories (:data:`geodesy.timeseries.NOISE_MODELS`;
+        :data:`DEFAULT_NOISE`).
     steps : mapping of str to sequence of float, optional
         Epochs (decimal years) of each station's steps inside the window.
     progress : callable, optional

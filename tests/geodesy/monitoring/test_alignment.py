@@ -31,12 +31,12 @@ def test_daily_records_become_one_epoch_a_day_at_noon() -> None:
         noon = to_datetime(sset.epoch or 0.0) + dt.timedelta(seconds=1)  # decimal-year digits
         assert (noon.hour, noon.minute) == (12, 0)
         assert np.all(sset.epochs == sset.epoch)
-    # P156's record of 2006-12-01 is P156 in the epoch of that day, its ECEF position the
-    # file's own XYZ columns (the .pos file gives both: an independent check)
-    day = dt.date(2006, 12, 1)
-    (sset,) = [e for e in out.epochs if to_datetime(e.epoch or 0.0).date() == day]
-    assert set(sset.ids) == {"P156", "P403", "LHAS"}
-    xyz = _pos_xyz(SERIES / "P156.pbo.final_igs08.pos", "20061201")
+    # on a day of all three, P156's ECEF position is the .pos file's own XYZ columns
+    # (the file gives both XYZ and NEU: an independent check)
+    all3 = [e for e in out.epochs if len(e) == 3]
+    assert len(all3) > 100
+    sset = all3[50]
+    xyz = _pos_xyz(SERIES / "P156.pbo.final_igs08.pos", f"{to_datetime(sset.epoch or 0):%Y%m%d}")
     np.testing.assert_allclose(sset.xyz[sset.ids.index("P156")], xyz, atol=2e-5)
 
 
