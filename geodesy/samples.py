@@ -148,6 +148,8 @@ def synthetic_moving_network(
     from geodesy.frames import ecef2enu_matrix, geodetic2ecef
     from geodesy.timeseries.noise import NoiseSimulator
 
+    if stations < 10:
+        raise ValueError(f"synthetic_moving_network: need 10 stations or more, got {stations}")
     rng = np.random.default_rng(seed)
     n_days = round(years * 365.25)
     lon = 23.0 + rng.uniform(-0.15, 0.15, stations)

@@ -294,16 +294,77 @@ class GappedPrecision:
 
 
 @dataclass(frozen=True)
+class DensePrecision:
+    """:class:`GappedPrecision` of records far apart on their grid (weekly epochs, say),
+    from the dense covariance of the observed days and its Cholesky factor: ``k`` records
+    on ``N`` days cost O(k^3) here against O(N^2 + m^2 N) for ``m = N - k`` missing days
+    there, so few records on a long grid go here (:func:`observed_precision`).
+
+    ``Cov~(z)_ij = f [V(i) + V(j) - V(|i - j|)] / 2 + (1 - f)(1 + delta_ij)`` for grid
+    days ``i, j`` (the power law's increments summed from day 0, and the white noise of
+    day ``i`` less that of day 0), per unit scale.
+    """
+
+    factor: tuple[FloatArray, bool]
+    observed: np.ndarray  # (k,) int, grid days - 1
+    n: int  # the grid's days N
+    logdet: float
+
+    @classmethod
+    def of(cls, kappa: float, fraction: float, observed: np.ndarray) -> DensePrecision:
+        days = observed + 1
+        V = summed_increment_variance(kappa, int(days[-1]))
+        C = (
+            0.5
+            * fraction
+            * (V[days][:, None] + V[days][None, :] - V[np.abs(np.subtract.outer(days, days))])
+        )
+        C += (1.0 - fraction) * (1.0 + np.eye(len(days)))
+        factor = scipy.linalg.cho_factor(C, lower=True)
+        logdet = 2.0 * float(np.sum(np.log(np.diag(factor[0]))))
+        return cls(factor, observed, int(days[-1]), logdet)
+
+    def gram(self, u: FloatArray) -> FloatArray:
+        w = scipy.linalg.solve_triangular(self.factor[0], u, lower=True)
+        return w.T @ w
+
+    def solve(self, u: FloatArray) -> FloatArray:
+        return np.asarray(scipy.linalg.cho_solve(self.factor, u), dtype=np.float64)
+
+    def step_quadratic(self) -> FloatArray:
+        """As :meth:`GappedPrecision.step_quadratic`, at the observed days (NaN elsewhere):
+        the step from record ``i`` on is 1 on records ``i..k-1``, so its quadratic form is
+        the sum of the precision's block from ``(i, i)`` to the end."""
+        M = self.solve(np.eye(len(self.observed)))
+        tail = np.cumsum(np.cumsum(M[::-1, ::-1], axis=0), axis=1)[::-1, ::-1]
+        out = np.full(self.n, np.nan)
+        out[self.observed] = np.diag(tail)
+        return out
+
+
+def observed_precision(
+    kappa: float, fraction: float, observed_days: np.ndarray
+) -> GappedPrecision | DensePrecision:
+    """``Cov~(z)_OO^-1`` of differences on ``observed_days`` (k,) (grid days >= 1,
+    increasing), per unit scale: the fast gapped form for daily records with gaps, the
+    dense one when the records are few on a long grid (``k^3 < m^2 N``)."""
+    k, N = len(observed_days), int(observed_days[-1])
+    if k**3 < (N - k) ** 2 * N:
+        return DensePrecision.of(kappa, fraction, observed_days - 1)
+    return GappedPrecision.of(increment_covariance_column(kappa, fraction, N), observed_days - 1)
+
+
+@dataclass(frozen=True)
 class RecordPrecision:
     """``Cov(y)^-1`` of the records themselves (first one included), at scale.
 
     ``y = (y_0, y_0 + z)`` with ``Cov(y_0, z) = [[b, -b 1^T], [-b 1, C_z]]`` (the white
     noise of the first record is in every difference): inverted by blocks around the
-    fast ``C_z^-1 = C~^-1 / s^2`` of :class:`GappedPrecision`, with ``g = C_z^-1 1`` and
+    fast ``C_z^-1 = C~^-1 / s^2`` of :func:`observed_precision`, with ``g = C_z^-1 1`` and
     the Schur complement ``Var(w_0 | z) = b - b^2 1^T g``.
     """
 
-    precision: GappedPrecision
+    precision: GappedPrecision | DensePrecision
     scale_m2: float  # s^2 = a + b
     white_m2: float  # b
     g: FloatArray  # C_z^-1 1 (n - 1,)
@@ -315,8 +376,7 @@ class RecordPrecision:
         ``a_m2`` and white variance ``b_m2``."""
         scale = a_m2 + b_m2
         observed = days[1:]
-        c = increment_covariance_column(kappa, a_m2 / scale, int(observed[-1]))
-        P = GappedPrecision.of(c, observed - 1)
+        P = observed_precision(kappa, a_m2 / scale, observed)
         g = P.solve(np.ones((len(observed), 1)))[:, 0] / scale
         return cls(P, scale, b_m2, g, b_m2 - b_m2**2 * float(g.sum()))
 
@@ -385,8 +445,7 @@ def component_likelihood(
 ) -> GlsFit:
     """REML and GLS of the differences ``y`` (k,) on the grid ``days`` (k,) (days since the
     first record, >= 1) with the design ``X`` (k, p): the fast path of this module."""
-    c = increment_covariance_column(kappa, fraction, int(days[-1]))
-    P = GappedPrecision.of(c, days - 1)
+    P = observed_precision(kappa, fraction, days)
     return _gls(P.gram(np.column_stack([X, y, np.ones(len(y))])), P.logdet, X, y)
 
 
@@ -429,7 +488,11 @@ def structure_function_start(
     grid = np.full(int(days[-1]) + 1, np.nan)
     grid[days] = residuals
     lags = np.unique(np.round(np.geomspace(1, max(2.0, days[-1] / 10.0), 24)).astype(int))
-    mean_square = np.array([np.nanmean((grid[m:] - grid[:-m]) ** 2) for m in lags])
+    pairs = [(grid[m:] - grid[:-m]) ** 2 for m in lags]
+    counts = np.array([np.isfinite(d).sum() for d in pairs])
+    # a lag with no pair of records (weekly epochs, a lag of a day) is left out
+    mean_square = np.array([np.nansum(d) for d in pairs]) / np.maximum(counts, 1)
+    mean_square[counts == 0] = np.nan
     keep = np.isfinite(mean_square) & (mean_square > 0)
     lags, mean_square = lags[keep], mean_square[keep]
     if lags.size < 3:

@@ -9,6 +9,7 @@ import scipy.linalg
 from geodesy.timeseries import noise, trajectory
 from geodesy.timeseries.noise import (
     DAY_YR,
+    DensePrecision,
     GappedPrecision,
     NoiseSimulator,
     ToeplitzInverse,
@@ -17,6 +18,7 @@ from geodesy.timeseries.noise import (
     durbin_levinson,
     increment_autocovariance,
     increment_covariance_column,
+    observed_precision,
 )
 from geodesy.timeseries.series import TimeSeries
 
@@ -125,3 +127,26 @@ def test_structure_function_start_is_near_the_truth(
     a = amplitude**2 * DAY_YR ** (-kappa / 2)
     k1, f1 = noise.structure_function_start(days, r, kappa=kappa)
     assert k1 == kappa and 1 / 1.5 < f1 / (a / (a + white**2)) < 1.5
+
+
+@pytest.mark.parametrize("kappa", [-1.0, -0.4, -1.8])
+def test_the_dense_precision_of_sparse_records_equals_the_gapped_one(kappa: float) -> None:
+    """Weekly records over two years (few records, a long grid: the dense form) give what
+    the gapped form gives, step quadratics included."""
+    rng = np.random.default_rng(5)
+    days = np.arange(7, 730, 7) + rng.integers(-2, 3, 104)
+    fraction = 0.7
+    dense = DensePrecision.of(kappa, fraction, days - 1)
+    gapped = GappedPrecision.of(
+        increment_covariance_column(kappa, fraction, int(days[-1])), days - 1
+    )
+    assert isinstance(observed_precision(kappa, fraction, days), DensePrecision)
+    u = rng.standard_normal((len(days), 3))
+    np.testing.assert_allclose(dense.gram(u), gapped.gram(u), rtol=1e-8)
+    np.testing.assert_allclose(dense.solve(u), gapped.solve(u), rtol=1e-7, atol=1e-9)
+    assert dense.logdet == pytest.approx(gapped.logdet, rel=1e-10)
+    np.testing.assert_allclose(
+        dense.step_quadratic()[days - 1], gapped.step_quadratic()[days - 1], rtol=1e-8
+    )
+    daily = np.setdiff1d(np.arange(1, 730), rng.choice(730, 30))
+    assert isinstance(observed_precision(kappa, fraction, daily), GappedPrecision)
