@@ -37,7 +37,7 @@ def weekly() -> tuple[list[StationSet], np.ndarray]:
     net = synthetic_moving_network(years=3.0)
     out = []
     for k, e in enumerate(net.epochs[::7]):
-        if 6 <= k and (e.epoch or 0) <= 2021.5:
+        if k >= 6 and (e.epoch or 0) <= 2021.5:
             e = e.subset(tuple(s for s in e.ids if s != SPARSE))
         out.append(e)
     return out, net.velocities_enu_mm_per_yr
