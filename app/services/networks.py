@@ -605,7 +605,9 @@ class NetworkService:
         :func:`geodesy.timeseries.read_series`) into the network, as one backfill.
 
         The records are cut into network epochs (:func:`geodesy.monitoring.align_series`,
-        rule ``align``) and ingested by :meth:`ingest_many` in time order. A file that
+        rule ``align``) and ingested by :meth:`ingest_many` in time order (a network
+        without its reference epoch takes the first epoch with the most stations as
+        it, and that one goes first). A file that
         cannot be read or placed is reported and nothing of it goes in; the others go in.
         Displacement-only files take their stations' positions from ``positions``, else
         from the network's reference epoch. ``expect(total)`` is called once with the
@@ -624,18 +626,23 @@ class NetworkService:
             positions = self._reference(net)
         aligned = align_series(series, positions=positions, rule=align)
         errors.update(aligned.failed)
+        epochs = list(aligned.epochs)
+        if net.reference is None and net.reference_dataset is None and epochs:
+            # the first epoch ingested becomes the reference: the first with the most
+            # stations (a series that starts alone would leave the others unmatched)
+            first = max(range(len(epochs)), key=lambda k: (len(epochs[k]), -k))
+            epochs.insert(0, epochs.pop(first))
         if expect is not None:
-            expect(2 * len(aligned.epochs))
+            expect(2 * len(epochs))
         adds = [
-            partial(_add_epoch, self.store, sset, f"{net.name}: {sset.source}")
-            for sset in aligned.epochs
+            partial(_add_epoch, self.store, sset, f"{net.name}: {sset.source}") for sset in epochs
         ]
         outcomes = self.ingest_many(network_id, adds, None, scheduler=scheduler, progress=progress)
         done = [o for o in outcomes if isinstance(o, EpochIngestOut)]
         skipped = [o for o in outcomes if isinstance(o, ProblemError) and o.status == 409]
         failed = [
             f"{sset.source}: {getattr(o, 'detail', o)}"
-            for sset, o in zip(aligned.epochs, outcomes, strict=True)
+            for sset, o in zip(epochs, outcomes, strict=True)
             if isinstance(o, Exception) and not (isinstance(o, ProblemError) and o.status == 409)
         ]
         by_name = {s.source: s for s in series}
@@ -651,7 +658,7 @@ class NetworkService:
                 )
                 for name, _ in files
             ],
-            epochs=len(aligned.epochs),
+            epochs=len(epochs),
             ingested=len(done),
             skipped=len(skipped),
             failed=failed,

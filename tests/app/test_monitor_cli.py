@@ -48,7 +48,8 @@ def test_monitor_commands_on_the_service_store(
     levels = ["--warning-mm", "10,20", "--alarm-mm", "20,40"]
     init = ["monitor", "init", "slope", "--alpha", "1e-4", *levels, *store]
     assert main(init) == 0
-    assert "reference epoch: first epoch ingested" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "reference: the first epoch ingested; persistence 3 of 5 epochs" in out
     assert main(init) == 2
     assert "a network named 'slope' exists" in capsys.readouterr().err
 
@@ -152,8 +153,10 @@ def test_monitor_reference_webhook_epoch_and_format_flags(
     ]
     ref = ["--reference", str(DATA / "sinex" / "istanbul_1997-10.snx")]
     hook = ["--webhook-url", "http://127.0.0.1:9/hook"]
-    assert main(["monitor", "init", "ist", *ref, *hook, "--alpha", "0.01", *store]) == 0
-    assert "reference epoch: 1997.78630" in capsys.readouterr().out
+    # two epochs: each decides (1 of 1), else no alert could come
+    once = ["--persistence", "1/1"]
+    assert main(["monitor", "init", "ist", *ref, *hook, *once, "--alpha", "0.01", *store]) == 0
+    assert "reference: the epoch 1997.78630; persistence 1 of 1 epochs" in capsys.readouterr().out
     # a CSV without epochs: --epoch gives it; --format names the reader
     no_epoch = replace(read_stations(DATA / "istanbul_1998-03.csv"), epochs=np.full(5, np.nan))
     path = tmp_path / "march.txt"
