@@ -14,6 +14,8 @@ from alembic.config import Config
 from sqlalchemy import inspect, text
 
 from app.db import MIGRATIONS, Database, Job, now
+from app.services.datasets import DatasetStore
+from app.services.networks import NetworkService
 from app.services.queue import JobQueue
 from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA
@@ -57,7 +59,7 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
             {"t": now()},
         )
     db.upgrade()
-    assert db.revision() == "0004"
+    assert db.revision() == "0005"
     columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
     assert {"payload", "attempts", "worker", "lease_expires"} <= columns
     with db.session() as s:
@@ -93,12 +95,36 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
                 {"s": station, "k": key},
             )
     db.upgrade()
-    assert db.revision() == "0004"
+    assert db.revision() == "0005"
     with db.engine.connect() as conn:
         rows = conn.execute(
             text("SELECT station, latest_state FROM station_summaries ORDER BY station")
         ).all()
     assert [tuple(r) for r in rows] == [("A", "alarm"), ("B", "warning"), ("C", "ok")]
+    db.engine.dispose()
+
+
+def test_a_0004_network_keeps_deciding_each_epoch_alone(tmp_path: Path, database_url) -> None:
+    """0005 adds the reference model and persistence; a network made before has neither:
+    model epoch, 1 of 1 (its states were decided so), its summaries without a window."""
+    db = Database(_url(tmp_path, database_url))
+    _upgrade_to(db, "0004")
+    with db.engine.begin() as conn:
+        conn.execute(
+            text(
+                "INSERT INTO networks (id, name, options, thresholds, created) VALUES "
+                "('n', 'old', '{}', :t, :c)"
+            ),
+            {"t": '{"horizontal_mm": {"warning": 1, "alarm": 2}, "vertical_mm": '
+             '{"warning": 1, "alarm": 2}}', "c": now()},
+        )  # fmt: skip
+    db.upgrade()
+    assert db.revision() == "0005"
+    networks = NetworkService(db, DatasetStore(db, tmp_path / "var"), 100, notify=print)
+    net = networks.get("n")
+    assert net.reference.model == "epoch" and net.reference.training_start is None
+    assert (net.persistence.epochs, net.persistence.of) == (1, 1)
+    assert networks.status("n").stations == []
     db.engine.dispose()
 
 
@@ -128,7 +154,7 @@ def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
         )
         conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
     db.upgrade()
-    assert db.revision() == "0004"
+    assert db.revision() == "0005"
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
     db.engine.dispose()
@@ -145,7 +171,7 @@ def test_migrating_from_the_command_line(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "database at revision 0004" in proc.stdout
+    assert "database at revision 0005" in proc.stdout
 
 
 def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:
