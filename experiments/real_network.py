@@ -44,7 +44,10 @@ def run(model: str, persistence: str, folder: Path) -> dict:
     with quiet, contextlib.redirect_stderr(io.StringIO()):
         assert main([*init, *store]) == 0
     started = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()) as out, contextlib.redirect_stderr(io.StringIO()):
+    with (
+        contextlib.redirect_stdout(io.StringIO()) as out,
+        contextlib.redirect_stderr(io.StringIO()),
+    ):
         main(["monitor", "import", "cascadia", *map(str, FILES), "--json", *store])
     seconds = time.perf_counter() - started
     imported = json.loads(out.getvalue())

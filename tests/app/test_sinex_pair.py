@@ -79,6 +79,7 @@ def test_report_service_and_monitoring_agree(client, tmp_path) -> None:
             "name": "euref-1996",
             "reference": {"dataset": uploaded[FROM.name]},
             "thresholds": LEVELS,
+            "persistence": {"epochs": 1, "of": 1},  # two epochs: the second decides
         },
     )
     assert r.status_code == 201, r.text
