@@ -5,7 +5,8 @@
 // tools/screenshot_dashboard.py).
 "use strict";
 
-const COLOURS = {ok: "#2a7", moved: "#37c", warning: "#e90", alarm: "#d33", no_data: "#999"};
+const COLOURS = {ok: "#2a7", moved: "#37c", warning: "#e90", alarm: "#d33", no_data: "#999",
+  training: "#98a", no_model: "#555"};
 const SVG = "http://www.w3.org/2000/svg";
 const K95 = 2.4477; // 95 % of a 2-D normal: sqrt(chi2_2(0.95))
 const REFRESH_MS = 30000;
@@ -208,7 +209,7 @@ async function refresh() {
     $("summary").textContent = `${cache.info.name}: reference ${status.reference_epoch?.toFixed(4)}, ` +
       `latest ${status.latest_epoch?.toFixed(4) ?? "-"}, ${cache.info.epochs} epochs; ` +
       Object.entries(counts).map(([k, v]) => `${v} ${k}`).join(", ");
-    const order = ["alarm", "warning", "moved", "ok", "no_data"];
+    const order = ["alarm", "warning", "moved", "ok", "training", "no_model", "no_data"];
     const stations = [...status.stations].sort((a, b) =>
       order.indexOf(a.state) - order.indexOf(b.state) || a.id.localeCompare(b.id));
     fillSelect($("station"), stations.map(s => s.id), stations.map(s => `${s.id} (${s.state})`));
