@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _timing import SELF_MEASURED
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from app.cli import _service
@@ -35,16 +36,6 @@ from geodesy.timeseries import TimeSeries, write_series
 from geodesy.timeseries.series import enu_from_ecef
 
 LATER_DAYS = 30
-_SELF_MEASURED = """
-import sys
-from geodesy.cli import main
-try:
-    code = main(sys.argv[1:])
-finally:
-    status = open("/proc/self/status").read().split("VmHWM:")[1].split()[0]
-    print(f"peak {int(status) / 1024:.0f} MiB", file=sys.stderr)
-sys.exit(code)
-"""
 
 
 def write_files(epochs, end: float, folder: Path) -> list[Path]:
@@ -73,20 +64,20 @@ def run(model: str, files: list[Path], later, store: Path, start: float) -> dict
     ]  # fmt: skip
     levels = ["--warning-mm", "10,30", "--alarm-mm", "15,45"]
     subprocess.run(
-        [sys.executable, "-c", _SELF_MEASURED, "monitor", "init", "net", *ref, *levels, *args],
+        [sys.executable, "-c", SELF_MEASURED, "monitor", "init", "net", *ref, *levels, *args],
         check=True,
         capture_output=True,
     )
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-c", _SELF_MEASURED, "monitor", "import", "net", *map(str, files), *args],
+        [sys.executable, "-c", SELF_MEASURED, "monitor", "import", "net", *map(str, files), *args],
         capture_output=True,
         text=True,
         check=False,
     )
     seconds = time.perf_counter() - t0
     lines = proc.stderr.strip().splitlines()
-    peak = float(lines[-1].split()[1])
+    peak = float(lines[-1].split()[0])
     summary = next(line for line in lines if "epochs:" in line)
     networks, store_ = _service(argparse.Namespace(data_dir=store, database_url=None))
     net = networks.by_name("net")

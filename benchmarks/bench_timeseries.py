@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _timing import median_time
+from _timing import SELF_MEASURED, median_time
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.timeseries_mc import calendar_epochs
@@ -124,7 +124,7 @@ def main() -> None:
             command = ["series", "velocity", *files, "--noise", args.noise, "-o", str(out), *extra]
             t0 = time.perf_counter()
             done = subprocess.run(
-                [sys.executable, "-c", _SELF_MEASURED, *command],
+                [sys.executable, "-c", SELF_MEASURED, *command],
                 check=True,
                 stderr=subprocess.PIPE,
                 text=True,
@@ -138,21 +138,6 @@ def main() -> None:
             )
         if cluster is not None:
             cluster.close()
-
-
-# The command measures its own peak: VmHWM of /proc/self/status belongs to the process's
-# memory since its exec, while ru_maxrss keeps the high-water mark of the (large) parent
-# it was forked from. Linux only, like the project's machine.
-_SELF_MEASURED = """
-import sys
-from geodesy.cli import main
-try:
-    code = main(sys.argv[1:])
-finally:
-    status = open("/proc/self/status").read().split("VmHWM:")[1].split()[0]
-    print(f"{int(status) / 1024:.0f} MiB", file=sys.stderr)
-sys.exit(code)
-"""
 
 
 if __name__ == "__main__":

@@ -480,12 +480,12 @@ class NetworkService:
         read: dict[str, tuple[DatasetFiles, float]] = {
             r.dataset_id: (self.store.files(r.dataset_id), r.epoch) for r in rows
         }
-        training = [
-            read_network_epoch(read, self.max_stations, r.dataset_id)
-            for r in rows
-            if window.contains(r.epoch)
-        ]
         try:
+            training = [
+                read_network_epoch(read, self.max_stations, r.dataset_id)
+                for r in rows
+                if window.contains(r.epoch)
+            ]
             model = fit_reference(training, spec["model"], noise=spec["noise"])
             analyses = analyze_epochs(
                 model,
@@ -505,7 +505,10 @@ class NetworkService:
         def write(s: Session) -> tuple[list[Alert], list[Alert]]:
             for table in (StationEpoch, Alert, StationSummary):
                 s.execute(sa_delete(table).where(table.network_id == net.id))
-            s.merge(ReferenceModelRow(network_id=net.id, fitted_key=trigger, model=model.as_dict()))
+            fit = ReferenceModelRow(
+                network_id=net.id, fitted_key=trigger, model=model.as_dict(), created=now()
+            )
+            s.merge(fit)  # a new version: every process's cached model is out of date
             out: tuple[list[Alert], list[Alert]] = ([], [])
             later: list[Alert] = []
             for r in rows:

@@ -39,6 +39,7 @@ def conditional_powerlaw(
     cov_beta: FloatArray,
     target_days: np.ndarray,
     target_X: FloatArray,
+    precision: RecordPrecision | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """The prediction ``s* - X* beta^`` (q,), m, and its error variance (q,), m^2.
 
@@ -57,14 +58,17 @@ def conditional_powerlaw(
         Days of the target epochs since the first record (any sign).
     target_X : (q, p) float
         The design at the targets.
+    precision : RecordPrecision, optional
+        ``Cov(y)^-1`` of these records and noise parameters, if the caller keeps it (it
+        depends on the records only: a monitoring network predicts the same training
+        records at every new epoch).
     """
     lags = np.abs(days[:, None] - target_days[None, :])
     extent = int(max(days.max(), np.abs(target_days).max(), lags.max()))
     V = summed_increment_variance(kappa, extent)
     c_star = 0.5 * a_m2 * (V[days][:, None] + V[np.abs(target_days)][None, :] - V[lags])
-    solved = RecordPrecision.of(kappa, a_m2, b_m2, days).solve(
-        np.column_stack([c_star, residuals_m])
-    )
+    P = RecordPrecision.of(kappa, a_m2, b_m2, days) if precision is None else precision
+    solved = P.solve(np.column_stack([c_star, residuals_m]))
     W, weights = solved[:, :-1], solved[:, -1]
     mean = c_star.T @ weights
     G = target_X - W.T @ X

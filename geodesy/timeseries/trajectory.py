@@ -22,6 +22,7 @@ daily solutions are one per day).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -37,6 +38,7 @@ from geodesy.timeseries.noise import (
     DAY_YR,
     KAPPA_BOUNDS,
     GlsFit,
+    RecordPrecision,
     component_likelihood,
     one_blas_thread,
     structure_function_start,
@@ -199,11 +201,24 @@ class Trajectory:
             a, b = c.noise.variances_m2
             with one_blas_thread():  # as the fit runs (see there)
                 mean, variance = conditional_powerlaw(
-                    c.noise.kappa, a, b, days, c.residuals_m, X, c.covariance, target_days, A
-                )
+                    c.noise.kappa, a, b, days, c.residuals_m, X, c.covariance, target_days, A,
+                    self._precisions[k],
+                )  # fmt: skip
             pos[:, k] += mean
             cov[:, k, k] = variance
         return pos, cov
+
+    @functools.cached_property
+    def _precisions(self) -> tuple[RecordPrecision | None, ...]:
+        """``Cov(y)^-1`` of each component's records under its noise (None: white), kept:
+        every prediction of this trajectory needs the same ones."""
+        days = days_since_first(self.epochs)
+        return tuple(
+            None
+            if c.noise.model == "white"
+            else RecordPrecision.of(c.noise.kappa, *c.noise.variances_m2, days)
+            for c in self.components
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """The trajectory as JSON-ready values (lists, floats; a non-finite degrees of
