@@ -108,14 +108,20 @@ def parser() -> argparse.ArgumentParser:
         choices=REFERENCE_MODELS,
         default="epoch",
         help="what each epoch is analysed against: one reference epoch; each station's mean "
-        "position, or its trajectory (velocity, seasons) fitted over --training and predicted "
-        "(default: %(default)s)",
+        "position, or its trajectory (velocity, seasons) fitted over --training and predicted; "
+        "the positions and velocities of a SINEX (--velocities) (default: %(default)s)",
     )
     init.add_argument(
         "--training",
         metavar="START/END",
         type=_training,
         help="training window of the mean and trajectory models (ISO dates or decimal years)",
+    )
+    init.add_argument(
+        "--velocities",
+        metavar="FILE",
+        help="SINEX with every site's positions and velocities (VELX/VELY/VELZ): the "
+        "reference of --reference-model velocities, propagated to each epoch",
     )
     init.add_argument(
         "--noise",
@@ -234,16 +240,8 @@ def _cmd_init(args: argparse.Namespace) -> int:
         raise ProblemError(409, "Conflict", f"a network named {args.name!r} exists")
     options = AnalysisOptions.from_mapping(vars(args))
     (hw, vw), (ha, va) = args.warning_mm, args.alarm_mm
-    fitted = args.reference_model in ("mean", "trajectory")
-    if fitted != (args.training is not None):
-        need = "needs --training START/END" if fitted else "takes no --training"
-        raise ProblemError(
-            422, "Invalid request", f"--reference-model {args.reference_model} {need}"
-        )
-    if fitted and args.reference:
-        raise ProblemError(
-            422, "Invalid request", f"--reference-model {args.reference_model} takes no --reference"
-        )
+    model = args.reference_model
+    _check_reference_flags(args)
     window = args.training
     request = NetworkIn(
         name=args.name,
@@ -252,22 +250,25 @@ def _cmd_init(args: argparse.Namespace) -> int:
             horizontal_mm=LevelsIn(warning=hw, alarm=ha),
             vertical_mm=LevelsIn(warning=vw, alarm=va),
         ),
-        reference=ReferenceIn(
-            model=args.reference_model,
-            training=None
-            if window is None
-            else TrainingIn(start=str(window.start), end=str(window.end)),
+        reference=None
+        if model in ("epoch", "velocities")  # set below from the file, if any
+        else ReferenceIn(
+            model=model,
+            training=TrainingIn(start=str(window.start), end=str(window.end)),
             noise=args.noise,
         ),
         persistence=PersistenceIn(epochs=args.persistence.epochs, of=args.persistence.of),
         webhook_url=args.webhook_url,
     )
-    if args.reference:
+    given = args.velocities or args.reference
+    if given:
         try:
-            dataset = _add_file(store, args.reference, None)
+            dataset = _add_file(store, given, None)
         except OSError as err:
-            raise ProblemError(422, "Invalid file", f"{args.reference}: {err}") from None
-        request.reference = ReferenceIn(dataset=dataset, epoch=args.reference_epoch)
+            raise ProblemError(422, "Invalid file", f"{given}: {err}") from None
+        request.reference = ReferenceIn(
+            model=model, dataset=dataset, epoch=None if args.velocities else args.reference_epoch
+        )
         try:
             net = networks.create(request)
         except BaseException:
@@ -275,7 +276,9 @@ def _cmd_init(args: argparse.Namespace) -> int:
             raise
     else:
         net = networks.create(request)
-    if net.reference.model != "epoch":
+    if net.reference.model == "velocities":
+        where = f"the positions and velocities of {given}, at each epoch"
+    elif net.reference.model != "epoch":
         where = (
             f"{net.reference.model} of each station, fitted on {window.start:.4f}-"
             f"{window.end:.4f} when the first epoch after it arrives"
@@ -287,6 +290,21 @@ def _cmd_init(args: argparse.Namespace) -> int:
     persistence = f"{net.persistence.epochs} of {net.persistence.of} epochs"
     print(f"network {net.name!r} ({net.id}), reference: {where}; persistence {persistence}")
     return EXIT_OK
+
+
+def _check_reference_flags(args: argparse.Namespace) -> None:
+    """The flags each reference model takes, or a usage error naming the one out of place."""
+    model = args.reference_model
+    fitted = model in ("mean", "trajectory")
+    wrong = None
+    if fitted != (args.training is not None):
+        wrong = "needs --training START/END" if fitted else "takes no --training"
+    elif (model == "velocities") != (args.velocities is not None):
+        wrong = "needs --velocities FILE" if model == "velocities" else "takes no --velocities"
+    elif model != "epoch" and args.reference:
+        wrong = "takes no --reference"
+    if wrong is not None:
+        raise ProblemError(422, "Invalid request", f"--reference-model {model} {wrong}")
 
 
 def _cmd_ingest(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError, InputShapeError
-from geodesy.monitoring.reference import ReferenceModel
+from geodesy.monitoring.reference import ExpectedPositions
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.parallel import map_chunks
@@ -163,7 +163,7 @@ class EpochAnalysis:
 
 def analyze_chunk(
     keys: Sequence[str],
-    reference: StationSet | ReferenceModel,
+    reference: StationSet | ExpectedPositions,
     read: Reader,
     options: AnalysisOptions,
     select: Selector | None = None,
@@ -191,7 +191,7 @@ def analyze_chunk(
 
 
 def _expected(
-    reference: StationSet | ReferenceModel,
+    reference: StationSet | ExpectedPositions,
     read_sets: Mapping[str, StationSet],
     failed: dict[str, EpochAnalysis],
 ) -> dict[str, StationSet]:
@@ -210,7 +210,7 @@ def _expected(
 
 
 def analyze_epochs(
-    reference: StationSet | ReferenceModel,
+    reference: StationSet | ExpectedPositions,
     keys: Sequence[str],
     read: Reader,
     options: AnalysisOptions | None = None,
@@ -221,7 +221,8 @@ def analyze_epochs(
     """The deformation analysis (:func:`~geodesy.deformation.analyze_deformation`) of every
     epoch of ``keys`` against ``reference``, in the order of ``keys``: a monitoring
     network's backfill. ``reference`` is one reference epoch, or a reference model
-    (:class:`geodesy.monitoring.ReferenceModel`) whose expected positions at each
+    (:class:`geodesy.monitoring.ReferenceModel`,
+    :class:`~geodesy.monitoring.SolutionReference`) whose expected positions at each
     epoch are its reference. Chunks, ``read``, ``scheduler`` and ``progress`` as
     :func:`reprocess`; each analysis is independent of the others, so the results are
     those of analysing the epochs one by one."""

@@ -1,12 +1,16 @@
-"""Monitoring networks: epochs arrive over time, each analysed against the reference epoch.
+"""Monitoring networks: epochs arrive over time, each analysed against the network's
+reference (one reference epoch, or each station's expected position from a reference
+model, :mod:`geodesy.monitoring.reference`).
 
 Every epoch is stored as a dataset; its analysis (:func:`geodesy.analyze_deformation`
 with the network's options) gives one row per station in ``station_epochs`` (indexed
-by network, station and epoch, so a time series is one query) and the alerts of the
-stations whose state changed from their state at the nearest earlier epoch
-(:mod:`geodesy.monitoring` defines the states). An ingest that fails leaves nothing:
-its dataset is removed, and the epoch, station and alert rows are written in one
-transaction.
+by network, station and epoch, so a time series is one query) with the raw state of the
+epoch and the held one (:func:`geodesy.monitoring.hold_states` with the network's
+persistence), and the alerts of the stations whose held state changed. This module
+stores what the library decides. An ingest that fails leaves nothing: its dataset is
+removed, and the epoch, station and alert rows are written in one transaction. A model
+is fitted when the first epoch after its training window arrives, and again when an
+epoch inside the window arrives later: every stored epoch is then analysed anew.
 """
 
 from __future__ import annotations
@@ -61,14 +65,16 @@ from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import AXES_LABELS, LocalAxes
-from geodesy.io import TIME_SERIES_FORMATS
+from geodesy.io import TIME_SERIES_FORMATS, read_sinex
 from geodesy.monitoring import (
     MIN_TREND_EPOCHS,
     SEVERITY,
     AlignRule,
+    ExpectedPositions,
     Held,
     Persistence,
     ReferenceModel,
+    SolutionReference,
     State,
     StationSeries,
     Thresholds,
@@ -119,6 +125,7 @@ class NetworkService:
         """``notify(payload)`` queues the webhook delivery of new alerts (never blocks)."""
         self.db, self.store, self.max_stations, self.notify = db, store, max_stations, notify
         self._models: dict[str, tuple[tuple[int, float], ReferenceModel]] = {}
+        self._solutions: dict[str, SolutionReference] = {}
 
     # --- networks -------------------------------------------------------------------------
 
@@ -131,6 +138,10 @@ class NetworkService:
             sset = self.store.stations(ref.dataset, ref.epoch)
             ref_epoch = _epoch_of(sset.epoch, ref.epoch, "reference")
             ref_dataset = ref.dataset
+        elif ref.model == "velocities" and ref.dataset is not None:
+            self._solution(ref.dataset)  # a SINEX with every site's velocities, or 422
+            stored = {"model": "velocities", "dataset": ref.dataset}
+            ref_dataset = ref.dataset  # its positions draw the dashboard's plan
         elif ref.training is not None:
             window = ref.training.window()
             stored = {
@@ -568,14 +579,39 @@ class NetworkService:
         self._models[network_id] = (version, model)
         return model
 
-    def _reference_of(self, network_id: str) -> StationSet | ReferenceModel | None:
+    def _reference_of(self, network_id: str) -> StationSet | ExpectedPositions | None:
         """What the network's next epoch is analysed against: its reference epoch, its
-        fitted model, or None when there is none yet."""
+        fitted model, its solution's velocities, or None when there is none yet."""
         with self.db.session() as s:
             net = self._row(s, network_id)
-        if net.reference is not None:
-            return self._model(net.id)
-        return None if net.reference_dataset is None else self._reference(net)
+        return self._expected(net)
+
+    def _expected(self, net: Network) -> StationSet | ExpectedPositions | None:
+        if net.reference is None:
+            return None if net.reference_dataset is None else self._reference(net)
+        if net.reference["model"] == "velocities":
+            return self._solution(net.reference["dataset"])
+        return self._model(net.id)
+
+    def _solution(self, dataset: str) -> SolutionReference:
+        """The velocities model of a SINEX dataset (kept in memory: files do not change)."""
+        cached = self._solutions.get(dataset)
+        if cached is None:
+            files = self.store.files(dataset)
+            if files.format != "sinex":
+                raise ProblemError(
+                    422,
+                    "Invalid reference",
+                    f"the velocities model needs a SINEX dataset, {files.name!r} is {files.format}",
+                    field="reference.dataset",
+                )
+            try:
+                solution = read_sinex(files.folder / files.files[0])
+                cached = SolutionReference(replace(solution, path=files.original_names[0]))
+            except GeodesyError as err:
+                raise ProblemError(**library_problem(err)) from None
+            self._solutions[dataset] = cached
+        return cached
 
     def _reference(self, net: Network) -> StationSet:
         """The stations of the network's reference epoch."""
@@ -584,9 +620,10 @@ class NetworkService:
         return self.store.stations(row.id, ref_epoch)
 
     def _analyze(self, net: Network, sset: StationSet, epoch: float) -> DeformationResult:
-        model = self._model(net.id) if net.reference is not None else None
+        expected = self._expected(net)
+        assert expected is not None  # the caller set the reference first
         try:
-            reference = self._reference(net) if model is None else model.at([epoch])[0]
+            reference = expected if isinstance(expected, StationSet) else expected.at([epoch])[0]
             pair = pair_epochs(reference, sset)
             return pair.analyze(AnalysisOptions.from_mapping(net.options))
         except GeodesyError as err:
@@ -688,8 +725,12 @@ class NetworkService:
             rows = {r.station: r for r in _latest_rows(s, net.id, summaries)}
             lasts = [(rows[x.station], x) for x in summaries]
             reference = _reference_out(s, net)
-        model = self._model(net.id) if net.reference is not None else None
+        expected = self._expected(net) if net.reference is not None else None
+        model = expected if isinstance(expected, ReferenceModel) else None
         fitted = {m.station: m for m in model.stations} if model is not None else {}
+        supplied = (
+            expected.velocities_enu_mm_per_yr() if isinstance(expected, SolutionReference) else {}
+        )
         stations = []
         for last, summary in lasts:
             here = latest is not None and last.epoch_key == latest.epoch_key
@@ -713,6 +754,11 @@ class NetworkService:
                 out.velocity_model = (
                     f"trajectory, {station_model.trajectory.noise_model} noise, training window"
                 )
+            elif last.station in supplied:
+                v, sv = supplied[last.station]
+                out.velocity_enu_mm_per_yr = v.tolist()
+                out.velocity_sigma_enu_mm_per_yr = sv.tolist()
+                out.velocity_model = "supplied: the reference SINEX's VELX/VELY/VELZ"
             elif summary.count >= MIN_TREND_EPOCHS and span > 0:
                 sw, swt, swtt, swy, swyt, swyy = np.array(summary.sums).reshape(6, 3)
                 count = np.full(3, summary.count)
@@ -897,8 +943,8 @@ def _persistence(net: Network) -> Persistence:
 
 
 def _window(net: Network) -> TrainingWindow | None:
-    """The training window of a mean or trajectory model (None: model epoch)."""
-    if net.reference is None:
+    """The training window of a mean or trajectory model (None: models epoch, velocities)."""
+    if net.reference is None or "training" not in net.reference:
         return None
     return TrainingWindow(net.reference["training"]["start"], net.reference["training"]["end"])
 
@@ -907,6 +953,8 @@ def _reference_out(s: Session, net: Network) -> ReferenceOut:
     spec = net.reference
     if spec is None:
         return ReferenceOut(model="epoch")
+    if spec["model"] == "velocities":
+        return ReferenceOut(model="velocities", dataset=spec["dataset"])
     fitted = s.scalar(
         select(ReferenceModelRow.fitted_key).where(ReferenceModelRow.network_id == net.id)
     )

@@ -6,7 +6,7 @@
   and the transitions a service turns into alerts;
 * :mod:`.alignment`: station series cut into network epochs;
 * :mod:`.reference`: the reference models (one epoch, a mean, each station's
-  trajectory) and where they expect each station.
+  trajectory, a solution's velocities) and where they expect each station.
 
 All of it is pure: the service (``app``) stores what these functions return.
 """
@@ -23,9 +23,11 @@ from geodesy.monitoring.persistence import (
 from geodesy.monitoring.reference import (
     DEFAULT_NOISE,
     REFERENCE_MODELS,
+    ExpectedPositions,
     MeanReference,
     ReferenceModel,
     ReferenceModelName,
+    SolutionReference,
     StationReference,
     TrainingWindow,
     TrajectoryReference,
@@ -56,11 +58,13 @@ __all__ = [
     "STATES",
     "AlignRule",
     "Alignment",
+    "ExpectedPositions",
     "Held",
     "MeanReference",
     "Persistence",
     "ReferenceModel",
     "ReferenceModelName",
+    "SolutionReference",
     "State",
     "StationReference",
     "StationSeries",

@@ -12,7 +12,9 @@ tests). The reference model says what that reference is (network option
 * ``"trajectory"``: each station's trajectory (position, velocity, annual and
   semi-annual terms, its steps) fitted over the training window with a noise model
   (:func:`geodesy.timeseries.fit_trajectory`), predicted at each later epoch with its
-  prediction covariance (:meth:`geodesy.timeseries.Trajectory.predict`).
+  prediction covariance (:meth:`geodesy.timeseries.Trajectory.predict`);
+* ``"velocities"``: positions and velocities supplied by a SINEX solution
+  (:class:`SolutionReference`), not fitted.
 
 :meth:`ReferenceModel.at` gives the expected positions at epochs as station sets whose
 covariances are the prediction covariances: the analysis of an epoch against them adds
@@ -34,11 +36,12 @@ from geodesy._typing import FloatArray
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.io.sinex import SinexSolution, sinex_stations
 from geodesy.stations import StationSet
 from geodesy.timeseries.series import TimeSeries, days_since_first, enu_from_ecef
 from geodesy.timeseries.trajectory import MIN_RECORDS, NoiseModel, Trajectory, fit_trajectory
 
-ReferenceModelName = Literal["epoch", "mean", "trajectory"]
+ReferenceModelName = Literal["epoch", "mean", "trajectory", "velocities"]
 REFERENCE_MODELS: tuple[ReferenceModelName, ...] = get_args(ReferenceModelName)
 DEFAULT_NOISE: NoiseModel = "flicker+white"
 """Noise model of the trajectories. A training window is short (two years, say), and over
@@ -228,6 +231,65 @@ class ReferenceModel:
             dict(values["no_model"]),
             values["frame"],
         )
+
+
+@dataclass(frozen=True)
+class SolutionReference:
+    """The ``"velocities"`` model: a SINEX solution's positions and velocities
+    (``VELX/VELY/VELZ`` for every site), propagated to each epoch with their full
+    covariance by :func:`geodesy.io.sinex_stations`: ``x(t) = x0 + v (t - t0)``,
+    ``C(t) = Cxx + Cxv D + D Cvx + D Cvv D``, ``D = t - t0``.
+
+    Raises
+    ------
+    InputShapeError
+        A site without velocities, or a solution without its covariance matrix.
+    """
+
+    solution: SinexSolution
+    model: ReferenceModelName = "velocities"
+
+    def __post_init__(self) -> None:
+        have = {(e.code, e.pt) for e in self.solution.estimates if e.type == "VELX"}
+        sites = {(e.code, e.pt) for e in self.solution.estimates if e.type == "STAX"}
+        missing = sorted(f"{c} {p}" for c, p in sites - have)
+        if missing or self.solution.covariance is None:
+            why = (
+                f"sites without VELX/VELY/VELZ: {', '.join(missing)}"
+                if missing
+                else "no MATRIX_ESTIMATE (the velocities' covariance)"
+            )
+            raise InputShapeError(f"{self.solution.path}: the velocities model needs {why}.")
+
+    @property
+    def no_model(self) -> Mapping[str, str]:
+        return {}
+
+    def at(self, epochs: Sequence[float] | FloatArray) -> list[StationSet]:
+        """The solution's positions propagated to each epoch (decimal years)."""
+        return [
+            sinex_stations(self.solution, epoch=float(t)) for t in np.asarray(epochs).reshape(-1)
+        ]
+
+    def velocities_enu_mm_per_yr(self) -> dict[str, tuple[FloatArray, FloatArray]]:
+        """Each station's velocity (3,) and its standard deviations (3,), E, N, U, mm/yr.
+
+        From the propagated positions a year apart (the solution's own velocity, exactly)
+        and ``Cvv``, half the second difference of ``C(t)`` over a year (``C`` is
+        quadratic in ``t``)."""
+        t0 = self.solution.estimates[0].ref_epoch or 2000.0  # E, N, U at the solution's epoch
+        a, b, c = self.at([t0, t0 + 1.0, t0 + 2.0])
+        out = {}
+        for k, station in enumerate(a.ids):
+            R = _enu_rotation(a.xyz[k])
+            cvv = 0.5 * (a.cov[k] - 2.0 * b.cov[k] + c.cov[k])
+            sigma = np.sqrt(np.maximum(np.diag(R @ cvv @ R.T), 0.0))
+            out[station] = (1e3 * (R @ (b.xyz[k] - a.xyz[k])), 1e3 * sigma)
+        return out
+
+
+ExpectedPositions = ReferenceModel | SolutionReference
+"""A reference that gives each station's expected position at any epoch (``.at``)."""
 
 
 @dataclass(frozen=True)

@@ -162,6 +162,8 @@ STATE_COLOURS = {
     "warning": "#ee9900",
     "alarm": "#dd3333",
     "no_data": "#999999",
+    "training": "#9988aa",
+    "no_model": "#555555",
 }
 """Colour of each monitoring state (as on the dashboard)."""
 
@@ -172,12 +174,15 @@ def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabe
     components, vertical on the third)."""
     t, d, s = series.epochs_yr, series.displacement_mm, series.sigma_mm
     colours = [STATE_COLOURS[state] for state in series.states]
+    training = np.array([state == "training" for state in series.states], dtype=bool)
     fig = Figure(figsize=(7, 4.8))
     panels = fig.subplots(3, 1, sharex=True)
     for k, ax in enumerate(panels):
         horizontal = k < 2
         warning = thresholds.horizontal_warning_mm if horizontal else thresholds.vertical_warning_mm
         alarm = thresholds.horizontal_alarm_mm if horizontal else thresholds.vertical_alarm_mm
+        if training.any():  # the reference model's training window, shaded
+            ax.axvspan(t[training].min(), t[training].max(), color="#eeeaf2", zorder=0)
         ax.fill_between(t, d[:, k] - s[:, k], d[:, k] + s[:, k], color="#99bbdd", alpha=0.5)
         ax.plot(t, d[:, k], "-", color="#557799", lw=0.6)
         ax.scatter(t, d[:, k], c=colours, s=6, zorder=3)
@@ -189,8 +194,8 @@ def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabe
     panels[-1].set_xlabel("epoch [decimal year]")
     panels[-1].ticklabel_format(axis="x", useOffset=False, style="plain")
     panels[0].set_title(
-        f"{series.station}: displacement from the reference epoch (1-sigma band; "
-        "dashed: warning and alarm levels)",
+        f"{series.station}: displacement from its reference (1-sigma band; dashed: warning "
+        "and alarm levels; shaded: training window)",
         fontsize=9,
     )
     return _png(fig)

@@ -20,6 +20,7 @@ from geodesy.options import AnalysisOptions, option_fields
 from geodesy.stations import StationSet
 from tests.app.conftest import DATA, make_client
 from tests.app.slope import CREEP, DAYS, JUMP, T0
+from tests.sinex_text import sinex_text
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -177,3 +178,30 @@ def test_monitor_reference_webhook_epoch_and_format_flags(
         assert {a["delivery"] for a in alerts} <= {"pending", "failed"} and alerts
         status = client.get(f"/v1/networks/{net['id']}/status").json()
         assert status["latest_epoch"] == pytest.approx(1998.2)
+
+
+def test_monitor_init_reference_model_flags(tmp_path: Path, capsys) -> None:
+    """Each reference model takes its own flags; a wrong one is a clear usage error."""
+    store = ["--data-dir", str(tmp_path / "var")]
+    for argv, fragment in [
+        (["--reference-model", "trajectory"], "needs --training START/END"),
+        (["--reference-model", "epoch", "--training", "2020-01-01/2021-01-01"], "takes no --training"),
+        (["--reference-model", "velocities"], "needs --velocities FILE"),
+        (["--reference-model", "mean", "--training", "2020-01-01/2021-01-01", "--reference", "x"], "takes no --reference"),
+    ]:  # fmt: skip
+        assert main(["monitor", "init", "n", *argv, *store]) == 3
+        assert fragment in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # argparse: a usage error
+        main(["monitor", "init", "n", "--persistence", "3", *store])
+    assert exit_.value.code == 2 and "expected K/M" in capsys.readouterr().err
+    ids = ["AAAA", "BBBB", "CCCC"]
+    xyz = np.array([[4e6, 1e6, 4.8e6], [4.01e6, 1.0e6, 4.79e6], [4.0e6, 1.01e6, 4.8e6]])
+    text = sinex_text(ids, xyz, 1e-6 * np.eye(18), velocities=np.full((3, 3), 0.01))
+    path = tmp_path / "vel.snx"
+    path.write_text(text)
+    argv = ["monitor", "init", "v", "--reference-model", "velocities", "--velocities", str(path)]
+    assert main([*argv, *store]) == 0
+    assert f"reference: the positions and velocities of {path}" in capsys.readouterr().out
+    argv = ["monitor", "init", "t", "--reference-model", "trajectory", "--training", "2020.0/2022"]
+    assert main([*argv, "--noise", "white", *store]) == 0
+    assert "trajectory of each station, fitted on 2020.0000-2022.0000" in capsys.readouterr().out

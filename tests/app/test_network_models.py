@@ -7,9 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.report.monitoring import render_monitoring_html
 from geodesy.samples import synthetic_moving_network
 from geodesy.stations import StationSet
 from tests.app.conftest import assert_problem
+from tests.sinex_text import sinex_text
 
 LEVELS = {
     "horizontal_mm": {"warning": 10, "alarm": 15},
@@ -97,7 +100,11 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
         )
         assert np.all(np.abs(z) < 4), (sid, z)
     alerts = client.get(f"{url}/alerts").json()
-    assert all(a["state"] in ("ok", "moved") for a in alerts), alerts
+    assert all(a["state"] in ("ok", "moved") for a in alerts), [
+        (a["station"], a["state"], a["displacement_enu_mm"])
+        for a in alerts
+        if a["state"] not in ("ok", "moved")
+    ]
     assert all(a["epoch"] > 2021.49589 for a in alerts)  # none from the training window
     series = client.get(f"{url}/timeseries", params={"station": "S00"}).json()["points"]
     with_s00 = [k for k, e in enumerate(epochs) if "S00" in e.ids]
@@ -106,6 +113,10 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
     assert training and {p["state"] for p in training} == {"training"}
     # the deviations from the expected trajectory stay within a few mm (moving tens of mm)
     assert max(np.hypot(*p["displacement_enu_mm"][:2]) for p in series) < 10
+
+    # the report (geodesy monitor report) draws the training epochs too
+    html = render_monitoring_html(client.app.state.networks.report(net["id"]))
+    assert "S00" in html and html.count("data:image/png;base64") >= 12
 
     # the epoch of the window that came late refits the model: every epoch analysed anew
     r = client.post(f"{url}/epochs", json=_json(epochs[late]))
@@ -127,10 +138,60 @@ def test_reference_requests_that_cannot_work_are_refused(client) -> None:
         ({"model": "epoch", "training": TRAINING}, "has no training window"),
         ({"model": "mean", "training": TRAINING, "dataset": "abc"}, "no dataset"),
         ({"model": "trajectory", "training": {"start": "2021-01-01", "end": "2020-01-01"}}, "start < end"),
-        ({"model": "velocities"}, "model"),
+        ({"model": "velocities"}, "needs the dataset"),
     ]:  # fmt: skip
         assert_problem(
             client.post("/v1/networks", json={**base, "reference": reference}), 422, fragment
         )
+    nope = {**base, "reference": {"model": "velocities", "dataset": "nope"}}
+    assert_problem(client.post("/v1/networks", json=nope), 404, "no dataset 'nope'")
     bad = {**base, "persistence": {"epochs": 4, "of": 3}}
     assert_problem(client.post("/v1/networks", json=bad), 422, "at most")
+
+
+def test_a_velocities_network_takes_the_sinex_velocities(client, weekly, tmp_path) -> None:
+    """The positions of 2021-01-01 and the simulated velocities as a SINEX: every later
+    epoch is analysed against them propagated; the status gives the file's velocities."""
+    epochs, velocities = weekly
+    day = min(epochs, key=lambda e: abs((e.epoch or 0) - 2021.0013))  # 2021-01-01 12:00
+    lon, lat, _ = ecef2geodetic(day.xyz)
+    R = ecef2enu_matrix(lon, lat)
+    index = [int(s[1:]) for s in day.ids]
+    v_xyz = 1e-3 * np.einsum("nji,nj->ni", R, velocities[index])
+    n = len(day)
+    cov = np.zeros((6 * n, 6 * n))
+    for k in range(n):
+        cov[6 * k : 6 * k + 3, 6 * k : 6 * k + 3] = 4e-6 * np.eye(3)  # 2 mm: one day
+        cov[6 * k + 3 : 6 * k + 6, 6 * k + 3 : 6 * k + 6] = 1e-8 * np.eye(3)  # 0.1 mm/yr
+    text = sinex_text(list(day.ids), day.xyz, cov, epoch="21:001:43200", velocities=v_xyz)
+    ds = client.post("/v1/datasets", files=[("files", ("vel.snx", text.encode()))]).json()
+    body = {"name": "vel", "thresholds": LEVELS, "reference": {"model": "velocities"}}
+    assert_problem(client.post("/v1/networks", json=body), 422, "needs the dataset")
+    body["reference"]["dataset"] = ds["id"]
+    r = client.post("/v1/networks", json=body)
+    assert r.status_code == 201, r.text
+    assert r.json()["reference"]["model"] == "velocities"
+    url = f"/v1/networks/{r.json()['id']}"
+    later = [e for e in epochs if (e.epoch or 0) > 2021.1][::3]
+    for e in later:
+        r = client.post(f"{url}/epochs", json=_json(e))
+        assert r.status_code == 201, r.text
+        assert r.json()["analysis"] is not None  # no training: every epoch is analysed
+    status = client.get(f"{url}/status").json()
+    for st in status["stations"]:
+        assert st["velocity_model"].startswith("supplied")
+        np.testing.assert_allclose(
+            st["velocity_enu_mm_per_yr"], velocities[int(st["id"][1:])], atol=1e-6
+        )
+        np.testing.assert_allclose(st["velocity_sigma_enu_mm_per_yr"], 0.1, rtol=1e-6)
+    # against the stations' own velocities the seasons and the flicker noise are left
+    # (tens of mm/yr of motion are gone): a few mm, no alarm in two years
+    alerts = client.get(f"{url}/alerts").json()
+    assert not [a for a in alerts if a["state"] == "alarm"], alerts
+    for st in status["stations"]:
+        assert np.hypot(*st["displacement_enu_mm"][:2]) < 15, st
+    # a SINEX without velocities is refused, naming what it lacks
+    plain = sinex_text(list(day.ids), day.xyz, 4e-6 * np.eye(3 * n))
+    ds2 = client.post("/v1/datasets", files=[("files", ("pos.snx", plain.encode()))]).json()
+    body["reference"]["dataset"] = ds2["id"]
+    assert_problem(client.post("/v1/networks", json=body), 422, "sites without VELX/VELY/VELZ")

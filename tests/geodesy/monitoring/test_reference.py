@@ -8,9 +8,12 @@ import json
 import numpy as np
 import pytest
 
+from geodesy.exceptions import InputShapeError
 from geodesy.frames import ecef2enu_matrix, geodetic2ecef
-from geodesy.monitoring import ReferenceModel, TrainingWindow, fit_reference
+from geodesy.io import read_sinex
+from geodesy.monitoring import ReferenceModel, SolutionReference, TrainingWindow, fit_reference
 from geodesy.stations import StationSet
+from tests.sinex_text import random_cov, sinex_text
 
 LON, LAT = np.array([10.0, 10.1, 10.2]), np.array([45.0, 45.05, 44.95])
 XYZ = geodetic2ecef(LON, LAT, np.array([300.0, 350.0, 420.0]))
@@ -121,3 +124,37 @@ def test_training_window_text() -> None:
         TrainingWindow.parse("2017-01-01/2015-01-01")
     with pytest.raises(ValueError, match="START/END"):
         TrainingWindow.parse("2015-01-01")
+
+
+def _velocity_sinex(tmp_path, velocities_m_per_yr: np.ndarray | None) -> str:
+    """A SINEX of the three stations at 2024.0 with their velocities and a random full
+    covariance (positions and velocities correlated)."""
+    rng = np.random.default_rng(11)
+    p = 18 if velocities_m_per_yr is not None else 9
+    cov = random_cov(rng, p, scale=1e-6)
+    text = sinex_text(["AAAA", "BBBB", "CCCC"], XYZ, cov, velocities=velocities_m_per_yr)
+    path = tmp_path / "vel.snx"
+    path.write_text(text)
+    return str(path)
+
+
+def test_supplied_velocities_propagate_positions_and_covariance(tmp_path) -> None:
+    v_enu = np.array([[12.0, -30.0, 2.0], [-5.0, 8.0, 0.0], [25.0, 25.0, -3.0]]) * 1e-3
+    v_xyz = np.einsum("nji,nj->ni", R, v_enu)
+    solution = read_sinex(_velocity_sinex(tmp_path, v_xyz))
+    reference = SolutionReference(solution)
+    t0 = solution.estimates[0].ref_epoch  # the solution's epoch, 2024.0 + 12 h
+    assert t0 is not None
+    later = reference.at([t0 + 2.5])[0]
+    np.testing.assert_allclose(later.xyz, XYZ + 2.5 * v_xyz, atol=1e-9)
+    assert np.all(np.diff(np.linalg.eigvalsh(later.cov), axis=1) >= 0)  # still a covariance
+    found = reference.velocities_enu_mm_per_yr()
+    np.testing.assert_allclose(found["AAAA"][0], 1e3 * v_enu[0], atol=1e-9)
+    # the sigma from the file's own VELX/VELY/VELZ block, rotated to E, N, U
+    assert solution.covariance is not None
+    cvv = solution.covariance[3:6, 3:6]
+    np.testing.assert_allclose(
+        found["AAAA"][1], 1e3 * np.sqrt(np.diag(R[0] @ cvv @ R[0].T)), rtol=1e-6
+    )
+    with pytest.raises(InputShapeError, match="sites without VELX/VELY/VELZ: AAAA A, BBBB A"):
+        SolutionReference(read_sinex(_velocity_sinex(tmp_path, None)))
