@@ -5,16 +5,20 @@ Run: ``.venv/bin/python benchmarks/bench_import.py [--stations 50] [--years 10]`
 The synthetic moving network (:func:`geodesy.samples.synthetic_moving_network`: each
 station its own velocity, annual term, flicker + white noise, 3 % missing days) with
 ``--stations`` stations over ``--years`` years plus 30 days, written as one series CSV
-file per station. For each reference model, ``trajectory`` (trained on the first two
-years) and ``epoch`` (today's: the first epoch), in one run on fresh SQLite stores:
+file per station. Two networks with the ``trajectory`` reference (trained on the first
+two years), in one run on fresh SQLite stores, one importing the files cut at
+``--years``, the other the files cut at 2.5 years (the baseline: a short series):
 
-* ``geodesy monitor import`` of the files cut at ``--years`` (a child process: wall
-  time and its peak memory, VmHWM of ``/proc/self/status``);
-* then the 30 later days, one epoch each through the service layer's ingest (what
+* ``geodesy monitor import`` (a child process: wall time and its peak memory, VmHWM of
+  ``/proc/self/status``);
+* then the next 30 days, one epoch each through the service layer's ingest (what
   ``POST .../epochs`` runs): median and 90th percentile.
 
-The ratio of the trajectory network's ingest to the epoch network's says what
-predicting each station's expected position costs on top of the analysis.
+The ratio of the two medians says whether an epoch costs more after years of series
+(it should not: flat). The ``epoch`` reference is not the baseline here: against the
+first epoch every moving station moves, and the stable-point detection then excludes
+them one fit at a time: that import was far slower, and was stopped unfinished after
+several minutes (not measured to the end).
 """
 
 from __future__ import annotations
@@ -57,11 +61,10 @@ def write_files(epochs, end: float, folder: Path) -> list[Path]:
     return paths
 
 
-def run(model: str, files: list[Path], later, store: Path, start: float) -> dict[str, float]:
+def run(files: list[Path], later, store: Path, start: float) -> dict[str, float]:
+    """Import ``files`` into a new trajectory network on ``store``, then ingest ``later``."""
     args = ["--data-dir", str(store)]
-    ref = [] if model == "epoch" else [
-        "--reference-model", model, "--training", f"{start}/{start + 2.0}",
-    ]  # fmt: skip
+    ref = ["--reference-model", "trajectory", "--training", f"{start}/{start + 2.0}"]
     levels = ["--warning-mm", "10,30", "--alarm-mm", "15,45"]
     subprocess.run(
         [sys.executable, "-c", SELF_MEASURED, "monitor", "init", "net", *ref, *levels, *args],
@@ -102,21 +105,23 @@ def main() -> None:
     args = p.parse_args()
     net = synthetic_moving_network(years=args.years + LATER_DAYS / 365.25, stations=args.stations)
     start = net.epochs[0].epoch or 0.0
-    end = start + args.years
-    later = [e for e in net.epochs if (e.epoch or 0.0) > end][:LATER_DAYS]
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        files = write_files(net.epochs, end, Path(tmp) / "series")
-        size = sum(f.stat().st_size for f in files) / 2**20
-        print(f"{len(files)} series files, {size:.0f} MiB, {args.years:g} years of daily records")
-        out = {m: run(m, files, later, Path(tmp) / m, start) for m in ("trajectory", "epoch")}
-    for model, r in out.items():
+        for label, years in (("long", args.years), ("short", 2.5)):
+            end = start + years
+            later = [e for e in net.epochs if (e.epoch or 0.0) > end][:LATER_DAYS]
+            files = write_files(net.epochs, end, Path(tmp) / f"series-{label}")
+            size = sum(f.stat().st_size for f in files) / 2**20
+            print(f"{label}: {len(files)} series files, {size:.0f} MiB, {years:g} years of records")
+            out[label] = run(files, later, Path(tmp) / label, start)
+    for label, r in out.items():
         print(
-            f"{model:>10}: import {r['import_s']:.0f} s, peak {r['peak_mib']:.0f} MiB; "
+            f"{label:>6}: import {r['import_s']:.0f} s, peak {r['peak_mib']:.0f} MiB; "
             f"then one new epoch: p50 {r['ingest_p50_ms']:.0f} ms, p90 {r['ingest_p90_ms']:.0f} ms"
         )
-        print(f"{'':>12}{r['summary']}")
-    ratio = out["trajectory"]["ingest_p50_ms"] / out["epoch"]["ingest_p50_ms"]
-    print(f"ingest p50, trajectory / epoch reference: x{ratio:.2f}")
+        print(f"{'':>8}{r['summary']}")
+    ratio = out["long"]["ingest_p50_ms"] / out["short"]["ingest_p50_ms"]
+    print(f"ingest p50 after {args.years:g} years / after 2.5 years: x{ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -866,7 +866,18 @@ class NetworkService:
         status = self.status(network_id)
         params = self.parameters(network_id)
         series = [self.timeseries(network_id, st.id, None, None) for st in status.stations]
+        ref = net.reference
+        described = {
+            "epoch": "",
+            "mean": "each station's mean position over the training window",
+            "trajectory": f"each station's trajectory ({ref.noise} noise) fitted over the "
+            "training window, predicted at each epoch",
+            "velocities": "the positions and velocities of a SINEX, propagated to each epoch",
+        }[ref.model]
+        if ref.training_start is not None and ref.training_end is not None:
+            described += f" ({ref.training_start:.4f}-{ref.training_end:.4f})"
         return MonitoringReport(
+            reference=described,
             name=net.name,
             axes=AXES_LABELS[status.axes or "enu"],
             thresholds=_thresholds(net.thresholds.model_dump()),

@@ -189,6 +189,11 @@ def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabe
         for level, colour in ((warning, STATE_COLOURS["warning"]), (alarm, STATE_COLOURS["alarm"])):
             for sign in (-1, 1):
                 ax.axhline(sign * level, color=colour, lw=0.8, ls="--")
+        # the levels and the bulk of the points set the range: one outlier day (a
+        # sigma of metres in a real series) must not flatten the rest
+        bulk = np.nanpercentile(np.abs(d[:, k]), 99.5) if len(t) else 0.0
+        limit = 1.3 * max(alarm, bulk)
+        ax.set_ylim(-limit, limit)
         ax.set_ylabel(f"{axes.names[k]} [mm]", fontsize=8)
         ax.grid(alpha=0.3)
     panels[-1].set_xlabel("epoch [decimal year]")

@@ -65,6 +65,8 @@ class MonitoringReport:
     parameters: FloatArray
     parameter_sigmas: FloatArray
     alerts: Sequence[AlertRecord]
+    reference: str = ""
+    """What the epochs are analysed against, in words (empty: one reference epoch)."""
 
 
 def _vector(v: FloatArray | None, digits: int = 1) -> str:
@@ -98,11 +100,12 @@ def render_monitoring_html(r: MonitoringReport) -> str:
         ]
         for s in r.stations
     ]
+    reference = r.reference or f"the epoch {_epoch(r.reference_epoch_yr)}"
     parts = [
-        f"<p>Reference epoch {_epoch(r.reference_epoch_yr)}, latest epoch "
-        f"{_epoch(r.latest_epoch_yr)} (decimal years). Displacements are each station's "
-        f"motion since the reference epoch relative to the similarity of the other stable "
-        f"stations, in {html.escape(r.axes.system)}. {html.escape(levels)}</p>",
+        f"<p>Reference: {html.escape(reference)}; latest epoch {_epoch(r.latest_epoch_yr)} "
+        f"(decimal years). Displacements are each station's motion from its reference "
+        f"relative to the similarity of the other stable stations, in "
+        f"{html.escape(r.axes.system)}. {html.escape(levels)}</p>",
         "<h2>Stations</h2>",
         page.table(
             [
