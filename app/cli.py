@@ -254,7 +254,7 @@ def _cmd_init(args: argparse.Namespace) -> int:
         if model in ("epoch", "velocities")  # set below from the file, if any
         else ReferenceIn(
             model=model,
-            training=TrainingIn(start=str(window.start), end=str(window.end)),
+            training=TrainingIn(start=repr(window.start), end=repr(window.end)),
             noise=args.noise,
         ),
         persistence=PersistenceIn(epochs=args.persistence.epochs, of=args.persistence.of),

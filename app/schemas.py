@@ -449,15 +449,18 @@ class ThresholdsIn(_Model):
 
 class TrainingIn(_Model):
     start: EpochText = Field(description="First epoch of the training window (ISO date).")
-    end: EpochText = Field(description="Last epoch of the training window (ISO date).")
+    end: EpochText = Field(
+        description="Last epoch of the training window (ISO date: through the end of that day)."
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> TrainingIn:
-        TrainingWindow(parse_epoch(self.start), parse_epoch(self.end))  # raises if start >= end
+        self.window()  # raises if start >= end
         return self
 
     def window(self) -> TrainingWindow:
-        return TrainingWindow(parse_epoch(self.start), parse_epoch(self.end))
+        """The window; an end given as a date takes in the whole of that day."""
+        return TrainingWindow.between(self.start, self.end)
 
 
 class ReferenceIn(_Model):

@@ -865,7 +865,11 @@ class NetworkService:
         net = self.get(network_id)
         status = self.status(network_id)
         params = self.parameters(network_id)
-        series = [self.timeseries(network_id, st.id, None, None) for st in status.stations]
+        series = [
+            self.timeseries(network_id, st.id, None, None)
+            for st in status.stations
+            if st.state != "no_model"  # no row: the station has no expected position
+        ]
         ref = net.reference
         described = {
             "epoch": "",

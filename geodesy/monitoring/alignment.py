@@ -89,8 +89,8 @@ def align_series(
         if origin is None:
             failed[name] = (
                 f"{name}: {s.station}: the file gives displacements only, no position; give "
-                "the station positions (--positions FILE, a station file of any format), or "
-                "a network reference epoch that has the station"
+                "the station positions (a station file of any format: --positions FILE, or "
+                "the form field 'positions'), or a network reference epoch that has it"
             )
             continue
         if s.station in taken:

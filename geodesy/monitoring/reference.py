@@ -26,6 +26,7 @@ covariance on the reference side).
 
 from __future__ import annotations
 
+import datetime as dt
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
@@ -33,7 +34,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.epochs import parse_epoch
+from geodesy.epochs import EpochLike, decimal_year, parse_epoch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io.sinex import SinexSolution, sinex_stations
@@ -62,8 +63,9 @@ class TrainingWindow:
 
     Examples
     --------
-    >>> TrainingWindow.parse("2015-01-01/2017-01-01").contains(2016.0)
-    True
+    >>> w = TrainingWindow.parse("2015-01-01/2016-12-31")
+    >>> w.contains(2016.0), w.end
+    (True, 2017.0)
     """
 
     start: float
@@ -77,11 +79,21 @@ class TrainingWindow:
 
     @classmethod
     def parse(cls, text: str) -> TrainingWindow:
-        """``"START/END"``, each an ISO date or a decimal year."""
+        """``"START/END"``, each an ISO date or a decimal year (see :meth:`between`)."""
         start, sep, end = text.partition("/")
         if not sep:
             raise OptionError(f"training window: expected START/END, got {text!r}.")
-        return cls(parse_epoch(start.strip()), parse_epoch(end.strip()))
+        return cls.between(start.strip(), end.strip())
+
+    @classmethod
+    def between(cls, start: EpochLike, end: EpochLike) -> TrainingWindow:
+        """From ``start`` to ``end``; an end given as a date (``"2012-12-31"``) means the
+        whole of that day, as one reads it: up to 00:00 of the next."""
+        last = parse_epoch(end)
+        if isinstance(end, str) and len(end.strip()) == 10 and end.strip()[4] == "-":
+            day = dt.date.fromisoformat(end.strip()) + dt.timedelta(days=1)
+            last = decimal_year(day)
+        return cls(parse_epoch(start), last)
 
     def contains(self, epoch: float) -> bool:
         return bool(self.start <= epoch <= self.end)

@@ -4,9 +4,12 @@ an epoch of the window arrives late, velocities from the trajectories."""
 
 from __future__ import annotations
 
+import datetime as dt
+
 import numpy as np
 import pytest
 
+from geodesy.epochs import decimal_year
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.report.monitoring import render_monitoring_html
 from geodesy.samples import synthetic_moving_network
@@ -19,6 +22,7 @@ LEVELS = {
     "vertical_mm": {"warning": 30, "alarm": 45},
 }
 TRAINING = {"start": "2020-01-01", "end": "2021-07-01"}
+END = decimal_year(dt.date(2021, 7, 2))  # the window takes in the whole of its last day
 SPARSE = "S05"  # in only 6 epochs of the training window
 
 
@@ -60,8 +64,9 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
     net = r.json()
     assert net["reference"] == {
         "model": "trajectory",
+        "dataset": None,
         "training_start": 2020.0,
-        "training_end": pytest.approx(2021.49589, abs=1e-5),
+        "training_end": pytest.approx(END, abs=1e-9),  # the whole of 2021-07-01
         "noise": "flicker+white",
         "fitted_epoch": None,
     }
@@ -74,12 +79,12 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
         r = client.post(f"{url}/epochs", json=_json(e))
         assert r.status_code == 201, (k, r.text)
         out = r.json()
-        in_training = (e.epoch or 0) <= 2021.49589
+        in_training = (e.epoch or 0) <= END
         assert (out["analysis"] is None) == in_training, k
         if in_training:
             status = client.get(f"{url}/status").json()
             assert status["stations"] == [] and status["reference"]["fitted_epoch"] is None
-    first_after = next(e.epoch for e in epochs if (e.epoch or 0) > 2021.49589)
+    first_after = next(e.epoch for e in epochs if (e.epoch or 0) > END)
     fitted = client.get(url).json()["reference"]["fitted_epoch"]
     assert fitted == pytest.approx(first_after, abs=1e-5)
 
@@ -105,11 +110,11 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
         for a in alerts
         if a["state"] not in ("ok", "moved")
     ]
-    assert all(a["epoch"] > 2021.49589 for a in alerts)  # none from the training window
+    assert all(a["epoch"] > END for a in alerts)  # none from the training window
     series = client.get(f"{url}/timeseries", params={"station": "S00"}).json()["points"]
     with_s00 = [k for k, e in enumerate(epochs) if "S00" in e.ids]
     assert len(series) == len(with_s00) - (late in with_s00)
-    training = [p for p in series if p["epoch"] <= 2021.49589]
+    training = [p for p in series if p["epoch"] <= END]
     assert training and {p["state"] for p in training} == {"training"}
     # the deviations from the expected trajectory stay within a few mm (moving tens of mm)
     assert max(np.hypot(*p["displacement_enu_mm"][:2]) for p in series) < 10
@@ -127,7 +132,7 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
     assert info["epochs"] == len(epochs)
     again = client.get(f"{url}/timeseries", params={"station": "S00"}).json()["points"]
     assert len(again) == len(with_s00)
-    assert {p["state"] for p in again if p["epoch"] <= 2021.49589} == {"training"}
+    assert {p["state"] for p in again if p["epoch"] <= END} == {"training"}
     assert client.get(f"{url}/status").json()["latest_epoch"] == pytest.approx(epochs[-1].epoch)
 
 

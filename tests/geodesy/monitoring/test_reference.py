@@ -117,9 +117,10 @@ def _drop(sset: StationSet, station: str) -> StationSet:
 
 
 def test_training_window_text() -> None:
-    w = TrainingWindow.parse("2015-01-01/2017-01-01")
+    w = TrainingWindow.parse("2015-01-01/2016-12-31")  # an end date: the whole day
     assert (w.start, w.end) == (2015.0, 2017.0)
-    assert w.contains(2015.0) and w.contains(2017.0) and not w.contains(2017.001)
+    assert w.contains(2015.0) and w.contains(2016.999) and not w.contains(2017.001)
+    assert TrainingWindow.parse("2015.0/2016.5").end == 2016.5  # a decimal year as it is
     with pytest.raises(ValueError, match="start < end"):
         TrainingWindow.parse("2017-01-01/2015-01-01")
     with pytest.raises(ValueError, match="START/END"):
