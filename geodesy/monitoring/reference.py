@@ -40,7 +40,13 @@ from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io.sinex import SinexSolution, sinex_stations
 from geodesy.stations import StationSet
 from geodesy.timeseries.series import TimeSeries, days_since_first, enu_from_ecef
-from geodesy.timeseries.trajectory import MIN_RECORDS, NoiseModel, Trajectory, fit_trajectory
+from geodesy.timeseries.trajectory import (
+    MIN_RECORDS,
+    NoiseModel,
+    Trajectory,
+    fit_trajectory,
+    screen_outliers,
+)
 
 ReferenceModelName = Literal["epoch", "mean", "trajectory", "velocities"]
 REFERENCE_MODELS: tuple[ReferenceModelName, ...] = get_args(ReferenceModelName)
@@ -424,6 +430,10 @@ def _trajectory(
     enu, cov = enu_from_ecef(p.xyz, p.cov, origin)
     series = TimeSeries(station, p.epochs, enu, cov, origin, source="training window")
     inside = [s for s in steps if p.epochs[0] < s <= p.epochs[-1]]
+    # the correlated-noise fit weighs every record alike (it estimates the noise, not the
+    # file's sigmas): a wild day of the window (KTBW on 2012-12-31: 0.3 m off, sigmas of
+    # 0.6-2.3 m) would bend the line, so outliers go first (an IQR rule)
+    series = screen_outliers(series, steps=inside)
     return TrajectoryReference(station, origin, fit_trajectory(series, noise=noise, steps=inside))
 
 
