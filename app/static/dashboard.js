@@ -143,7 +143,7 @@ async function drawStation() {
   const info = cache.info;
   const names = series.axes === "xyz" ? ["x", "y", "z"] : ["E", "N", "U"];
   const t = series.points.map(p => p.epoch);
-  $("series-title").textContent = `Time series of ${station} (mm from the reference epoch)`;
+  $("series-title").textContent = `Time series of ${station} (mm from its reference)`;
   return drawPanels($("series"), names.map((name, k) => ({
     label: `${name} [mm]`, t,
     y: series.points.map(p => p.displacement_enu_mm[k]),
@@ -206,7 +206,11 @@ async function refresh() {
     }
     const counts = {};
     status.stations.forEach(s => { counts[s.state] = (counts[s.state] || 0) + 1; });
-    $("summary").textContent = `${cache.info.name}: reference ${status.reference_epoch?.toFixed(4)}, ` +
+    const model = status.reference.model;
+    const reference = model === "epoch" ? `reference epoch ${status.reference_epoch?.toFixed(4) ?? "-"}`
+      : `reference: ${model}` + (status.reference.training_end == null ? ""
+        : ` (training to ${status.reference.training_end.toFixed(4)})`);
+    $("summary").textContent = `${cache.info.name}: ${reference}, ` +
       `latest ${status.latest_epoch?.toFixed(4) ?? "-"}, ${cache.info.epochs} epochs; ` +
       Object.entries(counts).map(([k, v]) => `${v} ${k}`).join(", ");
     const order = ["alarm", "warning", "moved", "ok", "training", "no_model", "no_data"];
