@@ -1061,10 +1061,17 @@ class _Window:
     level: State
     raw: tuple[tuple[float, State], ...] = ()
 
+    @classmethod
+    def of(
+        cls, level: State, levelled: Sequence[tuple[float, State]], persistence: Persistence
+    ) -> _Window:
+        """The window after epochs whose raw levels are ``levelled``: the last m - 1."""
+        keep = persistence.of - 1
+        return cls(level, tuple(levelled[-keep:]) if keep else ())
+
     def after(self, epoch: float, raw: State, level: State, persistence: Persistence) -> _Window:
         entries = (*self.raw, (epoch, raw)) if raw in SEVERITY else self.raw
-        keep = persistence.of - 1
-        return _Window(level, entries[-keep:] if keep else ())
+        return _Window.of(level, entries, persistence)
 
     def as_json(self) -> dict[str, Any]:
         return {"level": self.level, "raw": [[e, r] for e, r in self.raw]}
@@ -1110,9 +1117,8 @@ def _redecide(
     s.add_all([*here, *later])
     summary = s.get(StationSummary, (net.id, station))
     if summary is not None:
-        keep = persistence.of - 1
         levelled = [(r.epoch, x) for r, x in zip(rows, raw, strict=True) if x in SEVERITY]
-        summary.window = _Window(level, tuple(levelled[-keep:]) if keep else ()).as_json()
+        summary.window = _Window.of(level, levelled, persistence).as_json()
         summary.latest_state = held[-1].state
     return here, later
 

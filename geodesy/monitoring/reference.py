@@ -265,7 +265,6 @@ class SolutionReference:
     """
 
     solution: SinexSolution
-    model: ReferenceModelName = "velocities"
 
     def __post_init__(self) -> None:
         have = {(e.code, e.pt) for e in self.solution.estimates if e.type == "VELX"}
@@ -278,10 +277,6 @@ class SolutionReference:
                 else "no MATRIX_ESTIMATE (the velocities' covariance)"
             )
             raise InputShapeError(f"{self.solution.path}: the velocities model needs {why}.")
-
-    @property
-    def no_model(self) -> Mapping[str, str]:
-        return {}
 
     def at(self, epochs: Sequence[float] | FloatArray) -> list[StationSet]:
         """The solution's positions propagated to each epoch (decimal years)."""
