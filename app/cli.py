@@ -109,7 +109,7 @@ def parser() -> argparse.ArgumentParser:
         default="epoch",
         help="what each epoch is analysed against: one reference epoch; each station's mean "
         "position, or its trajectory (velocity, seasons) fitted over --training and predicted; "
-        "the positions and velocities of a SINEX (--velocities) (default: %(default)s)",
+        "the positions and velocities of a file (--velocities) (default: %(default)s)",
     )
     init.add_argument(
         "--training",
@@ -120,8 +120,9 @@ def parser() -> argparse.ArgumentParser:
     init.add_argument(
         "--velocities",
         metavar="FILE",
-        help="SINEX with every site's positions and velocities (VELX/VELY/VELZ): the "
-        "reference of --reference-model velocities, propagated to each epoch",
+        help="the positions and velocities of --reference-model velocities, propagated to "
+        "each epoch: a SINEX with VELX/VELY/VELZ for every site, or a station velocity CSV "
+        "(a station CSV with epoch and ve,vn,vu,se,sn,su_mm_per_yr: E, N, U, mm/yr)",
     )
     init.add_argument(
         "--noise",

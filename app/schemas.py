@@ -472,17 +472,18 @@ class ReferenceIn(_Model):
         "each station's weighted mean position over the training window; trajectory: each "
         "station's trajectory (position, velocity, annual and semi-annual terms) fitted over "
         "the training window with the noise model and predicted at every later epoch with "
-        "its prediction covariance; velocities: the positions and velocities of a SINEX "
-        "dataset (VELX/VELY/VELZ for every site) propagated to each epoch with their "
-        "covariance.",
+        "its prediction covariance; velocities: the positions and velocities of a dataset "
+        "(a SINEX with VELX/VELY/VELZ for every site, or a station velocity CSV: a station "
+        "CSV with epoch, ve/vn/vu_mm_per_yr and se/sn/su_mm_per_yr) propagated to each "
+        "epoch with their covariance.",
     )
     dataset: str | None = Field(
         None,
         min_length=1,
         max_length=64,
         pattern=r"^[0-9A-Za-z_-]+$",
-        description="Dataset id: the reference epoch (model epoch), the SINEX of positions "
-        "and velocities (model velocities).",
+        description="Dataset id: the reference epoch (model epoch), the SINEX or station "
+        "velocity CSV of positions and velocities (model velocities).",
     )
     epoch: EpochText | None = Field(
         None, description="Epoch to read of the dataset (ISO date or decimal year)."
@@ -506,7 +507,10 @@ class ReferenceIn(_Model):
         if not fitted and self.training is not None:
             raise ValueError(f"the {self.model} model has no training window")
         if self.model == "velocities" and self.dataset is None:
-            raise ValueError("the velocities model needs the dataset of a SINEX with velocities")
+            raise ValueError(
+                "the velocities model needs the dataset of a SINEX with velocities or a station "
+                "velocity CSV"
+            )
         return self
 
 
@@ -550,7 +554,9 @@ class NetworkIn(_Model):
 
 class ReferenceOut(_Model):
     model: ReferenceModelName
-    dataset: str | None = Field(None, description="The SINEX of the velocities model.")
+    dataset: str | None = Field(
+        None, description="The SINEX or station velocity CSV of the velocities model."
+    )
     training_start: float | None = Field(None, description="Decimal year.")
     training_end: float | None = Field(None, description="Decimal year.")
     noise: str | None = Field(None, description="Noise model of the trajectories.")

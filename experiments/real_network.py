@@ -9,7 +9,9 @@ daily GAGE/PBO solutions in NAM08, 2011-01-01 to 2015-12-31
 line a user runs, on a fresh store: ``geodesy monitor init`` with levels horizontal
 10/25 mm and vertical 30/60 mm, then ``geodesy monitor import`` of the twelve files,
 once per reference model. ``mean`` and ``trajectory`` are trained on 2011-2012 (two
-years); ``epoch`` takes the first day (all twelve stations) as the reference. Printed:
+years); ``epoch`` takes the first day (all twelve stations) as the reference;
+``velocities`` takes the station velocity CSV ``data/networks/cascadia_velocities.csv``
+(MIDAS velocities of 2011-2012, made by ``experiments/cascadia_velocities.py``). Printed:
 the alerts, how many of them reach warning or alarm, the stations that end in warning
 or alarm, the time each run took.
 """
@@ -28,12 +30,14 @@ from pathlib import Path
 from geodesy.cli import main
 
 FILES = sorted((Path(__file__).resolve().parents[1] / "data/networks/cascadia").glob("*.csv"))
+VELOCITIES = FILES[0].parents[1] / "cascadia_velocities.csv"
 LEVELS = ["--warning-mm", "10,30", "--alarm-mm", "25,60"]
 TRAINING = "2011-01-01/2012-12-31"
 MODELS = {
     "epoch": [],
     "mean": ["--reference-model", "mean", "--training", TRAINING],
     "trajectory": ["--reference-model", "trajectory", "--training", TRAINING],
+    "velocities": ["--reference-model", "velocities", "--velocities", str(VELOCITIES)],
 }
 
 
@@ -83,9 +87,10 @@ def run(model: str, persistence: str, folder: Path) -> dict:
 def main_() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--persistence", default="3/5")
+    p.add_argument("--models", default=",".join(MODELS), help="comma-separated (default: all)")
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        rows = [run(m, args.persistence, Path(tmp)) for m in MODELS]
+        rows = [run(m, args.persistence, Path(tmp)) for m in args.models.split(",")]
     print(f"{len(FILES)} stations, persistence {args.persistence}, levels {' '.join(LEVELS)}")
     print("| reference | epochs | alerts | to warning/alarm | stations reaching warning/alarm "
           "| final states | import s |")  # fmt: skip
@@ -99,11 +104,11 @@ def main_() -> None:
         )
     for r in rows:
         print(r["model"], "first alarms:", r["first alarms"])
-    trajectory = rows[-1]["velocities"]
-    print("trajectory velocities (E, N, U mm/yr):")
-    for sid, (v, how) in sorted(trajectory.items()):
-        shown = "-" if v is None else " ".join(f"{x:6.2f}" for x in v)
-        print(f"  {sid}: {shown}  ({how})")
+    for r in rows:
+        print(f"{r['model']} velocities (E, N, U mm/yr):")
+        for sid, (v, how) in sorted(r["velocities"].items()):
+            shown = "-" if v is None else " ".join(f"{x:6.2f}" for x in v)
+            print(f"  {sid}: {shown}  ({how})")
 
 
 if __name__ == "__main__":

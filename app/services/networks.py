@@ -59,7 +59,13 @@ from app.schemas import (
     StationStatusOut,
     StatusOut,
 )
-from app.services.datasets import DatasetFiles, DatasetStore, _utc, read_stored_epoch
+from app.services.datasets import (
+    DatasetFiles,
+    DatasetStore,
+    _utc,
+    read_stored_epoch,
+    uploaded_names,
+)
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
@@ -80,6 +86,7 @@ from geodesy.monitoring import (
     Thresholds,
     TrainingWindow,
     TrajectoryReference,
+    VelocityTable,
     align_series,
     fit_reference,
     hold_states,
@@ -125,7 +132,7 @@ class NetworkService:
         """``notify(payload)`` queues the webhook delivery of new alerts (never blocks)."""
         self.db, self.store, self.max_stations, self.notify = db, store, max_stations, notify
         self._models: dict[str, tuple[tuple[int, float], ReferenceModel]] = {}
-        self._solutions: dict[str, SolutionReference] = {}
+        self._solutions: dict[str, SolutionReference | VelocityTable] = {}
 
     # --- networks -------------------------------------------------------------------------
 
@@ -593,23 +600,32 @@ class NetworkService:
             return self._solution(net.reference["dataset"])
         return self._model(net.id)
 
-    def _solution(self, dataset: str) -> SolutionReference:
-        """The velocities model of a SINEX dataset (kept in memory: files do not change)."""
+    def _solution(self, dataset: str) -> SolutionReference | VelocityTable:
+        """The velocities model of a dataset: a SINEX with every site's velocities or a
+        station velocity CSV (kept in memory: files do not change)."""
         cached = self._solutions.get(dataset)
         if cached is None:
             files = self.store.files(dataset)
-            if files.format != "sinex":
+            if files.format not in ("sinex", "csv"):
                 raise ProblemError(
                     422,
                     "Invalid reference",
-                    f"the velocities model needs a SINEX dataset, {files.name!r} is {files.format}",
+                    f"the velocities model needs a SINEX or a station velocity CSV, "
+                    f"{files.name!r} is {files.format}",
                     field="reference.dataset",
                 )
+            path = files.folder / files.files[0]
             try:
-                solution = read_sinex(files.folder / files.files[0])
-                cached = SolutionReference(replace(solution, path=files.original_names[0]))
+                if files.format == "sinex":
+                    solution = replace(read_sinex(path), path=files.original_names[0])
+                    cached = SolutionReference(solution)
+                else:
+                    cached = VelocityTable.read(str(path))
             except GeodesyError as err:
-                raise ProblemError(**library_problem(err)) from None
+                detail = uploaded_names(
+                    str(err), files.folder, list(files.files), list(files.original_names)
+                )
+                raise ProblemError(**named_library_problem(type(err).__name__, detail)) from None
             self._solutions[dataset] = cached
         return cached
 
@@ -729,7 +745,9 @@ class NetworkService:
         model = expected if isinstance(expected, ReferenceModel) else None
         fitted = {m.station: m for m in model.stations} if model is not None else {}
         supplied = (
-            expected.velocities_enu_mm_per_yr() if isinstance(expected, SolutionReference) else {}
+            expected.velocities_enu_mm_per_yr()
+            if isinstance(expected, SolutionReference | VelocityTable)
+            else {}
         )
         stations = []
         for last, summary in lasts:
@@ -758,7 +776,11 @@ class NetworkService:
                 v, sv = supplied[last.station]
                 out.velocity_enu_mm_per_yr = v.tolist()
                 out.velocity_sigma_enu_mm_per_yr = sv.tolist()
-                out.velocity_model = "supplied: the reference SINEX's VELX/VELY/VELZ"
+                out.velocity_model = (
+                    "supplied: the reference SINEX's VELX/VELY/VELZ"
+                    if isinstance(expected, SolutionReference)
+                    else "supplied: the reference velocity table's ve/vn/vu_mm_per_yr"
+                )
             elif summary.count >= MIN_TREND_EPOCHS and span > 0:
                 sw, swt, swtt, swy, swyt, swyy = np.array(summary.sums).reshape(6, 3)
                 count = np.full(3, summary.count)

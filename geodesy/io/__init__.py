@@ -9,7 +9,14 @@ import numpy as np
 
 from geodesy.epochs import EpochLike
 from geodesy.exceptions import StationFileError
-from geodesy.io.csv import CSV_COLUMNS, SIGMA_CSV_COLUMNS, read_station_csv, write_station_csv
+from geodesy.io.csv import (
+    CSV_COLUMNS,
+    SIGMA_CSV_COLUMNS,
+    VELOCITY_COLUMNS,
+    read_station_csv,
+    read_velocity_csv,
+    write_station_csv,
+)
 from geodesy.io.ngl import read_tenv3, read_txyz2
 from geodesy.io.ngl import record_epochs as ngl_record_epochs
 from geodesy.io.pbo import read_pos
@@ -28,10 +35,12 @@ __all__ = [
     "SIGMA_CSV_COLUMNS",
     "SINEX_CONSTRAINTS",
     "TIME_SERIES_FORMATS",
+    "VELOCITY_COLUMNS",
     "detect_format",
     "read_sinex",
     "read_station_csv",
     "read_stations",
+    "read_velocity_csv",
     "remove_constraints",
     "sinex_stations",
     "time_series_epochs",

@@ -9,6 +9,13 @@ columns ignored, ``#`` lines are comments)::
 ECEF coordinates in metres; either the six upper-triangle covariance elements
 in m^2, or standard deviations in m with the correlations XY, XZ, YZ.
 ``epoch`` is optional: an ISO date (``1997-10-15``) or a decimal year.
+
+A *station velocity CSV* (:func:`read_velocity_csv`) is a station CSV of either variant
+with an ``epoch`` on every line (the epoch of its position) and six more columns: each
+station's constant velocity in local East, North, Up and its standard deviations, in
+mm/yr (the units of a velocity table such as ``geodesy series velocity`` prints)::
+
+    ...,epoch,ve_mm_per_yr,vn_mm_per_yr,vu_mm_per_yr,se_mm_per_yr,sn_mm_per_yr,su_mm_per_yr
 """
 
 from __future__ import annotations
@@ -35,6 +42,15 @@ CSV_COLUMNS = ("station", *POSITION_COLUMNS, *COVARIANCE_COLUMNS)
 """Required columns of the covariance variant, in the documented order."""
 SIGMA_CSV_COLUMNS = ("station", *POSITION_COLUMNS, *SIGMA_CORR_COLUMNS)
 """Required columns of the sigma + correlation variant."""
+VELOCITY_COLUMNS = (
+    "ve_mm_per_yr",
+    "vn_mm_per_yr",
+    "vu_mm_per_yr",
+    "se_mm_per_yr",
+    "sn_mm_per_yr",
+    "su_mm_per_yr",
+)
+"""Velocity columns of a station velocity CSV: E, N, U velocity, then their sigmas (mm/yr)."""
 _UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
@@ -66,13 +82,7 @@ def read_station_csv(path: str | Path, *, frame: str | None = None) -> StationSe
     """
     path = Path(path)
     name = str(path)
-    try:
-        table = pd.read_csv(path, dtype=str, comment="#", skipinitialspace=True)
-    except pd.errors.EmptyDataError:
-        raise file_error(name, "the file is empty.") from None
-    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:
-        raise file_error(name, f"cannot be read as CSV ({err}).") from err
-    table.columns = [str(c).strip() for c in table.columns]
+    table = _table(path)
     variant = CSV_COLUMNS if "cov_xx_m2" in table.columns else SIGMA_CSV_COLUMNS
     missing = [c for c in variant if c not in table.columns]
     if missing:
@@ -126,6 +136,67 @@ def read_station_csv(path: str | Path, *, frame: str | None = None) -> StationSe
     )
 
 
+def read_velocity_csv(
+    path: str | Path, *, frame: str | None = None
+) -> tuple[StationSet, FloatArray, FloatArray]:
+    """Read a station velocity CSV: positions at their epochs and ENU velocities.
+
+    Returns
+    -------
+    stations : StationSet
+        Positions (ECEF, m) and covariances (m^2) at each line's ``epoch``.
+    velocity_enu_mm_per_yr : (N, 3) float
+        East, North, Up velocity, mm/yr, in the order of ``stations.ids``.
+    sigma_enu_mm_per_yr : (N, 3) float
+        Their standard deviations, mm/yr, positive.
+
+    Raises
+    ------
+    StationFileError
+        As :func:`read_station_csv`; a missing velocity column, a line without an
+        epoch, a non-positive sigma, naming file, line and field.
+
+    Examples
+    --------
+    >>> s, v, sv = read_velocity_csv("data/networks/cascadia_velocities.csv")
+    >>> s.ids[:2], v.shape, bool((sv > 0).all())
+    (('ALBH', 'KTBW'), (12, 3), True)
+    """
+    path = Path(path)
+    name = str(path)
+    stations = read_station_csv(path, frame=frame)
+    table = _table(path)
+    line_of = _line_numbers(path, len(table))
+    missing = [c for c in ("epoch", *VELOCITY_COLUMNS) if c not in table.columns]
+    if missing:
+        raise file_error(
+            name,
+            f"missing column(s) {missing} of a station velocity CSV (epoch, then the E, N, U "
+            f"velocities and sigmas in mm/yr: {','.join(VELOCITY_COLUMNS)}).",
+            line=1,
+        )
+    undated = np.flatnonzero(~np.isfinite(stations.epochs))
+    if undated.size:
+        raise file_error(
+            name,
+            f"{stations.ids[undated[0]]}: no epoch (the epoch of the position its velocity "
+            "starts from).",
+            line=line_of[undated[0]],
+            field="epoch",
+        )
+    values = _numeric(table, VELOCITY_COLUMNS, name, line_of)
+    bad = np.argwhere(values[:, 3:] <= 0.0)
+    if bad.size:
+        row, k = bad[0]
+        raise file_error(
+            name,
+            f"{stations.ids[row]}: a velocity sigma must be positive (mm/yr).",
+            line=line_of[row],
+            field=VELOCITY_COLUMNS[3 + k],
+        )
+    return stations, values[:, :3], values[:, 3:]
+
+
 def write_station_csv(stations: StationSet, path: str | Path) -> None:
     """Write the covariance variant, with every float in shortest round-trip form (bit-exact)."""
     rows = [",".join([*CSV_COLUMNS, "epoch"])]
@@ -136,6 +207,18 @@ def write_station_csv(stations: StationSet, path: str | Path) -> None:
         cells.append(repr(float(t)) if np.isfinite(t) else "")
         rows.append(",".join(cells))
     Path(path).write_text("\n".join(rows) + "\n")
+
+
+def _table(path: Path) -> pd.DataFrame:
+    """The file's cells as strings, with stripped column names."""
+    try:
+        table = pd.read_csv(path, dtype=str, comment="#", skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise file_error(str(path), "the file is empty.") from None
+    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:
+        raise file_error(str(path), f"cannot be read as CSV ({err}).") from err
+    table.columns = [str(c).strip() for c in table.columns]
+    return table
 
 
 def _line_numbers(path: Path, n_rows: int) -> list[int]:

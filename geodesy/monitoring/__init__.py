@@ -6,7 +6,7 @@
   and the transitions a service turns into alerts;
 * :mod:`.alignment`: station series cut into network epochs;
 * :mod:`.reference`: the reference models (one epoch, a mean, each station's
-  trajectory, a solution's velocities) and where they expect each station.
+  trajectory, the velocities of a SINEX or a table) and where they expect each station.
 
 All of it is pure: the service (``app``) stores what these functions return.
 """
@@ -31,6 +31,7 @@ from geodesy.monitoring.reference import (
     StationReference,
     TrainingWindow,
     TrajectoryReference,
+    VelocityTable,
     fit_reference,
 )
 from geodesy.monitoring.states import (
@@ -73,6 +74,7 @@ __all__ = [
     "TrainingWindow",
     "TrajectoryReference",
     "Trend",
+    "VelocityTable",
     "align_series",
     "false_entry_rate",
     "fit_reference",

@@ -13,8 +13,8 @@ tests). The reference model says what that reference is (network option
   semi-annual terms, its steps) fitted over the training window with a noise model
   (:func:`geodesy.timeseries.fit_trajectory`), predicted at each later epoch with its
   prediction covariance (:meth:`geodesy.timeseries.Trajectory.predict`);
-* ``"velocities"``: positions and velocities supplied by a SINEX solution
-  (:class:`SolutionReference`), not fitted.
+* ``"velocities"``: positions and velocities supplied, not fitted: a SINEX solution
+  (:class:`SolutionReference`) or a station velocity CSV (:class:`VelocityTable`).
 
 :meth:`ReferenceModel.at` gives the expected positions at epochs as station sets whose
 covariances are the prediction covariances: the analysis of an epoch against them adds
@@ -37,6 +37,7 @@ from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, decimal_year, parse_epoch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.io.csv import read_velocity_csv
 from geodesy.io.sinex import SinexSolution, sinex_stations
 from geodesy.stations import StationSet
 from geodesy.timeseries.series import TimeSeries, days_since_first, enu_from_ecef
@@ -301,7 +302,68 @@ class SolutionReference:
         return out
 
 
-ExpectedPositions = ReferenceModel | SolutionReference
+@dataclass(frozen=True)
+class VelocityTable:
+    """The ``"velocities"`` model from a station velocity CSV
+    (:func:`geodesy.io.read_velocity_csv`): each station's position at its epoch ``t0``
+    moved by a constant East, North, Up velocity, ``x(t) = x0 + v (t - t0)``,
+    ``C(t) = Cxx + (t - t0)^2 Cvv``. Position and velocity are taken as uncorrelated
+    (a table gives no ``Cxv``), ``Cvv`` is diagonal in E, N, U.
+
+    Attributes
+    ----------
+    stations : StationSet
+        Positions (ECEF, m), covariances (m^2) and epochs ``t0`` (decimal years).
+    enu_velocity_mm_per_yr, enu_sigma_mm_per_yr : (N, 3) float
+        Velocities and their standard deviations, East, North, Up, mm/yr.
+    """
+
+    stations: StationSet
+    enu_velocity_mm_per_yr: FloatArray
+    enu_sigma_mm_per_yr: FloatArray
+
+    @classmethod
+    def read(cls, path: str, *, frame: str | None = None) -> VelocityTable:
+        """The table of a station velocity CSV file."""
+        return cls(*read_velocity_csv(path, frame=frame))
+
+    def at(self, epochs: Sequence[float] | FloatArray) -> list[StationSet]:
+        """Every station's position propagated to each epoch (decimal years)."""
+        s = self.stations
+        lon, lat, _ = ecef2geodetic(s.xyz)
+        R = ecef2enu_matrix(lon, lat)  # (n, 3, 3), ECEF -> ENU
+        v = 1e-3 * np.einsum("nji,nj->ni", R, self.enu_velocity_mm_per_yr)  # ECEF, m/yr
+        cvv = np.einsum("nji,nj,njk->nik", R, (1e-3 * self.enu_sigma_mm_per_yr) ** 2, R)
+        t = np.asarray(epochs, dtype=float).reshape(-1)
+        d = t[:, None] - s.epochs  # (q, n): years from each station's own epoch
+        xyz = s.xyz + d[..., None] * v
+        cov = s.cov + (d**2)[..., None, None] * cvv
+        return [
+            StationSet(
+                s.ids,
+                xyz[k],
+                cov[k],
+                np.full(len(s), t[k]),
+                frame=s.frame,
+                source=f"{s.source} at {t[k]:.5f}",
+            )
+            for k in range(len(t))
+        ]
+
+    def velocities_enu_mm_per_yr(self) -> dict[str, tuple[FloatArray, FloatArray]]:
+        """Each station's velocity (3,) and its standard deviations (3,), E, N, U, mm/yr."""
+        return {
+            sid: (v, sd)
+            for sid, v, sd in zip(
+                self.stations.ids,
+                self.enu_velocity_mm_per_yr,
+                self.enu_sigma_mm_per_yr,
+                strict=True,
+            )
+        }
+
+
+ExpectedPositions = ReferenceModel | SolutionReference | VelocityTable
 """A reference that gives each station's expected position at any epoch (``.at``)."""
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from geodesy.epochs import decimal_year
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.io import VELOCITY_COLUMNS
 from geodesy.report.monitoring import render_monitoring_html
 from geodesy.samples import synthetic_moving_network
 from geodesy.stations import StationSet
@@ -200,3 +201,33 @@ def test_a_velocities_network_takes_the_sinex_velocities(client, weekly, tmp_pat
     ds2 = client.post("/v1/datasets", files=[("files", ("pos.snx", plain.encode()))]).json()
     body["reference"]["dataset"] = ds2["id"]
     assert_problem(client.post("/v1/networks", json=body), 422, "sites without VELX/VELY/VELZ")
+    # the same positions and velocities as a station velocity CSV (at the SINEX's epoch,
+    # 2021-01-01 12:00): the same analyses
+    rows = ["station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz,epoch," + ",".join(VELOCITY_COLUMNS)]
+    for k, sid in enumerate(day.ids):
+        cells = [*day.xyz[k], 0.002, 0.002, 0.002, 0, 0, 0, 2021 + 0.5 / 365]
+        cells += [*velocities[index[k]], 0.1, 0.1, 0.1]
+        rows.append(",".join([sid, *(repr(float(c)) for c in cells)]))
+    table = "\n".join(rows).encode()
+    ds3 = client.post("/v1/datasets", files=[("files", ("vel.csv", table))]).json()
+    body = {**body, "name": "vel-csv", "reference": {"model": "velocities", "dataset": ds3["id"]}}
+    r = client.post("/v1/networks", json=body)
+    assert r.status_code == 201, r.text
+    url3 = f"/v1/networks/{r.json()['id']}"
+    for e in later:
+        assert client.post(f"{url3}/epochs", json=_json(e)).status_code == 201
+    again = client.get(f"{url3}/status").json()
+    for a, b in zip(status["stations"], again["stations"], strict=True):
+        assert a["id"] == b["id"] and a["state"] == b["state"]
+        # to the digits of the SINEX text (its positions and velocities, nm)
+        np.testing.assert_allclose(b["displacement_enu_mm"], a["displacement_enu_mm"], atol=1e-4)
+        np.testing.assert_allclose(
+            b["velocity_enu_mm_per_yr"], a["velocity_enu_mm_per_yr"], atol=1e-6
+        )
+    # a station CSV without the velocity columns is refused, naming the uploaded file
+    bare = "\n".join(line.rsplit(",", 7)[0] for line in rows).encode()
+    ds4 = client.post("/v1/datasets", files=[("files", ("positions.csv", bare))]).json()
+    body["reference"]["dataset"] = ds4["id"]
+    assert_problem(
+        client.post("/v1/networks", json=body), 422, "positions.csv, line 1: missing column(s)"
+    )

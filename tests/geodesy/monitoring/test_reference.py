@@ -4,14 +4,21 @@ station over a training window, where they expect it later, and with what covari
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 
-from geodesy.exceptions import InputShapeError
+from geodesy.exceptions import InputShapeError, StationFileError
 from geodesy.frames import ecef2enu_matrix, geodetic2ecef
 from geodesy.io import read_sinex
-from geodesy.monitoring import ReferenceModel, SolutionReference, TrainingWindow, fit_reference
+from geodesy.monitoring import (
+    ReferenceModel,
+    SolutionReference,
+    TrainingWindow,
+    VelocityTable,
+    fit_reference,
+)
 from geodesy.stations import StationSet
 from tests.sinex_text import random_cov, sinex_text
 
@@ -159,3 +166,76 @@ def test_supplied_velocities_propagate_positions_and_covariance(tmp_path) -> Non
     )
     with pytest.raises(InputShapeError, match="sites without VELX/VELY/VELZ: AAAA A, BBBB A"):
         SolutionReference(read_sinex(_velocity_sinex(tmp_path, None)))
+
+
+def _velocity_csv(tmp_path, lines: list[str], name: str = "vel.csv") -> str:
+    header = (
+        "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz,epoch,"
+        "ve_mm_per_yr,vn_mm_per_yr,vu_mm_per_yr,se_mm_per_yr,sn_mm_per_yr,su_mm_per_yr"
+    )
+    path = tmp_path / name
+    path.write_text("\n".join([header, *lines]) + "\n")
+    return str(path)
+
+
+def test_a_velocity_table_propagates_as_the_equivalent_sinex(tmp_path) -> None:
+    """A table's positions (2 mm at 2024.0014) and E, N, U velocities with sigmas, and
+    a SINEX of the same numbers (no position-velocity correlation; Cvv rotated to
+    ECEF): the same expected positions and covariances at any epoch."""
+    v_enu = np.array([[12.0, -30.0, 2.0], [-5.0, 8.0, 0.0], [25.0, 25.0, -3.0]])
+    s_enu = np.array([[0.2, 0.3, 0.9], [0.1, 0.1, 0.5], [0.4, 0.2, 1.1]])
+    t0 = 2024.0 + 0.5 / 366  # the SINEX's 24:001:43200
+    rows = [
+        ",".join(
+            [
+                sid,
+                *(repr(float(x)) for x in XYZ[k]),
+                "0.002",
+                "0.002",
+                "0.002",
+                "0",
+                "0",
+                "0",
+                repr(t0),
+            ]
+            + [repr(float(v)) for v in (*v_enu[k], *s_enu[k])]
+        )
+        for k, sid in enumerate(("AAAA", "BBBB", "CCCC"))
+    ]
+    table = VelocityTable.read(_velocity_csv(tmp_path, rows))
+    cov = np.zeros((18, 18))
+    for k in range(3):
+        cov[6 * k : 6 * k + 3, 6 * k : 6 * k + 3] = 4e-6 * np.eye(3)
+        cov[6 * k + 3 : 6 * k + 6, 6 * k + 3 : 6 * k + 6] = (
+            R[k].T @ np.diag((1e-3 * s_enu[k]) ** 2) @ R[k]
+        )
+    v_xyz = 1e-3 * np.einsum("nji,nj->ni", R, v_enu)
+    path = tmp_path / "vel.snx"
+    path.write_text(sinex_text(["AAAA", "BBBB", "CCCC"], XYZ, cov, velocities=v_xyz))
+    solution = SolutionReference(read_sinex(path))
+    for t in (t0 - 3.0, t0, t0 + 7.25):
+        (a,), (b,) = table.at([t]), solution.at([t])
+        np.testing.assert_allclose(a.xyz, b.xyz, rtol=0, atol=1e-8)  # SINEX digits: nm
+        np.testing.assert_allclose(a.cov, b.cov, rtol=1e-9, atol=1e-18)
+    found = table.velocities_enu_mm_per_yr()
+    np.testing.assert_array_equal(found["BBBB"][0], v_enu[1])
+    np.testing.assert_array_equal(found["BBBB"][1], s_enu[1])
+    np.testing.assert_allclose(solution.velocities_enu_mm_per_yr()["BBBB"][1], s_enu[1], rtol=1e-6)
+
+
+def test_a_bad_velocity_table_names_line_and_field(tmp_path) -> None:
+    good = "A,4000000,700000,4900000,0.002,0.002,0.002,0,0,0,2024.0,1,2,3,0.1,0.1,0.5"
+    for bad, fragment in [
+        (good.replace(",2024.0,", ",,"), "line 3, field 'epoch': A: no epoch"),
+        (good.replace(",0.5", ",0"), "line 3, field 'su_mm_per_yr': A: a velocity sigma"),
+        (good.replace(",1,2,", ",1,x,"), "line 3, field 'vn_mm_per_yr': expected a finite"),
+    ]:
+        path = _velocity_csv(tmp_path, [good.replace("A,", "B,", 1), bad])
+        with pytest.raises(StationFileError, match=re.escape(fragment)):
+            VelocityTable.read(path)
+    plain = tmp_path / "plain.csv"
+    plain.write_text(
+        "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz\n" + good[: good.index(",2024.0")] + "\n"
+    )
+    with pytest.raises(StationFileError, match=r"line 1: missing column\(s\) \['epoch', 've_mm"):
+        VelocityTable.read(str(plain))
