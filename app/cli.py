@@ -23,6 +23,8 @@ from functools import partial
 from pathlib import Path
 from typing import BinaryIO
 
+from pydantic import ValidationError
+
 from app.config import Settings
 from app.db import Database
 from app.errors import ProblemError
@@ -123,6 +125,14 @@ def parser() -> argparse.ArgumentParser:
         help="the positions and velocities of --reference-model velocities, propagated to "
         "each epoch: a SINEX with VELX/VELY/VELZ for every site, or a station velocity CSV "
         "(a station CSV with epoch and ve,vn,vu,se,sn,su_mm_per_yr: E, N, U, mm/yr)",
+    )
+    init.add_argument(
+        "--refit-every-days",
+        metavar="DAYS",
+        type=float,
+        help="re-estimation of the mean and trajectory models: fitted again every DAYS on "
+        "all the data so far except what was held in alarm (a slow creep not yet in alarm "
+        "is learnt as motion; default: fitted once, on --training)",
     )
     init.add_argument(
         "--noise",
@@ -244,23 +254,29 @@ def _cmd_init(args: argparse.Namespace) -> int:
     model = args.reference_model
     _check_reference_flags(args)
     window = args.training
-    request = NetworkIn(
-        name=args.name,
-        options=options.as_dict(),
-        thresholds=ThresholdsIn(
-            horizontal_mm=LevelsIn(warning=hw, alarm=ha),
-            vertical_mm=LevelsIn(warning=vw, alarm=va),
-        ),
-        reference=None
-        if model in ("epoch", "velocities")  # set below from the file, if any
-        else ReferenceIn(
-            model=model,
-            training=TrainingIn(start=repr(window.start), end=repr(window.end)),
-            noise=args.noise,
-        ),
-        persistence=PersistenceIn(epochs=args.persistence.epochs, of=args.persistence.of),
-        webhook_url=args.webhook_url,
-    )
+    try:
+        request = NetworkIn(
+            name=args.name,
+            options=options.as_dict(),
+            thresholds=ThresholdsIn(
+                horizontal_mm=LevelsIn(warning=hw, alarm=ha),
+                vertical_mm=LevelsIn(warning=vw, alarm=va),
+            ),
+            reference=None
+            if model in ("epoch", "velocities")  # set below from the file, if any
+            else ReferenceIn(
+                model=model,
+                training=TrainingIn(start=repr(window.start), end=repr(window.end)),
+                noise=args.noise,
+                refit_every_days=args.refit_every_days,
+            ),
+            persistence=PersistenceIn(epochs=args.persistence.epochs, of=args.persistence.of),
+            webhook_url=args.webhook_url,
+        )
+    except ValidationError as err:  # a flag out of its range
+        first = err.errors()[0]
+        where = ".".join(str(x) for x in first["loc"])
+        raise ProblemError(422, "Invalid request", f"{where}: {first['msg']}") from None
     given = args.velocities or args.reference
     if given:
         try:
@@ -284,6 +300,8 @@ def _cmd_init(args: argparse.Namespace) -> int:
             f"{net.reference.model} of each station, fitted on {window.start:.4f}-"
             f"{window.end:.4f} when the first epoch after it arrives"
         )
+        if net.reference.refit_every_days is not None:
+            where += f", then again every {net.reference.refit_every_days:g} days"
     elif net.reference_epoch is None:
         where = "the first epoch ingested"
     else:
@@ -300,6 +318,8 @@ def _check_reference_flags(args: argparse.Namespace) -> None:
     wrong = None
     if fitted != (args.training is not None):
         wrong = "needs --training START/END" if fitted else "takes no --training"
+    elif not fitted and args.refit_every_days is not None:
+        wrong = "takes no --refit-every-days"
     elif (model == "velocities") != (args.velocities is not None):
         wrong = "needs --velocities FILE" if model == "velocities" else "takes no --velocities"
     elif model != "epoch" and args.reference:

@@ -75,6 +75,16 @@ class Settings(BaseSettings):
         description="With load_samples: days of the synthetic monitoring network to load "
         "(geodesy.samples.synthetic_monitoring_epochs); 0: none.",
     )
+    tile_url: str | None = Field(
+        None,
+        pattern=r"^https?://[^\s\"'<>]*\{z\}[^\s\"'<>]*$",
+        description="Base map of the dashboard's plan: a tile URL template "
+        "(https://tiles.example.org/{z}/{x}/{y}.png) the browser loads tiles from. Unset: no "
+        "base map, the dashboard fetches nothing from outside this service.",
+    )
+    tile_attribution: str = Field(
+        "", max_length=300, description="Attribution text shown with the base map's tiles."
+    )
     log_level: str = Field("INFO", description="Level of the geodesy loggers (DEBUG ... ERROR).")
     log_format: Literal["text", "json"] = Field(
         "text", description="text or json (one object per line)."

@@ -496,6 +496,16 @@ class ReferenceIn(_Model):
         description="Noise model of the trajectories (model trajectory); flicker+white by "
         "default: over a short training window a free spectral index is poorly determined.",
     )
+    refit_every_days: float | None = Field(
+        None,
+        ge=1.0,
+        le=36525.0,
+        description="Re-estimation (models mean and trajectory), days: the model is fitted "
+        "again at the first epoch at least this long after its last fit, on all the epochs "
+        "before it except those at which a station was held in alarm, and used from there "
+        "on. A slow creep that is not yet in alarm is learnt as the station's motion "
+        "(geodesy.monitoring.reestimation). null: fitted once, on the training window.",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> ReferenceIn:
@@ -506,6 +516,8 @@ class ReferenceIn(_Model):
             raise ValueError(f"the {self.model} model is fitted on the epochs: no dataset")
         if not fitted and self.training is not None:
             raise ValueError(f"the {self.model} model has no training window")
+        if not fitted and self.refit_every_days is not None:
+            raise ValueError(f"the {self.model} model is not fitted: no refit_every_days")
         if self.model == "velocities" and self.dataset is None:
             raise ValueError(
                 "the velocities model needs the dataset of a SINEX with velocities or a station "
@@ -560,8 +572,13 @@ class ReferenceOut(_Model):
     training_start: float | None = Field(None, description="Decimal year.")
     training_end: float | None = Field(None, description="Decimal year.")
     noise: str | None = Field(None, description="Noise model of the trajectories.")
+    refit_every_days: float | None = Field(
+        None, description="Re-estimation period, days (null: fitted once)."
+    )
     fitted_epoch: float | None = Field(
-        None, description="The epoch whose arrival fitted the model (decimal year); null: not yet."
+        None,
+        description="The first epoch the model in use applies to (decimal year): the first "
+        "after the training window, or that of its latest re-estimation; null: not fitted yet.",
     )
 
 
@@ -658,6 +675,17 @@ class StationStatusOut(_Model):
     )
     velocity_sigma_enu_mm_per_yr: NullableList3 | None = None
     velocity_model: str | None = Field(None, description="Where the velocity comes from.")
+    lon_deg: float | None = Field(
+        None, description="Longitude of the station's expected position (degrees, GRS80)."
+    )
+    lat_deg: float | None = Field(
+        None, description="Latitude of the station's expected position (degrees, GRS80)."
+    )
+    plan_m: list[float] | None = Field(
+        None,
+        description="Plan coordinates of the station's expected position (m): East, North "
+        "from the network's centroid (x, y of the coordinates for local frames).",
+    )
 
 
 class StatusOut(_Model):
@@ -671,16 +699,41 @@ class StatusOut(_Model):
 
 class SeriesPoint(_Model):
     epoch: float
-    displacement_enu_mm: List3 = Field(description="From the station's reference (mm).")
+    displacement_enu_mm: List3 = Field(
+        description="Deviation from the station's expected position (its reference epoch, "
+        "mean or trajectory) after the network's similarity (mm)."
+    )
     sigma_enu_mm: List3
+    position_enu_mm: NullableList3 | None = Field(
+        None,
+        description="The station's position in the network's datum, mm from its expected "
+        "position at the series' first epoch: the expected position plus the deviation "
+        "(null when the reference has no model of the station).",
+    )
     state: str = Field(description="Held state (see persistence).")
     raw_state: str | None = Field(None, description="The epoch's own state.")
+
+
+class ExpectedSeriesOut(_Model):
+    """Where the network's reference expects the station: its fitted trajectory, mean,
+    supplied velocity or reference epoch, with the standard deviation of the expectation
+    (the prediction band), at up to 400 epochs over the series."""
+
+    model: ReferenceModelName
+    epochs: list[float] = Field(description="Decimal years.")
+    offset_enu_mm: list[List3] = Field(
+        description="Expected position minus that at the series' first epoch (mm)."
+    )
+    sigma_enu_mm: list[List3] = Field(description="Its standard deviations (mm), 1 sigma.")
 
 
 class SeriesOut(_Model):
     station: str
     axes: Literal["enu", "xyz"] | None
     points: list[SeriesPoint]
+    expected: ExpectedSeriesOut | None = Field(
+        None, description="The expected position (null: no reference yet, or no model)."
+    )
 
 
 class ParametersPoint(_Model):

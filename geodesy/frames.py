@@ -202,6 +202,24 @@ def local_axes(xyz: FloatArray) -> tuple[FloatArray, LocalAxes]:
     return np.broadcast_to(np.eye(3), (len(xyz), 3, 3)).copy(), "xyz"
 
 
+def plan_coordinates(xyz: FloatArray) -> tuple[FloatArray, FloatArray | None]:
+    """Plan coordinates of stations for a map: (n, 2) metres about their centroid, and
+    (n, 2) longitude, latitude in degrees (GRS80) for geocentric input, else None.
+
+    Geocentric input (:func:`local_axes`): East, North in the local frame of the
+    centroid's point on the ellipsoid; any other frame: its own x, y about the centroid.
+    """
+    xyz = np.asarray(xyz, dtype=float)
+    _, axes = local_axes(xyz)
+    centred = xyz - xyz.mean(axis=0)
+    if axes == "xyz":
+        return centred[:, :2], None
+    lon, lat, _ = ecef2geodetic(xyz)
+    c_lon, c_lat, _ = ecef2geodetic(xyz.mean(axis=0)[None])
+    R = ecef2enu_matrix(c_lon, c_lat)[0]
+    return (centred @ R.T)[:, :2], np.column_stack([lon, lat])
+
+
 @cache
 def _frame_transformer(source: str, target: str) -> Transformer:
     tr = Transformer.from_crs(

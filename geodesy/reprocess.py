@@ -17,15 +17,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError, InputShapeError
-from geodesy.monitoring.reference import ExpectedPositions
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
 from geodesy.parallel import map_chunks
 from geodesy.stations import StationSet
+
+if TYPE_CHECKING:  # the monitoring package builds on this module
+    from geodesy.monitoring.reference import ExpectedPositions
 
 CHUNK_EPOCHS = 50
 """Epochs per chunk (per Dask task): enough for the vectorised estimate to pay, few

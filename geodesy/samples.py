@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+import datetime as dt
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from importlib.resources import as_file, files
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesy.epochs import decimal_year
 from geodesy.stations import StationSet
 
 SAMPLE_DATASETS = (
@@ -171,7 +173,9 @@ def synthetic_moving_network(
     )
     phase = rng.uniform(0, 2 * np.pi, (stations, 3))
     days = np.arange(n_days + 1)
-    t = start + days / 365.25
+    # one epoch at 0:00 of each calendar day (the trajectory fits take one epoch a day)
+    first = dt.datetime(int(start), 1, 1) + dt.timedelta(days=round((start % 1) * 365.25))
+    t = np.array([decimal_year(first + dt.timedelta(days=int(d))) for d in days])
     horizontal = NoiseSimulator.of(-1.0, 1.5e-3, 0.0, n_days).draw
     vertical = NoiseSimulator.of(-1.0, 4e-3, 0.0, n_days).draw
     enu = np.empty((n_days + 1, stations, 3))

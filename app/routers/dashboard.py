@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fastapi import APIRouter
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi import APIRouter, Request
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 
 STATIC = Path(__file__).resolve().parent.parent / "static"
 router = APIRouter(include_in_schema=False)
@@ -25,3 +25,12 @@ def front() -> HTMLResponse:
 @router.get("/dashboard")
 def dashboard() -> FileResponse:
     return FileResponse(STATIC / "dashboard.html", media_type="text/html")
+
+
+@router.get("/dashboard/config.json")
+def dashboard_config(request: Request) -> JSONResponse:
+    """What the operator configured for the dashboard: the base map's tiles, if any."""
+    settings = request.app.state.settings
+    return JSONResponse(
+        {"tile_url": settings.tile_url, "tile_attribution": settings.tile_attribution}
+    )

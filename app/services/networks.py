@@ -44,6 +44,7 @@ from app.schemas import (
     AlertOut,
     EpochIngestOut,
     EpochSummary,
+    ExpectedSeriesOut,
     GlobalTestOut,
     NetworkIn,
     NetworkOut,
@@ -70,7 +71,7 @@ from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
-from geodesy.frames import AXES_LABELS, LocalAxes
+from geodesy.frames import AXES_LABELS, LocalAxes, plan_coordinates
 from geodesy.io import TIME_SERIES_FORMATS, read_sinex
 from geodesy.monitoring import (
     MIN_TREND_EPOCHS,
@@ -88,8 +89,11 @@ from geodesy.monitoring import (
     TrajectoryReference,
     VelocityTable,
     align_series,
-    fit_reference,
+    expected_track,
     hold_states,
+    reanalyze,
+    refit_due,
+    refit_model,
     station_states,
     trend_from_sums,
 )
@@ -101,6 +105,9 @@ from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 from geodesy.timeseries import TimeSeries, read_series
 
+MAX_TRACK_EPOCHS = 400
+"""Most epochs a series' expected track is given at (it is smooth: a year is 60 of them,
+and the positions are interpolated on it)."""
 EPOCH_KEY_PER_YEAR = 100_000
 """Epochs closer than 1e-5 yr (5 minutes) are the same epoch."""
 
@@ -156,6 +163,8 @@ class NetworkService:
                 "training": {"start": window.start, "end": window.end},
                 "noise": ref.noise,
             }
+            if ref.refit_every_days is not None:
+                stored["refit_every_days"] = ref.refit_every_days
         net = Network(
             id=uuid.uuid4().hex,
             name=req.name,
@@ -355,9 +364,14 @@ class NetworkService:
         if window is None and net.reference_dataset is None:  # the first epoch: the reference
             self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
             return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
-        if window is not None and (self._model_version(net.id) is None or window.contains(epoch)):
+        every = (net.reference or {}).get("refit_every_days")
+        fit_start = self._fit_start(net.id)
+        if window is not None and (
+            fit_start is None or window.contains(epoch) or (every is not None and epoch < fit_start)
+        ):
             # a training epoch before the model is only stored; the first epoch after the
-            # window fits the model, one inside it refits: every epoch is analysed again
+            # window fits the model, one inside it (or, with re-estimation, one before the
+            # latest refit) refits: every epoch is analysed again
             row = NetworkEpoch(network_id=net.id, epoch_key=key, epoch=epoch, dataset_id=dataset)
             self.db.write(lambda s: s.add(row))
             try:
@@ -367,9 +381,13 @@ class NetworkService:
             except BaseException:
                 self.db.write(lambda s: s.execute(_delete_epoch(net.id, key)))
                 raise
+        refitted = None
+        if fit_start is not None and refit_due(fit_start, epoch, every):
+            refitted = self._reestimate_stored(net, epoch)
+            analysis = None  # analysed against the model before
         if analysis is None:
-            assert sset is not None
-            result = self._analyze(net, sset, epoch)
+            sset = sset if sset is not None else self.store.stations(dataset, epoch_text)
+            result = self._analyze(net, sset, epoch, refitted)
         elif analysis.result is None:
             raise ProblemError(
                 **named_library_problem(analysis.error_type or "", analysis.error or "")
@@ -377,9 +395,17 @@ class NetworkService:
         else:
             result = analysis.result
         training = window is not None and epoch <= window.end
-        alerts, redecided = self.db.write(
-            lambda s: self._record(s, net, key, epoch, dataset, result, training, new_row=True)
-        )
+
+        def write(s: Session) -> tuple[list[Alert], list[Alert]]:
+            if refitted is not None:
+                s.merge(
+                    ReferenceModelRow(
+                        network_id=net.id, fitted_key=key, model=refitted.as_dict(), created=now()
+                    )
+                )
+            return self._record(s, net, key, epoch, dataset, result, training, new_row=True)
+
+        alerts, redecided = self.db.write(write)
         self._notify(net, [*alerts, *redecided])
         return _ingest_out(epoch, dataset, result, alerts)
 
@@ -486,8 +512,11 @@ class NetworkService:
         self, net: Network, window: TrainingWindow, trigger: int, scheduler: str | None
     ) -> EpochIngestOut:
         """Fit the network's reference model on the epochs of its training window and
-        analyse every stored epoch against it again (states, alerts and series anew).
-        Returns what the epoch ``trigger`` gave."""
+        analyse every stored epoch against it again (states, alerts and series anew);
+        with re-estimation, the model is fitted again at each start of
+        :func:`geodesy.monitoring.refit_starts` on the epochs before it, without their
+        alarms, and the epochs from there on are analysed against that. Returns what the
+        epoch ``trigger`` gave."""
         spec = cast(dict[str, Any], net.reference)
         with self.db.session() as s:
             rows = s.scalars(
@@ -499,21 +528,23 @@ class NetworkService:
             r.dataset_id: (self.store.files(r.dataset_id), r.epoch) for r in rows
         }
         try:
-            training = [
-                read_network_epoch(read, self.max_stations, r.dataset_id)
-                for r in rows
-                if window.contains(r.epoch)
-            ]
-            model = fit_reference(training, spec["model"], noise=spec["noise"])
-            analyses = analyze_epochs(
-                model,
-                list(read),
+            done = reanalyze(
+                [r.dataset_id for r in rows],
+                [r.epoch for r in rows],
                 partial(read_network_epoch, read, self.max_stations),
-                AnalysisOptions.from_mapping(net.options),
+                window=window,
+                model=spec["model"],
+                noise=spec["noise"],
+                refit_every_days=spec.get("refit_every_days"),
+                thresholds=_thresholds(net.thresholds),
+                persistence=_persistence(net),
+                options=AnalysisOptions.from_mapping(net.options),
                 scheduler=scheduler,
             )
         except GeodesyError as err:
             raise ProblemError(**library_problem(err)) from None
+        model, fitted_key = done.model, rows[done.fitted_index].epoch_key
+        analyses = done.analyses
         by_dataset = {a.key: a for a in analyses}
         trigger_row = next(r for r in rows if r.epoch_key == trigger)
         mine = by_dataset[trigger_row.dataset_id]
@@ -524,7 +555,7 @@ class NetworkService:
             for table in (StationEpoch, Alert, StationSummary):
                 s.execute(sa_delete(table).where(table.network_id == net.id))
             fit = ReferenceModelRow(
-                network_id=net.id, fitted_key=trigger, model=model.as_dict(), created=now()
+                network_id=net.id, fitted_key=fitted_key, model=model.as_dict(), created=now()
             )
             s.merge(fit)  # a new version: every process's cached model is out of date
             out: tuple[list[Alert], list[Alert]] = ([], [])
@@ -549,6 +580,41 @@ class NetworkService:
         self._models.pop(net.id, None)
         self._notify(net, [*alerts, *later])
         return _ingest_out(trigger_row.epoch, trigger_row.dataset_id, mine.result, alerts)
+
+    def _reestimate_stored(self, net: Network, epoch: float) -> ReferenceModel:
+        """The model fitted again at ``epoch`` on the stored epochs before it, without the
+        stations whose stored (held) state there is alarm."""
+        with self.db.session() as s:
+            rows = s.scalars(
+                select(NetworkEpoch)
+                .where(NetworkEpoch.network_id == net.id, NetworkEpoch.epoch < epoch)
+                .order_by(NetworkEpoch.epoch_key)
+            ).all()
+            held = s.execute(
+                select(StationEpoch.epoch_key, StationEpoch.station).where(
+                    StationEpoch.network_id == net.id, StationEpoch.state == "alarm"
+                )
+            ).all()
+        alarmed: dict[int, set[str]] = {}
+        for k, station in held:
+            alarmed.setdefault(k, set()).add(station)
+        read = {r.dataset_id: (self.store.files(r.dataset_id), r.epoch) for r in rows}
+        spec = cast(dict[str, Any], net.reference)
+        try:
+            data = [read_network_epoch(read, self.max_stations, r.dataset_id) for r in rows]
+            return refit_model(
+                data,
+                [alarmed.get(r.epoch_key, set()) for r in rows],
+                spec["model"],
+                noise=spec["noise"],
+            )
+        except GeodesyError as err:
+            raise ProblemError(**library_problem(err)) from None
+
+    def _fit_start(self, network_id: str) -> float | None:
+        """The first epoch the network's model in use applies to (None: no model)."""
+        version = self._model_version(network_id)
+        return None if version is None else version[0] / EPOCH_KEY_PER_YEAR
 
     def _notify(self, net: Network, alerts: Sequence[Alert]) -> None:
         if net.webhook_url and alerts:
@@ -635,8 +701,11 @@ class NetworkService:
         ref_epoch = str(net.reference_epoch) if row.format in TIME_SERIES_FORMATS else None
         return self.store.stations(row.id, ref_epoch)
 
-    def _analyze(self, net: Network, sset: StationSet, epoch: float) -> DeformationResult:
-        expected = self._expected(net)
+    def _analyze(
+        self, net: Network, sset: StationSet, epoch: float, model: ReferenceModel | None = None
+    ) -> DeformationResult:
+        """The analysis of an epoch against the network's reference (or ``model``)."""
+        expected = model or self._expected(net)
         assert expected is not None  # the caller set the reference first
         try:
             reference = expected if isinstance(expected, StationSet) else expected.at([epoch])[0]
@@ -769,9 +838,13 @@ class NetworkService:
                     v.tolist(),
                     sv.tolist(),
                 )
-                out.velocity_model = (
-                    f"trajectory, {station_model.trajectory.noise_model} noise, training window"
+                fitted_on = (
+                    "training window"
+                    if reference.fitted_epoch is None or reference.refit_every_days is None
+                    else f"refitted at {reference.fitted_epoch:.4f} on the epochs before it"
                 )
+                noise = station_model.trajectory.noise_model
+                out.velocity_model = f"trajectory, {noise} noise, {fitted_on}"
             elif last.station in supplied:
                 v, sv = supplied[last.station]
                 out.velocity_enu_mm_per_yr = v.tolist()
@@ -801,6 +874,7 @@ class NetworkService:
                     p_value=None,
                 )
             )
+        self._place(net, stations, None if latest is None else latest.epoch)
         stations.sort(key=lambda st: st.id)
         return StatusOut(
             reference=reference,
@@ -811,11 +885,26 @@ class NetworkService:
             parameters=None if latest is None else latest.parameters,
         )
 
+    def _place(self, net: Network, stations: list[StationStatusOut], epoch: float | None) -> None:
+        """Each station's expected position at ``epoch`` on the plan (lon/lat, metres)."""
+        where = self._expected(net)
+        if where is None or epoch is None:
+            return
+        sset = where if isinstance(where, StationSet) else where.at([epoch])[0]
+        plan, lon_lat = plan_coordinates(sset.xyz)
+        index = {sid: k for k, sid in enumerate(sset.ids)}
+        for st in stations:
+            k = index.get(st.id)
+            if k is not None:
+                st.plan_m = plan[k].tolist()
+                if lon_lat is not None:
+                    st.lon_deg, st.lat_deg = float(lon_lat[k, 0]), float(lon_lat[k, 1])
+
     def timeseries(
         self, network_id: str, station: str, start: float | None, end: float | None
     ) -> SeriesOut:
         with self.db.session() as s:
-            self._row(s, network_id)
+            net = self._row(s, network_id)
             c = StationEpoch
             query = select(
                 c.epoch, c.d1_mm, c.d2_mm, c.d3_mm, c.s1_mm, c.s2_mm, c.s3_mm, c.state, c.raw_state
@@ -833,6 +922,19 @@ class NetworkService:
             )
         if not rows and start is None and end is None:
             raise ProblemError(404, "Not found", f"no station {station!r} in the network")
+        epochs = np.array([r[0] for r in rows])
+        track = None
+        where = self._expected(net) if len(rows) else None
+        if where is not None:
+            shown = (
+                epochs
+                if len(epochs) <= MAX_TRACK_EPOCHS
+                else np.linspace(epochs[0], epochs[-1], MAX_TRACK_EPOCHS)
+            )
+            track = expected_track(where, station, shown, axes=cast(LocalAxes, axes or "enu"))
+        if track is not None:
+            offset = np.column_stack([np.interp(epochs, track.epochs, c) for c in track.offset_m.T])
+            positions = (1e3 * offset + np.array([r[1:4] for r in rows])).tolist()
         # the values come from our own table: built without re-validation
         return SeriesOut.model_construct(
             station=station,
@@ -842,11 +944,20 @@ class NetworkService:
                     epoch=r[0],
                     displacement_enu_mm=[r[1], r[2], r[3]],
                     sigma_enu_mm=[r[4], r[5], r[6]],
+                    position_enu_mm=None if track is None else positions[k],
                     state=r[7],
                     raw_state=r[8] or r[7],
                 )
-                for r in rows
+                for k, r in enumerate(rows)
             ],
+            expected=None
+            if track is None
+            else ExpectedSeriesOut.model_construct(
+                model=(net.reference or {}).get("model", "epoch"),
+                epochs=track.epochs.tolist(),
+                offset_enu_mm=(1e3 * track.offset_m).tolist(),
+                sigma_enu_mm=(1e3 * track.sigma_m).tolist(),
+            ),
         )
 
     def parameters(self, network_id: str) -> ParametersOut:
@@ -1000,6 +1111,7 @@ def _reference_out(s: Session, net: Network) -> ReferenceOut:
         training_start=spec["training"]["start"],
         training_end=spec["training"]["end"],
         noise=spec["noise"],
+        refit_every_days=spec.get("refit_every_days"),
         fitted_epoch=None if fitted is None else fitted / EPOCH_KEY_PER_YEAR,
     )
 

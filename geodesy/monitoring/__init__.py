@@ -6,7 +6,9 @@
   and the transitions a service turns into alerts;
 * :mod:`.alignment`: station series cut into network epochs;
 * :mod:`.reference`: the reference models (one epoch, a mean, each station's
-  trajectory, the velocities of a SINEX or a table) and where they expect each station.
+  trajectory, the velocities of a SINEX or a table) and where they expect each station;
+* :mod:`.reestimation`: a fitted model fitted again every so many days, on the data
+  that was not in alarm.
 
 All of it is pure: the service (``app``) stores what these functions return.
 """
@@ -20,10 +22,21 @@ from geodesy.monitoring.persistence import (
     false_entry_rate,
     hold_states,
 )
+from geodesy.monitoring.reestimation import (
+    Reanalysis,
+    alarmed_stations,
+    raw_states,
+    reanalyze,
+    refit_due,
+    refit_model,
+    refit_starts,
+    refit_training,
+)
 from geodesy.monitoring.reference import (
     DEFAULT_NOISE,
     REFERENCE_MODELS,
     ExpectedPositions,
+    ExpectedTrack,
     MeanReference,
     ReferenceModel,
     ReferenceModelName,
@@ -32,6 +45,7 @@ from geodesy.monitoring.reference import (
     TrainingWindow,
     TrajectoryReference,
     VelocityTable,
+    expected_track,
     fit_reference,
 )
 from geodesy.monitoring.states import (
@@ -60,9 +74,11 @@ __all__ = [
     "AlignRule",
     "Alignment",
     "ExpectedPositions",
+    "ExpectedTrack",
     "Held",
     "MeanReference",
     "Persistence",
+    "Reanalysis",
     "ReferenceModel",
     "ReferenceModelName",
     "SolutionReference",
@@ -75,11 +91,19 @@ __all__ = [
     "TrajectoryReference",
     "Trend",
     "VelocityTable",
+    "alarmed_stations",
     "align_series",
+    "expected_track",
     "false_entry_rate",
     "fit_reference",
     "hold_states",
     "linear_trend",
+    "raw_states",
+    "reanalyze",
+    "refit_due",
+    "refit_model",
+    "refit_starts",
+    "refit_training",
     "station_states",
     "trend_from_sums",
 ]

@@ -497,3 +497,56 @@ def _trajectory(
 def _enu_rotation(xyz_m: FloatArray) -> FloatArray:
     lon, lat, _ = ecef2geodetic(np.asarray(xyz_m)[None])
     return ecef2enu_matrix(lon, lat)[0]
+
+
+@dataclass(frozen=True)
+class ExpectedTrack:
+    """Where a reference expects one station over epochs, in its local frame.
+
+    Attributes
+    ----------
+    epochs : (q,) float
+        Decimal years.
+    offset_m : (q, 3) float
+        Expected position minus the expected position at ``epochs[0]``, m, in East,
+        North, Up at that position (``axes="enu"``) or in the coordinate axes (``"xyz"``).
+    sigma_m : (q, 3) float
+        Standard deviations of the expected position (the prediction), m, same axes.
+    origin_xyz_m : (3,) float
+        The expected position at ``epochs[0]``, m.
+    """
+
+    epochs: FloatArray
+    offset_m: FloatArray
+    sigma_m: FloatArray
+    origin_xyz_m: FloatArray
+
+
+def expected_track(
+    reference: StationSet | ExpectedPositions,
+    station: str,
+    epochs: Sequence[float] | FloatArray,
+    *,
+    axes: Literal["enu", "xyz"] = "enu",
+) -> ExpectedTrack | None:
+    """The expected position of ``station`` at ``epochs`` (decimal years): constant for a
+    reference epoch, the model's prediction otherwise. None when the reference has no
+    such station (or no model for it)."""
+    t = np.asarray(epochs, dtype=float).reshape(-1)
+    if isinstance(reference, StationSet):
+        if station not in reference.ids:
+            return None
+        k = reference.ids.index(station)
+        xyz = np.repeat(reference.xyz[k][None], len(t), axis=0)
+        cov = np.repeat(reference.cov[k][None], len(t), axis=0)
+    else:
+        sets = reference.at(t)
+        if station not in sets[0].ids:
+            return None
+        k = sets[0].ids.index(station)
+        xyz = np.stack([s.xyz[k] for s in sets])
+        cov = np.stack([s.cov[k] for s in sets])
+    R = _enu_rotation(xyz[0]) if axes == "enu" else np.eye(3)
+    offset = (xyz - xyz[0]) @ R.T
+    sigma = np.sqrt(np.einsum("ij,qjk,ik->qi", R, cov, R))
+    return ExpectedTrack(t, offset, sigma, xyz[0])

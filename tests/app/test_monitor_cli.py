@@ -188,6 +188,7 @@ def test_monitor_init_reference_model_flags(tmp_path: Path, capsys) -> None:
         (["--reference-model", "epoch", "--training", "2020-01-01/2021-01-01"], "takes no --training"),
         (["--reference-model", "velocities"], "needs --velocities FILE"),
         (["--reference-model", "mean", "--training", "2020-01-01/2021-01-01", "--reference", "x"], "takes no --reference"),
+        (["--reference-model", "epoch", "--refit-every-days", "365"], "takes no --refit-every-days"),
     ]:  # fmt: skip
         assert main(["monitor", "init", "n", *argv, *store]) == 3
         assert fragment in capsys.readouterr().err
@@ -205,3 +206,11 @@ def test_monitor_init_reference_model_flags(tmp_path: Path, capsys) -> None:
     argv = ["monitor", "init", "t", "--reference-model", "trajectory", "--training", "2020.0/2022"]
     assert main([*argv, "--noise", "white", *store]) == 0
     assert "trajectory of each station, fitted on 2020.0000-2022.0000" in capsys.readouterr().out
+    argv = ["monitor", "init", "r", "--reference-model", "mean", "--training", "2020.0/2022"]
+    assert main([*argv, "--refit-every-days", "182.5", *store]) == 0
+    assert (
+        "fitted on 2020.0000-2022.0000 when the first epoch after it arrives, then again "
+        "every 182.5 days" in capsys.readouterr().out
+    )
+    assert main(["monitor", "init", "r0", *argv[3:], "--refit-every-days", "0.5", *store]) == 3
+    assert "refit_every_days" in capsys.readouterr().err

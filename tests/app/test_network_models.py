@@ -69,6 +69,7 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
         "training_start": 2020.0,
         "training_end": pytest.approx(END, abs=1e-9),  # the whole of 2021-07-01
         "noise": "flicker+white",
+        "refit_every_days": None,
         "fitted_epoch": None,
     }
     assert net["persistence"] == {"epochs": 3, "of": 5}
@@ -129,12 +130,68 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
     assert r.status_code == 201, r.text
     assert r.json()["alerts"] == []
     info = client.get(url).json()
-    assert info["reference"]["fitted_epoch"] == pytest.approx(epochs[late].epoch, abs=1e-5)
+    # (the model still applies from the first epoch after the window)
+    assert info["reference"]["fitted_epoch"] == pytest.approx(first_after, abs=1e-5)
     assert info["epochs"] == len(epochs)
     again = client.get(f"{url}/timeseries", params={"station": "S00"}).json()["points"]
     assert len(again) == len(with_s00)
     assert {p["state"] for p in again if p["epoch"] <= END} == {"training"}
     assert client.get(f"{url}/status").json()["latest_epoch"] == pytest.approx(epochs[-1].epoch)
+
+
+def _refit_network(client, epochs: list[StationSet], name: str) -> str:
+    body = {
+        "name": name,
+        "thresholds": LEVELS,
+        "reference": {
+            "model": "trajectory",
+            "training": TRAINING,
+            "noise": "white",
+            "refit_every_days": 182.5,
+        },
+    }
+    r = client.post("/v1/networks", json=body)
+    assert r.status_code == 201, r.text
+    url = f"/v1/networks/{r.json()['id']}"
+    for e in epochs:
+        r = client.post(f"{url}/epochs", json=_json(e))
+        assert r.status_code == 201, r.text
+    return url
+
+
+def test_refits_in_order_and_in_one_backfill_agree(client, weekly) -> None:
+    """Re-estimation every half year, epochs every three weeks: ingested in order (each
+    refit at its epoch, on the stored data without its held alarms), or with one
+    training epoch last (one backfill: every model refitted, every epoch analysed
+    again): the same models, states, series and alerts."""
+    epochs = weekly[0][::3]
+    late = 5
+    url = _refit_network(client, epochs, "in-order")
+    other = _refit_network(client, [e for k, e in enumerate(epochs) if k != late], "late")
+    before = client.get(other).json()["reference"]["fitted_epoch"]
+    assert client.post(f"{other}/epochs", json=_json(epochs[late])).status_code == 201
+    a, b = client.get(url).json(), client.get(other).json()
+    # the first epoch after 2021-07-01 (2021.51), then the first 182.5 days or more
+    # after the last fit, 3 weeks apart: 2022.05, 2022.59 (the data end at 2023.0)
+    fitted = a["reference"]["fitted_epoch"]
+    assert a["reference"]["refit_every_days"] == 182.5 and 2022.5 < fitted < 2022.65
+    assert b["reference"]["fitted_epoch"] == fitted == before
+    sa, sb = client.get(f"{url}/status").json(), client.get(f"{other}/status").json()
+    for x, y in zip(sa["stations"], sb["stations"], strict=True):
+        assert (x["id"], x["state"]) == (y["id"], y["state"])
+        np.testing.assert_allclose(x["displacement_enu_mm"], y["displacement_enu_mm"], atol=1e-9)
+        np.testing.assert_allclose(x["velocity_enu_mm_per_yr"], y["velocity_enu_mm_per_yr"])
+        if x["state"] != "no_model":  # the velocity of the latest fit, on all the data
+            assert x["velocity_model"].startswith("trajectory, white noise")
+    series = [client.get(f"{u}/timeseries", params={"station": "S03"}).json() for u in (url, other)]
+    for p, q in zip(series[0]["points"], series[1]["points"], strict=True):  # to round-off
+        assert (p["epoch"], p["state"], p["raw_state"]) == (q["epoch"], q["state"], q["raw_state"])
+        np.testing.assert_allclose(p["displacement_enu_mm"], q["displacement_enu_mm"], atol=1e-9)
+    alerts = [
+        [(z["station"], z["epoch"], z["state"]) for z in client.get(f"{u}/alerts").json()]
+        for u in (url, other)
+    ]
+    assert alerts[0] == alerts[1]
 
 
 def test_reference_requests_that_cannot_work_are_refused(client) -> None:
@@ -145,6 +202,8 @@ def test_reference_requests_that_cannot_work_are_refused(client) -> None:
         ({"model": "mean", "training": TRAINING, "dataset": "abc"}, "no dataset"),
         ({"model": "trajectory", "training": {"start": "2021-01-01", "end": "2020-01-01"}}, "start < end"),
         ({"model": "velocities"}, "needs the dataset"),
+        ({"model": "epoch", "refit_every_days": 30}, "not fitted: no refit_every_days"),
+        ({"model": "mean", "training": TRAINING, "refit_every_days": 0.5}, "greater than or equal to 1"),
     ]:  # fmt: skip
         assert_problem(
             client.post("/v1/networks", json={**base, "reference": reference}), 422, fragment
