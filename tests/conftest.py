@@ -64,7 +64,7 @@ def missing(what: str, package: str) -> None:
     pytest.skip(f"{what} is not installed (apt-get install {package})")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def chromium() -> str:
     """The path of Debian's chromium (tests that render pages in it)."""
     import shutil

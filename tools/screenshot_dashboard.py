@@ -43,7 +43,8 @@ from geodesy.stations import StationSet
 ROOT = Path(__file__).resolve().parents[1]
 SHAPES = {
     "sample": "the synthetic sample network: one reference epoch, 120 days, alerts",
-    "trajectory": "12 moving stations, each against its trajectory, 3 years of weekly epochs",
+    "trajectory": "12 moving stations against their trajectories, 5 years of weekly epochs: "
+    "S04 steps 20 mm at 2024.5, S09 creeps from 2023.5",
     "training": "a trajectory network still in its training window",
     "two-epochs": "the seed's Istanbul epochs: a reference and one analysed epoch",
     "one-station": "a network whose epochs hold one station (nothing can be analysed)",
@@ -56,8 +57,9 @@ LEVELS = {
 
 
 @contextlib.contextmanager
-def service(sample_days: int = 120) -> Iterator[str]:
-    """``python -m app`` on a free loopback port with a fresh data directory; its URL."""
+def service(sample_days: int = 120, **settings: str) -> Iterator[str]:
+    """``python -m app`` on a free loopback port with a fresh data directory and the
+    sample network (``settings``: more ``GEODESY_*`` variables, by field name); its URL."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -69,6 +71,7 @@ def service(sample_days: int = 120) -> Iterator[str]:
             "GEODESY_LOAD_SAMPLES": "1",
             "GEODESY_SAMPLE_NETWORK_DAYS": str(sample_days),
             "GEODESY_LOG_LEVEL": "WARNING",
+            **{f"GEODESY_{k.upper()}": v for k, v in settings.items()},
         }
         log = (Path(tmp) / "server.log").open("w")
         server = subprocess.Popen(
@@ -129,7 +132,7 @@ def make_shapes(url: str) -> dict[str, tuple[str, str | None]]:
     """One network of each of :data:`SHAPES`: its id and the station to show."""
     _, networks = call(url, "GET", "/v1/networks")
     sample = next(n["id"] for n in networks if n["name"].startswith("synthetic"))
-    weekly = synthetic_moving_network(years=3.0).epochs[::7]
+    weekly = synthetic_moving_network(years=5.0).epochs[::7]
     trajectory = {"model": "trajectory", "training": {"start": "2020-01-01", "end": "2021-06-30"}}
     istanbul = [
         read_stations(ROOT / "data" / name, epoch=None)
@@ -155,7 +158,8 @@ def page_check(page: str, width: int, height: int, png: Path | None = None) -> d
 
 
 async def _page_check(page: str, width: int, height: int, png: Path | None) -> dict[str, Any]:
-    with tempfile.TemporaryDirectory() as profile:
+    # chromium's helper processes may still write to the profile as it exits
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         browser = subprocess.Popen(
             [chromium(), *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-port=0",
              "about:blank"],

@@ -55,10 +55,11 @@ function yearToSeconds(y) {
   return (start + (y - year) * (end - start)) / 1000;
 }
 
-function dateText(s, span) {
+// A tick's date, as precise as the ticks' spacing (s) asks.
+function dateText(s, spacing) {
   const iso = new Date(s * 1000).toISOString();
-  if (span > 4 * YEAR_S) return iso.slice(0, 4);
-  if (span > 90 * 86400) return iso.slice(0, 7);
+  if (spacing >= 360 * 86400) return iso.slice(0, 4);
+  if (spacing >= 27 * 86400) return iso.slice(0, 7);
   return iso.slice(0, 10);
 }
 
@@ -181,8 +182,8 @@ function chart(parent, spec) {
     axes: [
       {values: (u, splits) => {
         ticks.x = splits.length;
-        const span = (u.scales.x.max - u.scales.x.min) || 1;
-        return splits.map(s => dateText(s, span));
+        const spacing = splits.length > 1 ? splits[1] - splits[0] : 86400;
+        return splits.map(s => dateText(s, spacing));
       }},
       {label: spec.unit, size: 56, space: 22, values: (u, splits) => {
         ticks.y = splits.length;
