@@ -10,6 +10,7 @@ line a user runs, on a fresh store: ``geodesy monitor init`` with levels horizon
 10/25 mm and vertical 30/60 mm, then ``geodesy monitor import`` of the twelve files,
 once per reference model. ``mean`` and ``trajectory`` are trained on 2011-2012 (two
 years); ``epoch`` takes the first day (all twelve stations) as the reference;
+``trajectory-refit`` refits the trajectories once a year (``--refit-every-days``);
 ``velocities`` takes the station velocity CSV ``data/networks/cascadia_velocities.csv``
 (MIDAS velocities of 2011-2012, made by ``experiments/cascadia_velocities.py``). Printed:
 the alerts, how many of them reach warning or alarm, the stations that end in warning
@@ -37,6 +38,10 @@ MODELS = {
     "epoch": [],
     "mean": ["--reference-model", "mean", "--training", TRAINING],
     "trajectory": ["--reference-model", "trajectory", "--training", TRAINING],
+    "trajectory-refit": [
+        *("--reference-model", "trajectory", "--training", TRAINING),
+        *("--refit-every-days", "365.25"),
+    ],
     "velocities": ["--reference-model", "velocities", "--velocities", str(VELOCITIES)],
 }
 

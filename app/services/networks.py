@@ -99,7 +99,12 @@ from geodesy.monitoring import (
 )
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
-from geodesy.report.monitoring import AlertRecord, MonitoringReport, StationStatus
+from geodesy.report.monitoring import (
+    AlertRecord,
+    MonitoringReport,
+    StationStatus,
+    StationTrack,
+)
 from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
@@ -1009,7 +1014,8 @@ class NetworkService:
             "mean": "each station's mean position over the training window",
             "trajectory": f"each station's trajectory ({ref.noise} noise) fitted over the "
             "training window, predicted at each epoch",
-            "velocities": "the positions and velocities of a SINEX, propagated to each epoch",
+            "velocities": "the supplied positions and velocities (a SINEX or a station "
+            "velocity table), propagated to each epoch",
         }[ref.model]
         if ref.training_start is not None and ref.training_end is not None:
             described += f" ({ref.training_start:.4f}-{ref.training_end:.4f})"
@@ -1045,6 +1051,19 @@ class NetworkService:
                 )
                 for x in series
             ],
+            tracks={
+                x.station: StationTrack(
+                    position_mm=np.array([p.position_enu_mm for p in x.points], dtype=float),
+                    expected_epochs_yr=np.array(x.expected.epochs),
+                    expected_mm=np.array(x.expected.offset_enu_mm),
+                    expected_sigma_mm=np.array(x.expected.sigma_enu_mm),
+                )
+                for x in series
+                if x.expected is not None and x.points
+            },
+            training_yr=None
+            if ref.training_start is None or ref.training_end is None
+            else (ref.training_start, ref.training_end),
             parameter_epochs_yr=np.array([p.epoch for p in params.points]),
             parameters=np.array([p.parameters for p in params.points]).reshape(-1, 7),
             parameter_sigmas=np.array([p.sigmas for p in params.points]).reshape(-1, 7),

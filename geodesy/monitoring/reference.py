@@ -539,14 +539,32 @@ def expected_track(
         k = reference.ids.index(station)
         xyz = np.repeat(reference.xyz[k][None], len(t), axis=0)
         cov = np.repeat(reference.cov[k][None], len(t), axis=0)
+    elif isinstance(reference, ReferenceModel):  # this station's prediction alone
+        if station not in reference.ids:
+            return None
+        xyz, cov = reference.stations[reference.ids.index(station)].predict(t)
     else:
-        sets = reference.at(t)
+        # a solution's x(t) is linear and C(t) quadratic in t: three epochs give them
+        # exactly at every epoch (Lagrange), one SINEX propagation each
+        nodes = t.min() + np.array([0.0, 1.0, 2.0])
+        sets = reference.at(nodes)
         if station not in sets[0].ids:
             return None
         k = sets[0].ids.index(station)
-        xyz = np.stack([s.xyz[k] for s in sets])
-        cov = np.stack([s.cov[k] for s in sets])
+        weights = _lagrange(nodes, t)  # (q, 3)
+        xyz = weights @ np.stack([s.xyz[k] for s in sets])
+        cov = np.einsum("qj,jab->qab", weights, np.stack([s.cov[k] for s in sets]))
     R = _enu_rotation(xyz[0]) if axes == "enu" else np.eye(3)
     offset = (xyz - xyz[0]) @ R.T
     sigma = np.sqrt(np.einsum("ij,qjk,ik->qi", R, cov, R))
     return ExpectedTrack(t, offset, sigma, xyz[0])
+
+
+def _lagrange(nodes: FloatArray, t: FloatArray) -> FloatArray:
+    """Weights (q, 3) of the quadratic through three ``nodes`` at the epochs ``t``."""
+    w = np.ones((len(t), 3))
+    for j in range(3):
+        for m in range(3):
+            if m != j:
+                w[:, j] *= (t - nodes[m]) / (nodes[j] - nodes[m])
+    return w

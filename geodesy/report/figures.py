@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -16,6 +17,7 @@ from matplotlib.patches import Ellipse as EllipsePatch
 from matplotlib.ticker import MaxNLocator
 from scipy.signal import lombscargle
 
+from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.frames import AxesLabels, ecef2enu_matrix, ecef2geodetic
 from geodesy.monitoring import StationSeries, Thresholds
@@ -168,42 +170,125 @@ STATE_COLOURS = {
 """Colour of each monitoring state (as on the dashboard)."""
 
 
-def station_series(series: StationSeries, thresholds: Thresholds, axes: AxesLabels) -> bytes:
-    """A station's displacement series, one panel per component, 1-sigma band, points
-    coloured by state, and the warning/alarm levels (horizontal levels on the first two
-    components, vertical on the third)."""
+@dataclass(frozen=True)
+class StationTrack:
+    """A station's position in the network's datum and where its reference expects it.
+
+    Attributes
+    ----------
+    position_mm : (m, 3) ndarray
+        At the series' epochs: the expected position plus the deviation, mm from the
+        expected position at the first epoch.
+    expected_epochs_yr : (q,) ndarray
+        Decimal years.
+    expected_mm, expected_sigma_mm : (q, 3) ndarray
+        The expected position (mm, same origin) and its standard deviations (mm).
+    """
+
+    position_mm: FloatArray
+    expected_epochs_yr: FloatArray
+    expected_mm: FloatArray
+    expected_sigma_mm: FloatArray
+
+
+K95 = 1.96
+"""Half-width of a 95 % band in sigmas (a normal)."""
+
+
+def station_series(
+    series: StationSeries,
+    thresholds: Thresholds,
+    axes: AxesLabels,
+    *,
+    track: StationTrack | None = None,
+    training_yr: tuple[float, float] | None = None,
+) -> bytes:
+    """A station's series: with ``track``, its position per component with the expected
+    position and its 95 % band, then its deviation from it against the levels (the
+    horizontal magnitude, the vertical component), points coloured by state, the
+    training window shaded, the levels labelled; without, the deviations alone, per
+    component with 1-sigma bands."""
     t, d, s = series.epochs_yr, series.displacement_mm, series.sigma_mm
     colours = [STATE_COLOURS[state] for state in series.states]
-    training = np.array([state == "training" for state in series.states], dtype=bool)
-    fig = Figure(figsize=(7, 4.8))
-    panels = fig.subplots(3, 1, sharex=True)
-    for k, ax in enumerate(panels):
-        horizontal = k < 2
-        warning = thresholds.horizontal_warning_mm if horizontal else thresholds.vertical_warning_mm
-        alarm = thresholds.horizontal_alarm_mm if horizontal else thresholds.vertical_alarm_mm
-        if training.any():  # the reference model's training window, shaded
-            ax.axvspan(t[training].min(), t[training].max(), color="#eeeaf2", zorder=0)
-        ax.fill_between(t, d[:, k] - s[:, k], d[:, k] + s[:, k], color="#99bbdd", alpha=0.5)
-        ax.plot(t, d[:, k], "-", color="#557799", lw=0.6)
-        ax.scatter(t, d[:, k], c=colours, s=6, zorder=3)
-        for level, colour in ((warning, STATE_COLOURS["warning"]), (alarm, STATE_COLOURS["alarm"])):
-            for sign in (-1, 1):
-                ax.axhline(sign * level, color=colour, lw=0.8, ls="--")
-        # the levels and the bulk of the points set the range: one outlier day (a
-        # sigma of metres in a real series) must not flatten the rest
-        bulk = np.nanpercentile(np.abs(d[:, k]), 99.5) if len(t) else 0.0
-        limit = 1.3 * max(alarm, bulk)
-        ax.set_ylim(-limit, limit)
-        ax.set_ylabel(f"{axes.names[k]} [mm]", fontsize=8)
+    if training_yr is None and any(state == "training" for state in series.states):
+        inside = t[np.array([state == "training" for state in series.states])]
+        training_yr = (float(inside.min()), float(inside.max()))
+    th = thresholds
+    if track is None:
+        fig = Figure(figsize=(7, 4.8))
+        panels = list(fig.subplots(3, 1, sharex=True))
+        for k, ax in enumerate(panels):
+            ax.fill_between(t, d[:, k] - s[:, k], d[:, k] + s[:, k], color="#99bbdd", alpha=0.5)
+            ax.plot(t, d[:, k], "-", color="#557799", lw=0.6)
+            ax.scatter(t, d[:, k], c=colours, s=6, zorder=3)
+            warning, alarm = (
+                (th.horizontal_warning_mm, th.horizontal_alarm_mm)
+                if k < 2
+                else (th.vertical_warning_mm, th.vertical_alarm_mm)
+            )
+            _levels(ax, [(warning, "warning"), (alarm, "alarm")], symmetric=True)
+            _limits(ax, d[:, k], alarm)
+            ax.set_ylabel(f"{axes.names[k]} [mm]", fontsize=8)
+        title = f"{series.station}: deviation from its reference (1-sigma band)"
+    else:
+        fig = Figure(figsize=(7, 8.2))
+        panels = list(fig.subplots(5, 1, sharex=True, height_ratios=[1, 1, 1, 0.8, 0.8]))
+        te, x, sx = track.expected_epochs_yr, track.expected_mm, track.expected_sigma_mm
+        for k, ax in enumerate(panels[:3]):
+            ax.fill_between(te, x[:, k] - K95 * sx[:, k], x[:, k] + K95 * sx[:, k],
+                            color="#99aacc", alpha=0.35, lw=0)  # fmt: skip
+            ax.plot(te, x[:, k], "-", color="#333333", lw=0.9)
+            ax.scatter(t, track.position_mm[:, k], c=colours, s=5, zorder=3)
+            ax.set_ylabel(f"{axes.names[k]} [mm]", fontsize=8)
+            # the bulk of the points and the band set the range (not one wild day)
+            p = track.position_mm[:, k]
+            lo = min(np.nanpercentile(p, 0.5), np.min(x[:, k] - K95 * sx[:, k]))
+            hi = max(np.nanpercentile(p, 99.5), np.max(x[:, k] + K95 * sx[:, k]))
+            pad = 0.1 * (hi - lo or 1.0)
+            ax.set_ylim(lo - pad, hi + pad)
+        horizontal = np.hypot(d[:, 0], d[:, 1])
+        for ax, values, levels, symmetric, label in (
+            (panels[3], horizontal, th.horizontal_warning_mm, False, "horizontal"),
+            (panels[4], d[:, 2], th.vertical_warning_mm, True, f"d{axes.names[2]}"),
+        ):
+            alarm = th.horizontal_alarm_mm if ax is panels[3] else th.vertical_alarm_mm
+            ax.scatter(t, values, c=colours, s=5, zorder=3)
+            ax.axhline(0.0, color="#999999", lw=0.6)
+            _levels(ax, [(levels, "warning"), (alarm, "alarm")], symmetric=symmetric)
+            _limits(ax, values, alarm, symmetric=symmetric)
+            ax.set_ylabel(f"{label} [mm]", fontsize=8)
+        title = (
+            f"{series.station}: position with its expected position (line, 95 % band); "
+            "below, the deviation from it against the levels"
+        )
+    for ax in panels:
+        if training_yr is not None:
+            ax.axvspan(*training_yr, color="#eeeaf2", zorder=0)
         ax.grid(alpha=0.3)
+    if training_yr is not None:
+        panels[0].text(training_yr[0], 1.0, " training", transform=panels[0].get_xaxis_transform(),
+                       va="top", fontsize=7, color="#76688a")  # fmt: skip
     panels[-1].set_xlabel("epoch [decimal year]")
     panels[-1].ticklabel_format(axis="x", useOffset=False, style="plain")
-    panels[0].set_title(
-        f"{series.station}: displacement from its reference (1-sigma band; dashed: warning "
-        "and alarm levels; shaded: training window)",
-        fontsize=9,
-    )
+    panels[0].set_title(title, fontsize=9)
     return _png(fig)
+
+
+def _levels(ax, levels: Sequence[tuple[float, str]], *, symmetric: bool) -> None:
+    """Dashed level lines, each labelled with its name and value at the right."""
+    for value, name in levels:
+        for sign in (-1, 1) if symmetric else (1,):
+            ax.axhline(sign * value, color=STATE_COLOURS[name], lw=0.8, ls="--")
+        ax.text(1.0, value, f"{name} {value:g} mm ", transform=ax.get_yaxis_transform(),
+                ha="right", va="bottom", fontsize=6.5, color=STATE_COLOURS[name])  # fmt: skip
+
+
+def _limits(ax, values: FloatArray, alarm: float, *, symmetric: bool = True) -> None:
+    """The levels and the bulk of the points set the range: one outlier day (a sigma of
+    metres in a real series) must not flatten the rest."""
+    bulk = float(np.nanpercentile(np.abs(values), 99.5)) if len(values) else 0.0
+    limit = 1.3 * max(alarm, bulk)
+    ax.set_ylim(-limit if symmetric else -0.05 * limit, limit)
 
 
 def trajectory(series: TimeSeries, fit: Trajectory) -> bytes:

@@ -8,13 +8,14 @@ store and fills a :class:`MonitoringReport`; this module only draws and writes i
 from __future__ import annotations
 
 import html
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 from geodesy._typing import FloatArray
 from geodesy.frames import AxesLabels
 from geodesy.monitoring import State, StationSeries, Thresholds
 from geodesy.report import figures, page
+from geodesy.report.figures import StationTrack
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,11 @@ class MonitoringReport:
     alerts: Sequence[AlertRecord]
     reference: str = ""
     """What the epochs are analysed against, in words (empty: one reference epoch)."""
+    tracks: Mapping[str, StationTrack] = field(default_factory=dict)
+    """Per station, its position and where the reference expects it (the figures draw
+    the deviations alone for a station without one)."""
+    training_yr: tuple[float, float] | None = None
+    """The training window of a fitted model (decimal years)."""
 
 
 def _vector(v: FloatArray | None, digits: int = 1) -> str:
@@ -124,9 +130,14 @@ def render_monitoring_html(r: MonitoringReport) -> str:
     ]
     for series in r.series:
         if series.epochs_yr.size:
-            parts.append(
-                page.img(figures.station_series(series, r.thresholds, r.axes), series.station)
+            figure = figures.station_series(
+                series,
+                r.thresholds,
+                r.axes,
+                track=r.tracks.get(series.station),
+                training_yr=r.training_yr,
             )
+            parts.append(page.img(figure, series.station))
     if r.parameter_epochs_yr.size:
         parts += [
             "<h2>Parameters</h2>",
@@ -160,5 +171,6 @@ __all__ = [
     "AlertRecord",
     "MonitoringReport",
     "StationStatus",
+    "StationTrack",
     "render_monitoring_html",
 ]

@@ -121,8 +121,25 @@ def test_a_trajectory_network_trains_fits_and_monitors(client, weekly) -> None:
     # the deviations from the expected trajectory stay within a few mm (moving tens of mm)
     assert max(np.hypot(*p["displacement_enu_mm"][:2]) for p in series) < 10
 
-    # the report (geodesy monitor report) draws the training epochs too
-    html = render_monitoring_html(client.app.state.networks.report(net["id"]))
+    # where the trajectory expects S00 (at its epochs: fewer than 400), and its position
+    # in the network's datum: the expected position plus the deviation
+    expected = client.get(f"{url}/timeseries", params={"station": "S00"}).json()["expected"]
+    assert expected["model"] == "trajectory"
+    assert expected["epochs"] == [p["epoch"] for p in series]
+    for p, offset in zip(series, expected["offset_enu_mm"], strict=True):
+        np.testing.assert_allclose(
+            p["position_enu_mm"], np.add(offset, p["displacement_enu_mm"]), atol=1e-9
+        )
+    # the prediction band widens away from the training window (flicker noise)
+    sigma = np.array(expected["sigma_enu_mm"])
+    assert np.all(sigma[-1] > 1.5 * sigma[len(sigma) // 2 - 20])
+
+    # the report (geodesy monitor report) draws the training epochs too, and every
+    # station with a model against its trajectory
+    report = client.app.state.networks.report(net["id"])
+    assert set(report.tracks) == {f"S{k:02d}" for k in range(12)} - {SPARSE}
+    assert report.training_yr == (2020.0, pytest.approx(END, abs=1e-9))
+    html = render_monitoring_html(report)
     assert "S00" in html and html.count("data:image/png;base64") >= 12
 
     # the epoch of the window that came late refits the model: every epoch analysed anew

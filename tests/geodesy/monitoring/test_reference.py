@@ -17,6 +17,7 @@ from geodesy.monitoring import (
     SolutionReference,
     TrainingWindow,
     VelocityTable,
+    expected_track,
     fit_reference,
 )
 from geodesy.stations import StationSet
@@ -239,3 +240,29 @@ def test_a_bad_velocity_table_names_line_and_field(tmp_path) -> None:
     )
     with pytest.raises(StationFileError, match=r"line 1: missing column\(s\) \['epoch', 've_mm"):
         VelocityTable.read(str(plain))
+
+
+def test_expected_track_is_the_reference_at_each_epoch(tmp_path) -> None:
+    """One station's expected offsets and sigmas (ENU at its first expected position):
+    the model's own prediction, a solution's positions from three propagations (exact:
+    linear positions, quadratic covariance), a reference epoch's constant position."""
+    t = np.linspace(2020.0, 2023.0, 37)
+    v = np.array([[12.0, -30.0, 2.0], [-5.0, 8.0, 0.0], [25.0, 25.0, -3.0]])
+    rng = np.random.default_rng(5)
+    training = _epochs(t[:25], _line(v), np.array([1e-3, 1e-3, 3e-3]), rng)
+    model = fit_reference(training, "trajectory", noise="white")
+    v_xyz = 1e-3 * np.einsum("nji,nj->ni", R, v)
+    solution = SolutionReference(read_sinex(_velocity_sinex(tmp_path, v_xyz)))
+    for reference, station in ((model, "B"), (solution, "BBBB"), (training[0], "B")):
+        track = expected_track(reference, station, t)
+        assert track is not None
+        sets = [reference] * len(t) if isinstance(reference, StationSet) else reference.at(t)
+        k = sets[0].ids.index(station)
+        xyz = np.stack([s.xyz[k] for s in sets])
+        cov = np.stack([s.cov[k] for s in sets])
+        np.testing.assert_allclose(track.origin_xyz_m, xyz[0], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(track.offset_m, (xyz - xyz[0]) @ R[1].T, rtol=0, atol=1e-6)
+        sigma = np.sqrt(np.einsum("ij,qjk,ik->qi", R[1], cov, R[1]))
+        np.testing.assert_allclose(track.sigma_m, sigma, rtol=1e-3, atol=1e-9)
+    assert expected_track(model, "nope", t) is None
+    assert expected_track(solution, "B", t) is None
