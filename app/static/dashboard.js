@@ -252,8 +252,10 @@ function mapOf(geographic) {
   if (view.map) view.map.remove();
   const map = L.map("map", {crs: geographic ? L.CRS.EPSG3857 : L.CRS.Simple, zoomSnap: 0.25,
     attributionControl: Boolean(geographic && view.config.tile_url)});
+  view.tiles = 0;
   if (geographic && view.config.tile_url) {
     L.tileLayer(view.config.tile_url, {attribution: view.config.tile_attribution, maxZoom: 19})
+      .on("tileload", () => { view.tiles += 1; })
       .addTo(map);
   }
   L.control.scale({imperial: false, maxWidth: 140}).addTo(map);
@@ -503,7 +505,8 @@ function finishCheck(counts) {
     xticks: u.__check.ticks.x, yticks: u.__check.ticks.y,
     x_range_s: [u.scales.x.min, u.scales.x.max], y_range_mm: [u.scales.y.min, u.scales.y.max],
     width_px: u.width}));
-  view.check = {...view.check, ...counts, charts, errors, status: errors.length ? "error" : "ok"};
+  view.check = {...view.check, ...counts, charts, errors, tiles: view.tiles || 0,
+    status: errors.length ? "error" : "ok"};
   document.body.dataset.check = JSON.stringify(view.check);
 }
 

@@ -110,6 +110,19 @@ def test_a_service_with_keys_says_what_is_missing(chromium: str) -> None:
     assert check["apiError"].endswith("Enter the service's API key above.")
 
 
+@pytest.mark.slow
+def test_an_operator_tile_url_gives_the_map_a_base(chromium: str) -> None:
+    """The tiles come from the URL the operator sets: here another server on loopback,
+    as a tile server would be (a PNG it serves; nothing leaves the machine)."""
+    with service(sample_days=0) as url:
+        tiles = url + "/static/vendor/leaflet-1.9.4/images/layers.png?z={z}&x={x}&y={y}"
+        with service(sample_days=20, tile_url=tiles, tile_attribution="test tiles") as other:
+            network = _get(f"{other}/v1/networks")[0]["id"]
+            check = page_check(f"{other}/dashboard?network={network}", 1400, 900)
+    assert check["status"] == "ok" and check["map"] == 12
+    assert check["tiles"] > 0
+
+
 def test_the_pages_and_their_libraries_are_served(client) -> None:
     page = client.get("/dashboard")
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
