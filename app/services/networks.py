@@ -22,11 +22,12 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.db import (
@@ -109,6 +110,17 @@ from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 from geodesy.timeseries import TimeSeries, read_series
+
+T = TypeVar("T")
+_ANY_MODEL = object()
+"""For :meth:`NetworkService._write`: no model check."""
+STALE_RETRIES = 5
+"""Times an ingest is computed again when a concurrent one changed the network first."""
+
+
+class _StaleError(Exception):
+    """What a write was computed from changed before it got the network's lock."""
+
 
 MAX_TRACK_EPOCHS = 400
 """Most epochs a series' expected track is given at (it is smooth: a year is 60 of them,
@@ -358,6 +370,29 @@ class NetworkService:
                 422, "Too many stations", f"{count} stations, the limit is {self.max_stations}"
             )
         epoch = _epoch_of(data_epoch, epoch_text, "epoch")
+        for _ in range(STALE_RETRIES):
+            try:
+                return self._ingest_at(net, dataset, epoch_text, epoch, sset, analysis, scheduler)
+            except _StaleError:  # a concurrent request changed the network first: again
+                with self.db.session() as s:
+                    net = self._row(s, net.id)
+                analysis = None
+        raise ProblemError(
+            503, "Busy", f"network {net.name!r} changed {STALE_RETRIES} times during the request"
+        )
+
+    def _ingest_at(
+        self,
+        net: Network,
+        dataset: str,
+        epoch_text: str | None,
+        epoch: float,
+        sset: StationSet | None,
+        analysis: EpochAnalysis | None,
+        scheduler: str | None,
+    ) -> EpochIngestOut:
+        """:meth:`_ingest` once, from what the network holds now (:class:`_StaleError` when a
+        concurrent request changed what it was computed from)."""
         key = epoch_key(epoch)
         with self.db.session() as s:
             taken = s.get(NetworkEpoch, (net.id, key)) is not None
@@ -367,10 +402,15 @@ class NetworkService:
             )
         window = _window(net)
         if window is None and net.reference_dataset is None:  # the first epoch: the reference
-            self.db.write(lambda s: self._set_reference(s, net.id, dataset, epoch, key))
+            self._write(
+                net,
+                lambda s: self._set_reference(s, net.id, dataset, epoch, key),
+                new_epoch=(key, epoch),
+            )
             return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
         every = (net.reference or {}).get("refit_every_days")
-        fit_start = self._fit_start(net.id)
+        version = self._model_version(net.id) if window is not None else _ANY_MODEL
+        fit_start = None if not isinstance(version, tuple) else version[0] / EPOCH_KEY_PER_YEAR
         if window is not None and (
             fit_start is None or window.contains(epoch) or (every is not None and epoch < fit_start)
         ):
@@ -378,7 +418,7 @@ class NetworkService:
             # window fits the model, one inside it (or, with re-estimation, one before the
             # latest refit) refits: every epoch is analysed again
             row = NetworkEpoch(network_id=net.id, epoch_key=key, epoch=epoch, dataset_id=dataset)
-            self.db.write(lambda s: s.add(row))
+            self._write(net, lambda s: s.add(row), new_epoch=(key, epoch))
             try:
                 if epoch <= window.end and self._model_version(net.id) is None:
                     return EpochIngestOut(epoch=epoch, dataset=dataset, analysis=None, alerts=[])
@@ -386,8 +426,10 @@ class NetworkService:
             except BaseException:
                 self.db.write(lambda s: s.execute(_delete_epoch(net.id, key)))
                 raise
-        refitted = None
+        refitted, stored = None, None
         if fit_start is not None and refit_due(fit_start, epoch, every):
+            with self.db.session() as s:
+                stored = _epoch_count(s, net.id)
             refitted = self._reestimate_stored(net, epoch)
             analysis = None  # analysed against the model before
         if analysis is None:
@@ -410,7 +452,9 @@ class NetworkService:
                 )
             return self._record(s, net, key, epoch, dataset, result, training, new_row=True)
 
-        alerts, redecided = self.db.write(write)
+        alerts, redecided = self._write(
+            net, write, new_epoch=(key, epoch), model=version, epochs=stored
+        )
         self._notify(net, [*alerts, *redecided])
         return _ingest_out(epoch, dataset, result, alerts)
 
@@ -521,7 +565,20 @@ class NetworkService:
         with re-estimation, the model is fitted again at each start of
         :func:`geodesy.monitoring.refit_starts` on the epochs before it, without their
         alarms, and the epochs from there on are analysed against that. Returns what the
-        epoch ``trigger`` gave."""
+        epoch ``trigger`` gave. Computed again when a concurrent request adds an epoch or
+        fits the model meanwhile."""
+        for _ in range(STALE_RETRIES):
+            try:
+                return self._refit_once(net, window, trigger, scheduler)
+            except _StaleError:
+                continue
+        raise ProblemError(
+            503, "Busy", f"network {net.name!r} changed {STALE_RETRIES} times during the refit"
+        )
+
+    def _refit_once(
+        self, net: Network, window: TrainingWindow, trigger: int, scheduler: str | None
+    ) -> EpochIngestOut:
         spec = cast(dict[str, Any], net.reference)
         with self.db.session() as s:
             rows = s.scalars(
@@ -529,6 +586,7 @@ class NetworkService:
                 .where(NetworkEpoch.network_id == net.id)
                 .order_by(NetworkEpoch.epoch_key)
             ).all()
+            version = _version(s, net.id)
         read: dict[str, tuple[DatasetFiles, float]] = {
             r.dataset_id: (self.store.files(r.dataset_id), r.epoch) for r in rows
         }
@@ -581,7 +639,7 @@ class NetworkService:
                     later += got[0]
             return out[0], later
 
-        alerts, later = self.db.write(write)
+        alerts, later = self._write(net, write, model=version, epochs=len(rows))
         self._models.pop(net.id, None)
         self._notify(net, [*alerts, *later])
         return _ingest_out(trigger_row.epoch, trigger_row.dataset_id, mine.result, alerts)
@@ -621,6 +679,48 @@ class NetworkService:
         version = self._model_version(network_id)
         return None if version is None else version[0] / EPOCH_KEY_PER_YEAR
 
+    def _write(
+        self,
+        net: Network,
+        work: Callable[[Session], T],
+        *,
+        new_epoch: tuple[int, float] | None = None,
+        model: object = _ANY_MODEL,
+        epochs: int | None = None,
+    ) -> T:
+        """Run ``work`` in one transaction that holds the network's row lock, so that the
+        writes of one network go one at a time, each reading what the one before it
+        committed (PostgreSQL: ``SELECT ... FOR UPDATE``; SQLite has one writer at a time).
+        The states, summaries and alerts are a read-modify-write of the station's
+        history: without the lock two concurrent ingests lose each other's updates.
+
+        ``new_epoch`` (key, epoch): a 409 when the network has it already (a concurrent
+        request stored it first). ``model``: the model version the work was computed
+        against; ``epochs``: how many epochs the network had then. When either changed,
+        :class:`_StaleError`: the caller computes again.
+        """
+
+        def locked(s: Session) -> T:
+            s.execute(select(Network.id).where(Network.id == net.id).with_for_update())
+            if new_epoch is not None and s.get(NetworkEpoch, (net.id, new_epoch[0])) is not None:
+                raise ProblemError(
+                    409,
+                    "Conflict",
+                    f"network {net.name!r} already has the epoch {new_epoch[1]:.5f}",
+                )
+            if model is not _ANY_MODEL and _version(s, net.id) != model:
+                raise _StaleError("the network's model was fitted again meanwhile")
+            if epochs is not None and _epoch_count(s, net.id) != epochs:
+                raise _StaleError("epochs were added meanwhile")
+            return work(s)
+
+        try:
+            return self.db.write(locked)
+        except IntegrityError as err:  # a constraint the checks above did not foresee
+            raise ProblemError(
+                409, "Conflict", f"network {net.name!r} was changed by a concurrent request"
+            ) from err
+
     def _notify(self, net: Network, alerts: Sequence[Alert]) -> None:
         if net.webhook_url and alerts:
             self.notify({"network": net.id, "alerts": [a.id for a in alerts]})
@@ -628,19 +728,14 @@ class NetworkService:
     def _set_reference(self, s: Session, network_id: str, dataset: str, epoch: float, key: int):
         net = s.get(Network, network_id)
         if net is None or net.reference_dataset is not None:  # another request was first
-            raise ProblemError(409, "Conflict", "the network's reference epoch was just set")
+            raise _StaleError("the network's reference epoch was just set")
         net.reference_dataset, net.reference_epoch = dataset, epoch
         s.add(NetworkEpoch(network_id=network_id, epoch_key=key, epoch=epoch, dataset_id=dataset))
 
     def _model_version(self, network_id: str) -> tuple[int, float] | None:
         """Which fit of the network's model is stored (None: no model)."""
         with self.db.session() as s:
-            row = s.execute(
-                select(ReferenceModelRow.fitted_key, ReferenceModelRow.created).where(
-                    ReferenceModelRow.network_id == network_id
-                )
-            ).first()
-        return None if row is None else (row[0], _utc(row[1]).timestamp())
+            return _version(s, network_id)
 
     def _model(self, network_id: str) -> ReferenceModel | None:
         """The network's fitted reference model (kept in memory per fit)."""
@@ -1174,6 +1269,23 @@ def _ingest_out(
     return EpochIngestOut(
         epoch=epoch, dataset=dataset, analysis=summary, alerts=[alert_out(a) for a in alerts]
     )
+
+
+def _version(s: Session, network_id: str) -> tuple[int, float] | None:
+    row = s.execute(
+        select(ReferenceModelRow.fitted_key, ReferenceModelRow.created).where(
+            ReferenceModelRow.network_id == network_id
+        )
+    ).first()
+    return None if row is None else (row[0], _utc(row[1]).timestamp())
+
+
+def _epoch_count(s: Session, network_id: str) -> int:
+    return int(
+        s.scalar(select(func.count()).select_from(NetworkEpoch).where(
+            NetworkEpoch.network_id == network_id
+        )) or 0
+    )  # fmt: skip
 
 
 def _delete_epoch(network_id: str, key: int) -> Any:
