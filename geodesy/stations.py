@@ -2,15 +2,53 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.exceptions import FrameError
+from geodesy.exceptions import FrameError, InputShapeError
 from geodesy.frames import transform_frame
+
+MAX_STATION_ID_LENGTH = 64
+"""Longest station id (characters): what every store and report holds."""
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def check_station_ids(ids: Sequence[str], source: str = "") -> None:
+    """Station ids are 1 to :data:`MAX_STATION_ID_LENGTH` characters without control
+    characters (a NUL, a line break or a tab cannot be stored, written or shown).
+
+    Raises
+    ------
+    InputShapeError
+        Naming the first id that is not.
+
+    Examples
+    --------
+    >>> check_station_ids(["S01", "IST 2"])
+    >>> check_station_ids(["S01", "S0\\n2"], "epoch.csv")
+    Traceback (most recent call last):
+    ...
+    geodesy.exceptions.InputShapeError: epoch.csv: station id 'S0\\n2' holds a control character.
+    """
+    joined = "".join(ids)  # one scan in C for the common case
+    if not _CONTROL.search(joined) and all(0 < len(sid) <= MAX_STATION_ID_LENGTH for sid in ids):
+        return
+    where = f"{source}: " if source else ""
+    for sid in ids:
+        if not sid:
+            raise InputShapeError(f"{where}an empty station id.")
+        if len(sid) > MAX_STATION_ID_LENGTH:
+            raise InputShapeError(
+                f"{where}station id {sid[:20]!r}... is {len(sid)} characters; at most "
+                f"{MAX_STATION_ID_LENGTH}."
+            )
+        if _CONTROL.search(sid):
+            raise InputShapeError(f"{where}station id {sid!r} holds a control character.")
 
 
 @dataclass(frozen=True)
@@ -51,6 +89,7 @@ class StationSet:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        check_station_ids(self.ids, self.source)
         for name in ("xyz", "cov", "epochs", "full_cov"):
             value = getattr(self, name)
             if value is None:

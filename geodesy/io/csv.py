@@ -20,6 +20,7 @@ mm/yr (the units of a velocity table such as ``geodesy series velocity`` prints)
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
@@ -198,15 +199,16 @@ def read_velocity_csv(
 
 
 def write_station_csv(stations: StationSet, path: str | Path) -> None:
-    """Write the covariance variant, with every float in shortest round-trip form (bit-exact)."""
-    rows = [",".join([*CSV_COLUMNS, "epoch"])]
-    for sid, xyz, c, t in zip(
-        stations.ids, stations.xyz, stations.cov, stations.epochs, strict=True
-    ):
-        cells = [sid, *(repr(float(v)) for v in xyz), *(repr(float(c[i, j])) for i, j in _UPPER)]
-        cells.append(repr(float(t)) if np.isfinite(t) else "")
-        rows.append(",".join(cells))
-    Path(path).write_text("\n".join(rows) + "\n")
+    """Write the covariance variant, with every float in shortest round-trip form (bit-exact)
+    and the ids quoted (an id may hold a comma, a quote or a leading ``#``)."""
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        out = csv.writer(fh, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
+        out.writerow([*CSV_COLUMNS, "epoch"])
+        for sid, xyz, c, t in zip(
+            stations.ids, stations.xyz, stations.cov, stations.epochs, strict=True
+        ):
+            values = [*(float(v) for v in xyz), *(float(c[i, j]) for i, j in _UPPER)]
+            out.writerow([sid, *values, float(t) if np.isfinite(t) else ""])
 
 
 def _table(path: Path) -> pd.DataFrame:
