@@ -70,9 +70,13 @@ def _parse(value: EpochLike) -> float:
     except ValueError:
         pass
     try:
-        return decimal_year(dt.datetime.fromisoformat(text))
+        when = dt.datetime.fromisoformat(text)
     except ValueError:
         raise EpochError(f"expected an ISO date or a decimal year, got {text[:40]!r}") from None
+    try:
+        return decimal_year(when)
+    except OverflowError:  # its UTC time is outside what a datetime holds (year 1-9999)
+        raise EpochError(f"epoch {text[:40]!r} is outside the years 1-9999 in UTC") from None
 
 
 def _in_range(year: float, value: EpochLike) -> float:

@@ -67,6 +67,8 @@ COVARIANCES: tuple[Covariance, ...] = get_args(Covariance)
 Vector3 = tuple[float, float, float]
 OptionsT = TypeVar("OptionsT", bound="_Options")
 _BOUNDS = {Gt: "gt", Ge: "ge", Lt: "lt", Le: "le"}
+MAX_ITERATIONS = 1000
+"""Largest ``max_iter`` (Gauss-Newton and Gauss-Helmert iterations of one estimate)."""
 _COMPARE = {
     "gt": (">", operator.gt),
     "ge": (">=", operator.ge),
@@ -263,9 +265,13 @@ class EstimationOptions(_Options):
             "without conditioning J is noisy from the 8th digit and tol must be looser.",
         ),
     )
-    max_iter: Annotated[int, Ge(1)] = field(
+    max_iter: Annotated[int, Ge(1), Le(MAX_ITERATIONS)] = field(
         default=100,
-        metadata=_doc("Iteration cap; reaching it is a convergence error (exit code 4, 422)."),
+        metadata=_doc(
+            "Iteration cap; reaching it is a convergence error (exit code 4, 422). At most "
+            f"{MAX_ITERATIONS}: converging problems take under 20, and the cap bounds the "
+            "work one request can ask for."
+        ),
     )
     conditioning: bool = field(
         default=True,

@@ -3,6 +3,9 @@ problem document naming it, never turned into something else (both databases).""
 
 from __future__ import annotations
 
+import time
+
+import numpy as np
 import pytest
 
 from tests.app.conftest import assert_problem
@@ -64,3 +67,45 @@ def test_station_ids_that_cannot_be_kept_are_refused(client, bad: str, fragment:
     assert_problem(client.post("/v1/similarity", json={
         "source": _epoch(ids, "2025-01-01"), "target": _epoch(ids, "2025-01-02")
     }), 422, fragment)  # fmt: skip
+
+
+@pytest.mark.parametrize("epoch", ["9999-12-31T23:59:59-14:00", "0001-01-01T00:00:00+14:00"])
+def test_epochs_a_datetime_cannot_hold_are_refused(client, epoch: str) -> None:
+    """Their UTC time is outside the years 1-9999 (they gave 500 at every entry point)."""
+    ids = ["S01", "S02", "S03", "S04"]
+    body = {"source": _epoch(ids, epoch), "target": _epoch(ids, "2025-01-02")}
+    assert_problem(client.post("/v1/similarity", json=body), 422, "outside the years 1-9999")
+    r = client.post("/v1/networks", json={"name": "far", "thresholds": LEVELS})
+    url = f"/v1/networks/{r.json()['id']}"
+    assert_problem(client.post(f"{url}/epochs", json=_epoch(ids, epoch)), 422, "1-9999")
+    csv = "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz,epoch\n"
+    csv += "".join(f"{s},4233187,2308228,416146{k},0.001,0.001,0.001,0,0,0,{epoch}\n"
+                   for k, s in enumerate(ids))  # fmt: skip
+    up = client.post("/v1/datasets", files=[("files", ("far.csv", csv.encode()))])
+    assert_problem(up, 422, "1-9999")
+    assert all(d["name"] != "far.csv" for d in client.get("/v1/datasets").json())
+
+
+def test_a_runaway_estimate_is_bounded(client) -> None:
+    """`tol` 1e-300 without conditioning never converges: the iteration cap (at most
+    1,000) ends it with a 422 (it ran for ever); a larger cap is refused."""
+    rng = np.random.default_rng(1)
+    xyz = np.array([4233187.0, 2308228.0, 4161469.0]) + rng.uniform(-5e3, 5e3, (50, 3))
+
+    def epoch(x):
+        return {"stations": [{"id": f"S{k}", "xyz": x[k].tolist(), "sigma": [0.002] * 3,
+                              "corr": [0, 0, 0]} for k in range(len(x))]}  # fmt: skip
+
+    moved = xyz + rng.normal(0, 0.002, xyz.shape)
+    runaway = {"conditioning": False, "tol": 1e-300, "max_iter": 1000, "method": "gauss_newton"}
+    started = time.perf_counter()
+    r = client.post(
+        "/v1/similarity", json={"source": epoch(xyz), "target": epoch(moved), **runaway}
+    )
+    assert_problem(r, 422, "did not converge in 1000 iterations")
+    assert time.perf_counter() - started < 60  # 1.7 s here
+    too_many = {**runaway, "max_iter": 10**9}
+    r = client.post(
+        "/v1/similarity", json={"source": epoch(xyz), "target": epoch(moved), **too_many}
+    )
+    assert_problem(r, 422, "max_iter", "less than or equal to 1000")
