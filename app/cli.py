@@ -236,7 +236,10 @@ def _service(args: argparse.Namespace) -> tuple[NetworkService, DatasetStore]:
         db, settings.data_dir, stale_s=settings.stale_upload_s, max_stations=settings.max_stations
     )
     jobs = JobRunner(db, settings, store)  # notify() only queues; the service delivers
-    return NetworkService(db, store, settings.max_stations, notify=jobs.notify), store
+    networks = NetworkService(
+        db, store, settings.max_stations, notify=jobs.notify, webhook_allow=settings.webhook_allow
+    )
+    return networks, store
 
 
 def _add_file(store: DatasetStore, path: str, fmt: str | None) -> str:
@@ -308,6 +311,11 @@ def _cmd_init(args: argparse.Namespace) -> int:
         where = f"the epoch {net.reference_epoch:.5f}"
     persistence = f"{net.persistence.epochs} of {net.persistence.of} epochs"
     print(f"network {net.name!r} ({net.id}), reference: {where}; persistence {persistence}")
+    if net.webhook_secret is not None:
+        print(
+            f"webhook secret {net.webhook_secret} (shown once: the receiver checks "
+            "X-Geodesy-Signature with it)"
+        )
     return EXIT_OK
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from app.services.webhooks import IPNetwork, allowed_networks
 
 
 class Settings(BaseSettings):
@@ -59,6 +61,11 @@ class Settings(BaseSettings):
     webhook_backoff_s: float = Field(
         0.5, gt=0, description="Wait before the second try (s), doubled before each next one."
     )
+    webhook_allow_networks: str = Field(
+        "",
+        description="Comma-separated CIDRs (127.0.0.1/32,10.1.0.0/16) that webhooks may go to "
+        "although they are not public addresses; empty: public addresses only.",
+    )
     stale_upload_s: float = Field(
         3600.0,
         gt=0,
@@ -101,6 +108,17 @@ class Settings(BaseSettings):
     )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")
+
+    @field_validator("webhook_allow_networks")
+    @classmethod
+    def _networks(cls, value: str) -> str:
+        allowed_networks(value)  # a ValueError names the entry that is not a network
+        return value
+
+    @property
+    def webhook_allow(self) -> tuple[IPNetwork, ...]:
+        """:attr:`webhook_allow_networks` parsed."""
+        return allowed_networks(self.webhook_allow_networks)
 
     @property
     def resolved_database_url(self) -> str:

@@ -115,6 +115,8 @@ class Network(Base):
     # {"epochs": k, "of": m}; None: 1 of 1 (networks made before persistence)
     persistence: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     webhook_url: Mapped[str | None] = mapped_column(String(2000), nullable=True)
+    # HMAC-SHA256 key of the webhook's signatures (app.services.webhooks)
+    webhook_secret: Mapped[str | None] = mapped_column(String(64), nullable=True)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 

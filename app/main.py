@@ -100,7 +100,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings, app.state.db, app.state.store = settings, db, store
     app.state.jobs = JobRunner(db, settings, store)
     app.state.networks = NetworkService(
-        db, store, settings.max_stations, notify=app.state.jobs.notify
+        db,
+        store,
+        settings.max_stations,
+        notify=app.state.jobs.notify,
+        webhook_allow=settings.webhook_allow,
     )
     app.state.api_keys = settings.keys()
     app.state.metrics = metrics

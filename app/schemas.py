@@ -560,7 +560,9 @@ class NetworkIn(_Model):
         None,
         max_length=2000,
         pattern=r"^https?://[^\s]+$",
-        description="Alerts are POSTed here as JSON.",
+        description="Alerts are POSTed here as JSON, signed (X-Geodesy-Signature) with an id "
+        "(X-Geodesy-Delivery); a public address unless the operator allows others "
+        "(app.services.webhooks).",
     )
 
 
@@ -592,6 +594,11 @@ class NetworkOut(_Model):
     reference: ReferenceOut
     persistence: PersistenceIn
     webhook_url: str | None
+    webhook_secret: str | None = Field(
+        None,
+        description="Key of the webhook's X-Geodesy-Signature (HMAC-SHA256 of 't.' + body): "
+        "in the answer to the network's creation only; keep it.",
+    )
     epochs: int = Field(description="Epochs ingested, the reference included.")
     created: str
 

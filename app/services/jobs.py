@@ -5,10 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import time
-import urllib.error
-import urllib.request
 import uuid
 from functools import partial
 from typing import Any, cast
@@ -43,6 +40,7 @@ from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.series import SeriesFitRequest, fit_series
 from app.services.similarity import compute
+from app.services.webhooks import deliver
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
@@ -131,7 +129,16 @@ class JobRunner:
                 "alert": alert_out(alert).model_dump(mode="json"),
             }
             for attempt in range(1, self.settings.webhook_attempts + 1):
-                error = post_json(net.webhook_url, body)
+                try:
+                    error = deliver(
+                        net.webhook_url,
+                        body,
+                        secret=net.webhook_secret or "",
+                        delivery_id=alert.id,
+                        allow=self.settings.webhook_allow,
+                    )
+                except Exception as err:  # recorded as a failed attempt, never a lost alert
+                    error = f"{type(err).__name__}: {err}"[:300]
                 final = error is None or attempt == self.settings.webhook_attempts
                 state = "delivered" if error is None else ("failed" if final else "pending")
                 record = (
@@ -408,21 +415,3 @@ def displacement_features(result: SimilarityResponse, exaggeration: float) -> di
             }
         )
     return {"type": "FeatureCollection", "features": features}
-
-
-def post_json(url: str, body: dict[str, Any]) -> str | None:
-    """POST ``body`` as JSON; None on a 2xx answer, else what went wrong (for the alert)."""
-    request = urllib.request.Request(
-        url,
-        data=json.dumps(body).encode(),
-        headers={"Content-Type": "application/json", "User-Agent": "geodesy-webhook"},
-        method="POST",
-    )
-    try:
-        with urllib.request.urlopen(request, timeout=5) as response:  # the schema allows http(s)
-            response.read()
-        return None
-    except urllib.error.HTTPError as err:
-        return f"HTTP {err.code}"
-    except (urllib.error.URLError, OSError) as err:
-        return f"{type(err).__name__}: {err}"[:300]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import io
+import secrets
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -68,6 +69,7 @@ from app.services.datasets import (
     read_stored_epoch,
     uploaded_names,
 )
+from app.services.webhooks import IPNetwork, WebhookTargetError, check_target
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
@@ -152,16 +154,25 @@ class NetworkService:
         store: DatasetStore,
         max_stations: int,
         notify: Callable[[dict[str, Any]], None],
+        webhook_allow: Sequence[IPNetwork] = (),
     ) -> None:
-        """``notify(payload)`` queues the webhook delivery of new alerts (never blocks)."""
+        """``notify(payload)`` queues the webhook delivery of new alerts (never blocks);
+        ``webhook_allow``: the non-public networks webhooks may go to."""
         self.db, self.store, self.max_stations, self.notify = db, store, max_stations, notify
+        self.webhook_allow = tuple(webhook_allow)
         self._models: dict[str, tuple[tuple[int, float], ReferenceModel]] = {}
         self._solutions: dict[str, SolutionReference | VelocityTable] = {}
 
     # --- networks -------------------------------------------------------------------------
 
     def create(self, req: NetworkIn) -> NetworkOut:
+        """Store a new network; the answer carries its webhook secret, this once."""
         options = AnalysisOptions.from_mapping(req.options.model_dump())
+        if req.webhook_url is not None:
+            try:
+                check_target(req.webhook_url, self.webhook_allow)
+            except WebhookTargetError as err:
+                raise ProblemError(422, "Invalid webhook", str(err), field="webhook_url") from None
         ref = req.reference or ReferenceIn()
         ref_dataset = ref_epoch = None
         stored: dict[str, Any] | None = None
@@ -192,9 +203,10 @@ class NetworkService:
             reference=stored,
             persistence=req.persistence.model_dump(),
             webhook_url=req.webhook_url,
+            webhook_secret=None if req.webhook_url is None else secrets.token_hex(32),
         )
         self.db.write(lambda s: s.add(net))
-        return self.get(net.id)
+        return self.get(net.id).model_copy(update={"webhook_secret": net.webhook_secret})
 
     def _row(self, s: Session, network_id: str) -> Network:
         net = s.get(Network, network_id) if len(network_id) <= 32 else None

@@ -144,9 +144,10 @@ def test_monitor_help(argv: list[str], capsys) -> None:
 
 
 def test_monitor_reference_webhook_epoch_and_format_flags(
-    tmp_path: Path, database_url: str | None, capsys
+    tmp_path: Path, database_url: str | None, capsys, monkeypatch
 ) -> None:
     """--reference, --webhook-url, --epoch and --format change what they say."""
+    monkeypatch.setenv("GEODESY_WEBHOOK_ALLOW_NETWORKS", "127.0.0.1/32")  # the hook: loopback
     store = [
         "--data-dir",
         str(tmp_path / "var"),
@@ -157,7 +158,9 @@ def test_monitor_reference_webhook_epoch_and_format_flags(
     # two epochs: each decides (1 of 1), else no alert could come
     once = ["--persistence", "1/1"]
     assert main(["monitor", "init", "ist", *ref, *hook, *once, "--alpha", "0.01", *store]) == 0
-    assert "reference: the epoch 1997.78630; persistence 1 of 1 epochs" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "reference: the epoch 1997.78630; persistence 1 of 1 epochs" in said
+    assert re.search(r"webhook secret [0-9a-f]{64} \(shown once", said), said
     # a CSV without epochs: --epoch gives it; --format names the reader
     no_epoch = replace(read_stations(DATA / "istanbul_1998-03.csv"), epochs=np.full(5, np.nan))
     path = tmp_path / "march.txt"
@@ -168,7 +171,11 @@ def test_monitor_reference_webhook_epoch_and_format_flags(
     argv = ["monitor", "ingest", "ist", str(path), "--format", "csv", "--epoch", "1998.2"]
     assert main([*argv, *store]) == 0
     assert "1 epochs ingested" in capsys.readouterr().err
-    quick = {"webhook_attempts": 1, "webhook_backoff_s": 0.01}  # the hook refuses at once
+    quick = {
+        "webhook_attempts": 1,
+        "webhook_backoff_s": 0.01,
+        "webhook_allow_networks": "127.0.0.1/32",
+    }
     with make_client(tmp_path, database_url=database_url, load_samples=False, **quick) as client:
         (net,) = client.get("/v1/networks").json()
         assert net["webhook_url"] == "http://127.0.0.1:9/hook"

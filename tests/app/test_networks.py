@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from app.services.webhooks import signature
 from geodesy.io import read_stations, write_station_csv
 from geodesy.monitoring import linear_trend
 from tests.app.conftest import DATA, assert_problem
@@ -157,12 +158,14 @@ class Receiver:
         import threading
 
         self.received: list[dict] = []
-        received, state = self.received, {"left": fail}
+        self.raw: list[tuple[dict[str, str], bytes]] = []  # headers and body of each POST
+        received, raw, state = self.received, self.raw, {"left": fail}
 
         class Handler(http.server.BaseHTTPRequestHandler):
             def do_POST(self) -> None:
                 body = self.rfile.read(int(self.headers["Content-Length"]))
                 received.append(json.loads(body))
+                raw.append((dict(self.headers), body))
                 status = 500 if state["left"] > 0 else 200
                 state["left"] -= 1
                 self.send_response(status)
@@ -200,9 +203,21 @@ def test_alerts_go_to_the_webhook_with_retries(
 ) -> None:
     receiver = Receiver(fail)
     try:
-        with app_client(webhook_attempts=3, webhook_backoff_s=0.05) as client:
+        settings = {"webhook_allow_networks": "127.0.0.1/32"}  # the receiver is on loopback
+        with app_client(webhook_attempts=3, webhook_backoff_s=0.05, **settings) as client:
             # 1 of 1: the epoch with the motion alerts at once
-            net = _network(client, webhook_url=receiver.url, persistence={"epochs": 1, "of": 1})
+            created = client.post(
+                "/v1/networks",
+                json={
+                    "name": "slope",
+                    "options": {"alpha": 1e-4, "detection": "exclusion"},
+                    "thresholds": LEVELS,
+                    "webhook_url": receiver.url,
+                    "persistence": {"epochs": 1, "of": 1},
+                },
+            ).json()
+            net, secret = created["id"], created["webhook_secret"]
+            assert client.get(f"/v1/networks/{net}").json()["webhook_secret"] is None  # once
             client.post(f"/v1/networks/{net}/epochs", json=epochs[0])
             started = time.monotonic()
             r = client.post(f"/v1/networks/{net}/epochs", json=epochs[45])  # both moved
@@ -217,6 +232,17 @@ def test_alerts_go_to_the_webhook_with_retries(
     assert {a["delivery_attempts"] for a in alerts} == attempts
     posted = {p["alert"]["station"] for p in receiver.received}
     assert posted == {CREEP, JUMP} and all(p["network"]["id"] == net for p in receiver.received)
+    # each POST is signed with the network's secret, and carries its alert's id: the same
+    # on every retry of that alert, another for the other alert
+    ids: dict[str, set[str]] = {}
+    for headers, body in receiver.raw:
+        t = int(headers["X-Geodesy-Signature"].split(",")[0][2:])
+        assert headers["X-Geodesy-Signature"] == signature(secret, body, t)
+        assert abs(time.time() - t) < 120
+        payload = json.loads(body)
+        assert headers["X-Geodesy-Delivery"] == payload["delivery_id"]
+        ids.setdefault(payload["alert"]["station"], set()).add(payload["delivery_id"])
+    assert all(len(v) == 1 for v in ids.values()) and len(set.union(*ids.values())) == 2
 
 
 @pytest.mark.slow

@@ -59,7 +59,7 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
             {"t": now()},
         )
     db.upgrade()
-    assert db.revision() == "0005"
+    assert db.revision() == "0006"
     columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
     assert {"payload", "attempts", "worker", "lease_expires"} <= columns
     with db.session() as s:
@@ -95,7 +95,7 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
                 {"s": station, "k": key},
             )
     db.upgrade()
-    assert db.revision() == "0005"
+    assert db.revision() == "0006"
     with db.engine.connect() as conn:
         rows = conn.execute(
             text("SELECT station, latest_state FROM station_summaries ORDER BY station")
@@ -119,12 +119,38 @@ def test_a_0004_network_keeps_deciding_each_epoch_alone(tmp_path: Path, database
              '{"warning": 1, "alarm": 2}}', "c": now()},
         )  # fmt: skip
     db.upgrade()
-    assert db.revision() == "0005"
+    assert db.revision() == "0006"
     networks = NetworkService(db, DatasetStore(db, tmp_path / "var"), 100, notify=print)
     net = networks.get("n")
     assert net.reference.model == "epoch" and net.reference.training_start is None
     assert (net.persistence.epochs, net.persistence.of) == (1, 1)
     assert networks.status("n").stations == []
+    db.engine.dispose()
+
+
+def test_a_0005_network_with_a_webhook_gets_its_secret(tmp_path: Path, database_url) -> None:
+    """0006 adds the webhook secrets: each network with a webhook URL gets its own."""
+    db = Database(_url(tmp_path, database_url))
+    _upgrade_to(db, "0005")
+    with db.engine.begin() as conn:
+        for network_id, url in (
+            ("a", "https://example.org/hook"),
+            ("b", None),
+            ("c", "https://e.org/"),
+        ):
+            conn.execute(
+                text(
+                    "INSERT INTO networks (id, name, options, thresholds, webhook_url, created) "
+                    "VALUES (:i, :i, '{}', '{}', :u, :c)"
+                ),
+                {"i": network_id, "u": url, "c": now()},
+            )
+    db.upgrade()
+    assert db.revision() == "0006"
+    with db.engine.connect() as conn:
+        rows = dict(conn.execute(text("SELECT id, webhook_secret FROM networks")).all())
+    assert rows["b"] is None and rows["a"] != rows["c"]
+    assert all(len(rows[k]) == 64 and int(rows[k], 16) >= 0 for k in "ac")
     db.engine.dispose()
 
 
@@ -154,7 +180,7 @@ def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
         )
         conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
     db.upgrade()
-    assert db.revision() == "0005"
+    assert db.revision() == "0006"
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
     db.engine.dispose()
@@ -171,7 +197,7 @@ def test_migrating_from_the_command_line(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "database at revision 0005" in proc.stdout
+    assert "database at revision 0006" in proc.stdout
 
 
 def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:

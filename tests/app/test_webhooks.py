@@ -1,0 +1,138 @@
+"""Webhooks as an attacker would aim them and as a receiver sees them: targets that are
+not public refused at creation and at delivery (an operator allow-list admits loopback),
+no redirect followed, a non-HTTP listener a failed attempt, signatures verifiable."""
+
+from __future__ import annotations
+
+import http.server
+import ipaddress
+import json
+import socket
+import threading
+
+import pytest
+
+from app.services.webhooks import WebhookTargetError, check_target, deliver, signature
+from tests.app.conftest import assert_problem
+
+LOOPBACK = (ipaddress.ip_network("127.0.0.1/32"),)
+LEVELS = {
+    "horizontal_mm": {"warning": 10, "alarm": 20},
+    "vertical_mm": {"warning": 30, "alarm": 60},
+}
+
+
+@pytest.mark.parametrize(
+    ("url", "fragment"),
+    [
+        ("http://127.0.0.1:8250/", "127.0.0.1, which is not a public address"),
+        ("http://2130706433:8250/", "127.0.0.1, which is not a public address"),  # decimal
+        ("http://169.254.169.254/latest/meta-data/", "169.254.169.254"),  # cloud metadata
+        ("http://10.1.2.3/", "10.1.2.3"),
+        ("http://192.168.0.1/", "192.168.0.1"),
+        ("http://100.64.0.1/", "100.64.0.1"),  # shared (carrier-grade NAT)
+        ("http://[::1]/", "::1"),
+        ("http://[::ffff:127.0.0.1]/", "127.0.0.1"),  # IPv4-mapped
+        ("http://224.0.0.1/", "224.0.0.1"),  # multicast
+        ("http://0.0.0.0/", "0.0.0.0"),
+        ("http://user:secret@93.184.216.34/", "user name or password"),
+        ("ftp://93.184.216.34/", "http or https"),
+    ],
+)
+def test_targets_that_are_not_public_are_refused(url: str, fragment: str) -> None:
+    with pytest.raises(WebhookTargetError, match=fragment.replace("[", r"\[")):
+        check_target(url)
+
+
+def test_public_addresses_pass_and_the_allow_list_admits_loopback() -> None:
+    target = check_target("https://93.184.216.34:8443/hook?x=1")
+    assert (target.address, target.port, target.path) == ("93.184.216.34", 8443, "/hook?x=1")
+    assert check_target("http://127.0.0.1:9/h", LOOPBACK).address == "127.0.0.1"
+    with pytest.raises(WebhookTargetError):
+        check_target("http://10.0.0.1/", LOOPBACK)  # the list admits what it names only
+
+
+def test_a_network_with_such_a_hook_is_refused(client) -> None:
+    for url in ("http://127.0.0.1:9/hook", "http://169.254.169.254/", "http://2130706433/"):
+        r = client.post(
+            "/v1/networks", json={"name": "n", "thresholds": LEVELS, "webhook_url": url}
+        )
+        assert_problem(r, 422, "not a public address", "GEODESY_WEBHOOK_ALLOW_NETWORKS")
+    assert all(n["name"] != "n" for n in client.get("/v1/networks").json())
+
+
+class _Server:
+    """A loopback HTTP server answering every POST with ``status`` (and a Location)."""
+
+    def __init__(self, status: int, location: str = "") -> None:
+        self.requests: list[tuple[dict[str, str], bytes]] = []
+        requests = self.requests
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_POST(self) -> None:
+                body = self.rfile.read(int(self.headers["Content-Length"]))
+                requests.append((dict(self.headers), body))
+                self.send_response(status)
+                if location:
+                    self.send_header("Location", location)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+
+            def log_message(self, *args) -> None:
+                pass
+
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/hook"
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_a_delivery_is_signed_and_redirects_are_not_followed() -> None:
+    elsewhere, redirecting = _Server(200), None
+    try:
+        redirecting = _Server(307, location=elsewhere.url)
+        payload = {"network": {"id": "n"}, "alert": {"station": "S1"}}
+        error = deliver(redirecting.url, payload, secret="k", delivery_id="a1", allow=LOOPBACK)
+        assert error == "HTTP 307: redirects are not followed"
+        assert len(redirecting.requests) == 1 and elsewhere.requests == []
+        assert deliver(elsewhere.url, payload, secret="k", delivery_id="a1", allow=LOOPBACK) is None
+        headers, body = elsewhere.requests[0]
+        t = int(headers["X-Geodesy-Signature"].split(",")[0][2:])
+        assert headers["X-Geodesy-Signature"] == signature("k", body, t)
+        assert headers["X-Geodesy-Signature"] != signature("other key", body, t)
+        assert json.loads(body) == {"delivery_id": "a1", **payload}
+        assert headers["X-Geodesy-Delivery"] == "a1"
+        # without the allow-list the same loopback receiver is refused at delivery too
+        refused = deliver(elsewhere.url, payload, secret="k", delivery_id="a1")
+        assert refused is not None and refused.startswith("refused: ")
+        assert len(elsewhere.requests) == 1
+    finally:
+        elsewhere.close()
+        if redirecting is not None:
+            redirecting.close()
+
+
+def test_a_listener_that_does_not_speak_http_is_a_failed_attempt() -> None:
+    """A raw TCP service (it got a JSON POST before, and crashed the delivery job)."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+
+    def answer() -> None:
+        conn, _ = listener.accept()
+        conn.recv(65536)
+        conn.sendall(b"SSH-2.0-OpenSSH_9.2\r\n")
+        conn.close()
+
+    threading.Thread(target=answer, daemon=True).start()
+    port = listener.getsockname()[1]
+    try:
+        error = deliver(
+            f"http://127.0.0.1:{port}/", {}, secret="k", delivery_id="x", allow=LOOPBACK
+        )
+    finally:
+        listener.close()
+    assert error is not None and error.startswith(("BadStatusLine", "RemoteDisconnected")), error
