@@ -12,8 +12,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse as EllipsePatch
+from matplotlib.text import Text
 from matplotlib.ticker import MaxNLocator
 from scipy.signal import lombscargle
 
@@ -28,8 +30,13 @@ DPI = 110
 
 
 def _png(fig: Figure) -> bytes:
+    """The figure as PNG bytes, every text drawn as it is: a station id such as
+    ``S$\\frac{$`` is a name, not mathtext (which failed on it, and no report was written)."""
+    for text in fig.findobj(Text):
+        text.set_parse_math(False)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    with rc_context({"text.parse_math": False}):  # the tick labels, made while drawing
+        fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
     return buf.getvalue()
 
 
