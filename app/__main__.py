@@ -1,16 +1,19 @@
 """``python -m app``: serve, or ``python -m app upgrade``: migrate the database and exit.
 
 Serving reads GEODESY_HOST, GEODESY_PORT (127.0.0.1:8000), GEODESY_WORKERS (processes),
-GEODESY_MAX_CONNECTIONS (per process, then 503) and GEODESY_KEEP_ALIVE_S; every other
-setting is read by each process (``app.config.Settings``).
+GEODESY_MAX_CONNECTIONS (per process, then 503), GEODESY_KEEP_ALIVE_S and
+GEODESY_HEADER_TIMEOUT_S (:mod:`app.protocol`); every other setting is read by each
+process (``app.config.Settings``).
 """
 
 import sys
+from functools import partial
 
 import uvicorn
 
 from app.config import Settings
 from app.db import Database
+from app.protocol import GuardedH11Protocol
 
 settings = Settings()
 if sys.argv[1:] == ["upgrade"]:
@@ -29,4 +32,7 @@ else:
         workers=settings.workers,
         limit_concurrency=settings.max_connections,
         timeout_keep_alive=settings.keep_alive_s,
+        # any protocol factory will do (uvicorn calls it with its config and state)
+        http=partial(GuardedH11Protocol, header_timeout_s=settings.header_timeout_s),  # type: ignore[arg-type]
+        server_header=False,
     )

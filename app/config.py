@@ -21,6 +21,12 @@ class Settings(BaseSettings):
         None, description="SQLAlchemy URL; default: SQLite file geodesy.db in data_dir."
     )
     max_upload_mb: float = Field(64.0, description="Largest upload (MiB), checked while streaming.")
+    body_total_timeout_s: float = Field(
+        300.0,
+        gt=0,
+        description="Longest time (s) for a whole request body (64 MiB in 300 s is 220 KB/s): "
+        "a client trickling its body is answered 408 and disconnected.",
+    )
     body_timeout_s: float = Field(
         30.0,
         gt=0,
@@ -105,6 +111,12 @@ class Settings(BaseSettings):
     )
     keep_alive_s: int = Field(
         5, gt=0, description="Idle keep-alive connections are closed after this (s)."
+    )
+    header_timeout_s: float = Field(
+        10.0,
+        gt=0,
+        description="A request's line and headers must arrive within this (s) of its first "
+        "byte, else the connection is closed (`python -m app`; app.protocol).",
     )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")

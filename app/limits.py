@@ -21,19 +21,27 @@ class _TooSlowError(Exception):
 
 class BodySizeLimit:
     """413 as soon as a body exceeds its limit (``upload_bytes`` multipart, else ``body_bytes``);
-    408 when the next part of a body takes longer than ``read_timeout_s`` to arrive.
+    408 when the next part of a body takes longer than ``read_timeout_s`` to arrive, or the
+    whole body longer than ``total_timeout_s``.
 
     The declared Content-Length is checked first; the bytes actually received
     are counted as they arrive, so an over-long chunked upload is cut off
     without being read to the end, and a client that stops sending half-way holds
-    its connection for at most ``read_timeout_s``.
+    its connection for at most ``read_timeout_s``; one that trickles its body a byte at a
+    time (each part in time) for at most ``total_timeout_s``.
     """
 
     def __init__(
-        self, app: ASGIApp, *, upload_bytes: int, body_bytes: int, read_timeout_s: float = 30.0
+        self,
+        app: ASGIApp,
+        *,
+        upload_bytes: int,
+        body_bytes: int,
+        read_timeout_s: float = 30.0,
+        total_timeout_s: float = 300.0,
     ) -> None:
         self.app, self.upload_bytes, self.body_bytes = app, upload_bytes, body_bytes
-        self.read_timeout_s = read_timeout_s
+        self.read_timeout_s, self.total_timeout_s = read_timeout_s, total_timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -51,16 +59,23 @@ class BodySizeLimit:
         exceeded = False
         started = False
         body_done = False
-        slow = False
+        slow = ""
+        deadline = asyncio.get_running_loop().time() + self.total_timeout_s
 
         async def counting_receive() -> Message:
             nonlocal received, exceeded, body_done, slow
             if body_done:  # later calls wait for the disconnect: no time limit
                 return await receive()
+            left = deadline - asyncio.get_running_loop().time()
             try:
-                message = await asyncio.wait_for(receive(), self.read_timeout_s)
+                message = await asyncio.wait_for(receive(), min(self.read_timeout_s, left))
             except TimeoutError:
-                exceeded = slow = True
+                exceeded = True
+                slow = (
+                    f"the request body stalled for more than {self.read_timeout_s:g} s"
+                    if left > self.read_timeout_s
+                    else f"the request body took more than {self.total_timeout_s:g} s in all"
+                )
                 raise _TooSlowError from None
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
@@ -84,8 +99,7 @@ class BodySizeLimit:
 
         async def rejection() -> None:
             if slow:
-                detail = f"the request body stalled for more than {self.read_timeout_s:g} s"
-                await _reject(scope, send, 408, "Request timeout", detail)
+                await _reject(scope, send, 408, "Request timeout", slow)
             else:
                 detail = f"the request body exceeds the limit of {limit} bytes"
                 await _reject(scope, send, 413, "Content too large", detail)

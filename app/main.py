@@ -115,6 +115,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         upload_bytes=int(settings.max_upload_mb * 2**20),
         body_bytes=int(settings.max_request_mb * 2**20),
         read_timeout_s=settings.body_timeout_s,
+        total_timeout_s=settings.body_total_timeout_s,
     )
     app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router, dependencies=[Depends(known_query_only)])
