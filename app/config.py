@@ -118,6 +118,16 @@ class Settings(BaseSettings):
         description="A request's line and headers must arrive within this (s) of its first "
         "byte, else the connection is closed (`python -m app`; app.protocol).",
     )
+    allowed_hosts: str = Field(
+        "localhost,127.0.0.1,::1",
+        description="Comma-separated host names the service answers to (the Host header; "
+        "'*': any). Serving a network or behind a proxy: add the names clients use.",
+    )
+    allowed_origins: str = Field(
+        "",
+        description="Comma-separated origins (https://dash.example.org) of other sites' pages "
+        "that may POST, PUT, PATCH or DELETE here; empty: only the service's own.",
+    )
     host: str = Field("127.0.0.1", description="Bind address of `python -m app`.")
     port: int = Field(8000, description="Port of `python -m app`.")
 

@@ -53,7 +53,7 @@ class BodySizeLimit:
         declared = headers.get("content-length")
         if declared is not None and declared.isdigit() and int(declared) > limit:
             detail = f"the request body exceeds the limit of {limit} bytes"
-            await _reject(scope, send, 413, "Content too large", detail)
+            await reject(scope, send, 413, "Content too large", detail)
             return
         received = 0
         exceeded = False
@@ -99,10 +99,10 @@ class BodySizeLimit:
 
         async def rejection() -> None:
             if slow:
-                await _reject(scope, send, 408, "Request timeout", slow)
+                await reject(scope, send, 408, "Request timeout", slow)
             else:
                 detail = f"the request body exceeds the limit of {limit} bytes"
-                await _reject(scope, send, 413, "Content too large", detail)
+                await reject(scope, send, 413, "Content too large", detail)
 
         try:
             await self.app(scope, counting_receive, guarded_send)
@@ -111,7 +111,8 @@ class BodySizeLimit:
                 await rejection()
 
 
-async def _reject(scope: Scope, send: Send, status: int, title: str, detail: str) -> None:
+async def reject(scope: Scope, send: Send, status: int, title: str, detail: str) -> None:
+    """Answer with a problem document from ASGI middleware (before any route runs)."""
     body: dict[str, Any] = {
         "type": PROBLEM_TYPE + title.lower().replace(" ", "-"),
         "title": title,

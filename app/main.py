@@ -35,7 +35,7 @@ from app.routers import (
 from app.routers import metrics as metrics_router
 from app.routers.dashboard import STATIC
 from app.schemas import COMMON_ERRORS, LevelsIn, NetworkIn, ThresholdsIn
-from app.security import api_key_problem, known_query_only, require_api_key
+from app.security import BrowserGuard, api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
@@ -117,6 +117,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         read_timeout_s=settings.body_timeout_s,
         total_timeout_s=settings.body_total_timeout_s,
     )
+    app.add_middleware(
+        BrowserGuard,
+        allowed_hosts=_names(settings.allowed_hosts, settings.host),
+        allowed_origins=_names(settings.allowed_origins),
+    )
     app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router, dependencies=[Depends(known_query_only)])
     app.include_router(dashboard.router)
@@ -163,3 +168,9 @@ def _load_sample_network(networks: NetworkService, store: DatasetStore, days: in
 
 def _add_stations(store: DatasetStore, sset: StationSet, name: str) -> str:
     return store.add_stations(sset, name=name).id
+
+
+def _names(text: str, *more: str) -> list[str]:
+    """Comma-separated names, and ``more`` (a bind address that names a host)."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    return names + [m for m in more if m not in ("", "0.0.0.0", "::")]

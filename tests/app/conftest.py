@@ -17,7 +17,8 @@ DATA = Path(__file__).resolve().parents[2] / "data"
 def make_client(tmp_path: Path, **settings) -> TestClient:
     """A service on ``tmp_path/var`` (SQLite there unless ``database_url`` is given)."""
     return TestClient(
-        create_app(Settings(**{"data_dir": tmp_path / "var", "load_samples": True, **settings}))
+        create_app(Settings(**{"data_dir": tmp_path / "var", "load_samples": True, **settings})),
+        base_url="http://127.0.0.1",  # a Host the service answers to by default
     )
 
 

@@ -124,7 +124,7 @@ def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, geod
 
     monkeypatch.setattr(service, "compute", broken)
     with app_client() as c:
-        raw = TestClient(c.app, raise_server_exceptions=False)
+        raw = TestClient(c.app, raise_server_exceptions=False, base_url="http://127.0.0.1")
         r = _similarity(raw, lambda body: None)
     body = assert_problem(r, 500, "internal error")
     assert "SELECT" not in r.text and "/srv" not in r.text and "RuntimeError" not in r.text
