@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from geodesy._typing import FloatArray
+from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import FrameError, InputShapeError
 from geodesy.frames import transform_frame
 
@@ -97,6 +98,21 @@ class StationSet:
             value = np.array(value, dtype=float)  # own copy, then freeze it
             value.flags.writeable = False
             object.__setattr__(self, name, value)
+        self._check_coordinates()
+
+    def _check_coordinates(self) -> None:
+        """Every coordinate finite and within :data:`~geodesy.conditioning.MAX_COORDINATE`
+        (the rule of every entry path: an upload, an inline epoch, a file)."""
+        xyz = self.xyz.reshape(len(self.ids), -1) if self.xyz.size else self.xyz
+        good = np.isfinite(xyz).all(axis=-1) & (np.abs(xyz) <= MAX_COORDINATE).all(axis=-1)
+        if good.all():
+            return
+        k = int(np.argmin(good))
+        where = f"{self.source}: " if self.source else ""
+        raise InputShapeError(
+            f"{where}station {self.ids[k]!r}: coordinates {xyz[k].tolist()} must be finite and "
+            f"at most {MAX_COORDINATE:g} in magnitude."
+        )
 
     def __len__(self) -> int:
         return len(self.ids)

@@ -109,3 +109,16 @@ def test_a_runaway_estimate_is_bounded(client) -> None:
         "/v1/similarity", json={"source": epoch(xyz), "target": epoch(moved), **too_many}
     )
     assert_problem(r, 422, "max_iter", "less than or equal to 1000")
+
+
+def test_one_coordinate_rule_for_uploads_and_inline_epochs(client) -> None:
+    """A coordinate of 1e308 is refused at upload, as inline (it was stored, and made a
+    whole batch fail with an internal error)."""
+    csv = "station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz\n"
+    csv += "A,4e6,1e6,4.8e6,0.01,0.01,0.01,0,0,0\nB,1e308,1e6,4.8e6,0.01,0.01,0.01,0,0,0\n"
+    up = client.post("/v1/datasets", files=[("files", ("huge.csv", csv.encode()))])
+    assert_problem(up, 422, "station 'B'", "at most 1e+12 in magnitude")
+    ids = ["S01", "S02", "S03", "S04"]
+    body = {"source": _epoch(ids, "2025-01-01"), "target": _epoch(ids, "2025-01-02")}
+    body["target"]["stations"][1]["xyz"][0] = 1e308
+    assert_problem(client.post("/v1/similarity", json=body), 422, "station 'S02'", "1e+12")
