@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import json
+import re
 from typing import Any
+from urllib.parse import unquote_plus
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -109,6 +111,26 @@ class BodySizeLimit:
         except (_TooSlowError, _TooLargeError):
             if not started:
                 await rejection()
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+class PrintableTarget:
+    """400 for a path or query (decoded) that holds a control character: a NUL cannot
+    reach PostgreSQL (it answered 500), and no id or name of the service holds one."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http":
+            query = unquote_plus(scope.get("query_string", b"").decode("latin-1"))
+            if _CONTROL.search(scope.get("path", "")) or _CONTROL.search(query):
+                detail = "the path or query holds a control character"
+                await reject(scope, send, 400, "Bad request", detail)
+                return
+        await self.app(scope, receive, send)
 
 
 async def reject(scope: Scope, send: Send, status: int, title: str, detail: str) -> None:

@@ -20,7 +20,7 @@ from app import errors
 from app.config import Settings
 from app.db import Database
 from app.errors import ProblemError
-from app.limits import BodySizeLimit
+from app.limits import BodySizeLimit, PrintableTarget
 from app.observability import Metrics, RequestLog, configure_logging
 from app.routers import (
     analyses,
@@ -122,6 +122,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         allowed_hosts=_names(settings.allowed_hosts, settings.host),
         allowed_origins=_names(settings.allowed_origins),
     )
+    app.add_middleware(PrintableTarget)
     app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router, dependencies=[Depends(known_query_only)])
     app.include_router(dashboard.router)

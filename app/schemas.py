@@ -541,7 +541,12 @@ class PersistenceIn(_Model):
 
 
 class NetworkIn(_Model):
-    name: str = Field(min_length=1, max_length=200, description="Name of the network.")
+    name: str = Field(
+        min_length=1,
+        max_length=200,
+        pattern=r"^[^\x00-\x1f\x7f]+$",
+        description="Name of the network (no control characters).",
+    )
     options: AnalysisOptionsIn = Field(
         default_factory=lambda: AnalysisOptionsIn(),
         description="Analysis options of every epoch against its reference.",

@@ -110,6 +110,8 @@ async def post_epoch(
         )
     try:
         body = EpochIn.model_validate(json.loads(await request.body()))
+    except RecursionError:  # thousands of nested brackets
+        raise ProblemError(422, "Invalid request", "body: JSON nested too deeply") from None
     except (ValueError, ValidationError) as err:
         detail = err.errors()[0]["msg"] if isinstance(err, ValidationError) else str(err)
         raise ProblemError(422, "Invalid request", f"body: {detail}") from None

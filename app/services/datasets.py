@@ -37,7 +37,7 @@ from geodesy.io import (
 from geodesy.stations import StationSet
 
 CHUNK = 1 << 20
-MAX_NAME = 255
+MAX_NAME = 200  # the column of a dataset's name (a file's name is its default)
 _SAFE = re.compile(r"[^A-Za-z0-9._-]")
 _HOST = re.sub(r"[^A-Za-z0-9.]", "_", socket.gethostname())[:32]  # no "-": it separates
 _OWNER = f"{_HOST}-{os.getpid()}"
@@ -176,8 +176,13 @@ class DatasetStore:
                     f"a file name must be printable text of at most {MAX_NAME} characters",
                     field="files",
                 )
-        if name is not None and not _printable(name):
-            raise ProblemError(422, "Invalid request", "name must be printable text", field="name")
+        if name is not None and (not _printable(name) or len(name) > MAX_NAME):
+            raise ProblemError(
+                422,
+                "Invalid request",
+                f"name must be printable text of at most {MAX_NAME} characters",
+                field="name",
+            )
         if format is not None and format not in FORMATS:
             raise ProblemError(
                 422,

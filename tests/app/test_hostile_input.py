@@ -122,3 +122,21 @@ def test_one_coordinate_rule_for_uploads_and_inline_epochs(client) -> None:
     body = {"source": _epoch(ids, "2025-01-01"), "target": _epoch(ids, "2025-01-02")}
     body["target"]["stations"][1]["xyz"][0] = 1e308
     assert_problem(client.post("/v1/similarity", json=body), 422, "station 'S02'", "1e+12")
+
+
+def test_text_that_postgresql_cannot_hold_is_refused(client) -> None:
+    """NUL and over-long text are 422 before they reach the database (500 on PostgreSQL)."""
+    r = client.post("/v1/networks", json={"name": "a\x00b", "thresholds": LEVELS})
+    assert_problem(r, 422, "name")
+    csv = b"station,x_m,y_m,z_m,sx_m,sy_m,sz_m,rxy,rxz,ryz\nA,4e6,1e6,4.8e6,0.01,0.01,0.01,0,0,0\n"
+    for name in ("x" * 201, "a\x00b"):
+        up = client.post("/v1/datasets", files=[("files", ("a.csv", csv))], data={"name": name})
+        assert_problem(up, 422, "name")
+    up = client.post("/v1/datasets", files=[("files", ("x" * 250 + ".csv", csv))])
+    assert_problem(up, 422, "a file name must be printable text")
+    r = client.post("/v1/networks", json={"name": "deep", "thresholds": LEVELS})
+    url = f"/v1/networks/{r.json()['id']}/epochs"
+    deep = client.post(url, content=b"[" * 5000, headers={"Content-Type": "application/json"})
+    assert_problem(deep, 422, "nested too deeply")
+    for path in ("/v1/jobs/a%00b", f"{url.rsplit('/', 1)[0]}/timeseries?station=S%00"):
+        assert_problem(client.get(path), 400, "control character")
