@@ -18,7 +18,13 @@ from app.main import create_app
 _DATA = tempfile.TemporaryDirectory(prefix="geodesy-fuzz-")
 KEY = "fuzz-key"  # with a key configured, the authentication checks have something to check
 APP = create_app(
-    Settings(data_dir=Path(_DATA.name) / "var", load_samples=False, max_upload_mb=1.0, api_keys=KEY)
+    Settings(
+        data_dir=Path(_DATA.name) / "var",
+        load_samples=False,
+        max_upload_mb=1.0,
+        api_keys=KEY,
+        allowed_hosts="*",  # schemathesis' own host name (the guard has tests of its own)
+    )
 )
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
