@@ -14,6 +14,7 @@ from app.services.webhooks import signature
 from geodesy.io import read_stations, write_station_csv
 from geodesy.monitoring import linear_trend
 from tests.app.conftest import DATA, assert_problem
+from tests.app.receiver import Receiver
 from tests.app.slope import CREEP, DAYS, JUMP, LEVELS, NOISE_ENU_M, SIGMA_ENU_M, T0, truth_enu_m
 
 
@@ -148,40 +149,6 @@ def test_files_epochs_and_bad_files(client, datasets, tmp_path) -> None:
     bad_levels = {**LEVELS, "vertical_mm": {"warning": 50, "alarm": 40}}
     r = client.post("/v1/networks", json={"name": "x", "thresholds": bad_levels})
     assert_problem(r, 422, "alarm must be at least warning")
-
-
-class Receiver:
-    """An HTTP server on loopback that records POSTed JSON; answers 500 to the first ``fail``."""
-
-    def __init__(self, fail: int) -> None:
-        import http.server
-        import threading
-
-        self.received: list[dict] = []
-        self.raw: list[tuple[dict[str, str], bytes]] = []  # headers and body of each POST
-        received, raw, state = self.received, self.raw, {"left": fail}
-
-        class Handler(http.server.BaseHTTPRequestHandler):
-            def do_POST(self) -> None:
-                body = self.rfile.read(int(self.headers["Content-Length"]))
-                received.append(json.loads(body))
-                raw.append((dict(self.headers), body))
-                status = 500 if state["left"] > 0 else 200
-                state["left"] -= 1
-                self.send_response(status)
-                self.send_header("Content-Length", "0")
-                self.end_headers()
-
-            def log_message(self, *args) -> None:
-                pass
-
-        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/hook"
-        threading.Thread(target=self.server.serve_forever, daemon=True).start()
-
-    def close(self) -> None:
-        self.server.shutdown()
-        self.server.server_close()
 
 
 def _wait_delivery(client, net: str, timeout_s: float = 30.0) -> list[dict]:

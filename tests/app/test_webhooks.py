@@ -4,7 +4,6 @@ no redirect followed, a non-HTTP listener a failed attempt, signatures verifiabl
 
 from __future__ import annotations
 
-import http.server
 import ipaddress
 import json
 import socket
@@ -14,6 +13,7 @@ import pytest
 
 from app.services.webhooks import WebhookTargetError, check_target, deliver, signature
 from tests.app.conftest import assert_problem
+from tests.app.receiver import Receiver
 
 LOOPBACK = (ipaddress.ip_network("127.0.0.1/32"),)
 LEVELS = {
@@ -61,45 +61,16 @@ def test_a_network_with_such_a_hook_is_refused(client) -> None:
     assert all(n["name"] != "n" for n in client.get("/v1/networks").json())
 
 
-class _Server:
-    """A loopback HTTP server answering every POST with ``status`` (and a Location)."""
-
-    def __init__(self, status: int, location: str = "") -> None:
-        self.requests: list[tuple[dict[str, str], bytes]] = []
-        requests = self.requests
-
-        class Handler(http.server.BaseHTTPRequestHandler):
-            def do_POST(self) -> None:
-                body = self.rfile.read(int(self.headers["Content-Length"]))
-                requests.append((dict(self.headers), body))
-                self.send_response(status)
-                if location:
-                    self.send_header("Location", location)
-                self.send_header("Content-Length", "0")
-                self.end_headers()
-
-            def log_message(self, *args) -> None:
-                pass
-
-        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/hook"
-        threading.Thread(target=self.server.serve_forever, daemon=True).start()
-
-    def close(self) -> None:
-        self.server.shutdown()
-        self.server.server_close()
-
-
 def test_a_delivery_is_signed_and_redirects_are_not_followed() -> None:
-    elsewhere, redirecting = _Server(200), None
+    elsewhere, redirecting = Receiver(), None
     try:
-        redirecting = _Server(307, location=elsewhere.url)
+        redirecting = Receiver(99, fail_status=307, location=elsewhere.url)
         payload = {"network": {"id": "n"}, "alert": {"station": "S1"}}
         error = deliver(redirecting.url, payload, secret="k", delivery_id="a1", allow=LOOPBACK)
         assert error == "HTTP 307: redirects are not followed"
-        assert len(redirecting.requests) == 1 and elsewhere.requests == []
+        assert len(redirecting.raw) == 1 and elsewhere.raw == []
         assert deliver(elsewhere.url, payload, secret="k", delivery_id="a1", allow=LOOPBACK) is None
-        headers, body = elsewhere.requests[0]
+        headers, body = elsewhere.raw[0]
         t = int(headers["X-Geodesy-Signature"].split(",")[0][2:])
         assert headers["X-Geodesy-Signature"] == signature("k", body, t)
         assert headers["X-Geodesy-Signature"] != signature("other key", body, t)
@@ -108,7 +79,7 @@ def test_a_delivery_is_signed_and_redirects_are_not_followed() -> None:
         # without the allow-list the same loopback receiver is refused at delivery too
         refused = deliver(elsewhere.url, payload, secret="k", delivery_id="a1")
         assert refused is not None and refused.startswith("refused: ")
-        assert len(elsewhere.requests) == 1
+        assert len(elsewhere.raw) == 1
     finally:
         elsewhere.close()
         if redirecting is not None:
