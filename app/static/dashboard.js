@@ -14,7 +14,6 @@ const COMPONENT_COLOURS = ["#1f5fa8", "#b8470b", "#2b7a3b"];
 const STATE_ORDER = ["alarm", "warning", "moved", "ok", "training", "no_model", "no_data"];
 const K95_1D = 1.96; // 95 % of a normal
 const REFRESH_MS = 30000;
-const YEAR_S = 365.25 * 86400;
 
 const view = {charts: [], info: null, config: null, map: null, mapLayer: null, mapKey: null,
   syncing: false, check: {}};
