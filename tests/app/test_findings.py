@@ -82,7 +82,7 @@ def test_overflowing_covariance_and_coordinates_are_422(client) -> None:
     def huge_xyz(body):
         body["source"]["stations"][0]["xyz"] = [1e308, 1e308, 1e308]
 
-    body = assert_problem(_similarity(client, huge_xyz), 422, "exceeds 1e+12")
+    body = assert_problem(_similarity(client, huge_xyz), 422, "station 'IST1'", "at most 1e+12")
     assert "collinear" not in body["detail"]
 
 

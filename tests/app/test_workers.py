@@ -177,7 +177,7 @@ def test_slow_clients_are_answered_408_and_let_go(tmp_path: Path) -> None:
         for _ in range(50):  # half-sent bodies: headers promise 1000 bytes, 10 arrive
             s = socket.create_connection(("127.0.0.1", server.port), timeout=10)
             s.sendall(
-                b"POST /v1/similarity HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                b"POST /v1/similarity HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
                 b"Content-Length: 1000\r\n\r\n" + b'{"source":'
             )
             sockets.append(s)
