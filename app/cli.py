@@ -242,10 +242,13 @@ def _service(args: argparse.Namespace) -> tuple[NetworkService, DatasetStore]:
     return networks, store
 
 
-def _add_file(store: DatasetStore, path: str, fmt: str | None) -> str:
+def _add_file(
+    store: DatasetStore, path: str, fmt: str | None, network_id: str | None = None
+) -> str:
     with open(path, "rb") as fh:
         upload: BinaryIO = fh
-        return store.add([(Path(path).name, upload)], name=Path(path).name, format=fmt).id
+        name = Path(path).name
+        return store.add([(name, upload)], name=name, format=fmt, network_id=network_id).id
 
 
 def _cmd_init(args: argparse.Namespace) -> int:
@@ -346,7 +349,7 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
     try:
         outcomes = networks.ingest_many(
             net.id,
-            [partial(_add_file, store, path, args.format) for path in args.files],
+            [partial(_add_file, store, path, args.format, net.id) for path in args.files],
             args.epoch,
             scheduler=args.scheduler or Settings().dask_scheduler,
             progress=bar.update,

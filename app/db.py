@@ -66,6 +66,8 @@ class Dataset(Base):
     files: Mapped[list[str]] = mapped_column(JSON)  # stored file names, relative to the dataset dir
     original_names: Mapped[list[str]] = mapped_column(JSON)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # the network whose ingest stored it (an orphan when no epoch of it came to hold it)
+    network_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 

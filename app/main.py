@@ -162,13 +162,13 @@ def _load_sample_network(networks: NetworkService, store: DatasetStore, days: in
     )
     for day, sset in enumerate(synthetic_monitoring_epochs(days)):
         name = f"synthetic-day-{day:03d}"
-        networks.ingest(net.id, partial(_add_stations, store, sset, name), None)
+        networks.ingest(net.id, partial(_add_stations, store, sset, name, net.id), None)
         if (day + 1) % 50 == 0:
             log.info("sample network: %d of %d epochs", day + 1, days)
 
 
-def _add_stations(store: DatasetStore, sset: StationSet, name: str) -> str:
-    return store.add_stations(sset, name=name).id
+def _add_stations(store: DatasetStore, sset: StationSet, name: str, network_id: str) -> str:
+    return store.add_stations(sset, name=name, network_id=network_id).id
 
 
 def _names(text: str, *more: str) -> list[str]:

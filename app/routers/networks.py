@@ -101,7 +101,7 @@ async def post_epoch(
         def add() -> str:
             name = uploads[0][0] if uploads else "epoch"
             fmt_text = fmt if isinstance(fmt, str) and fmt else None
-            return store.add(uploads, name=name, format=fmt_text).id
+            return store.add(uploads, name=name, format=fmt_text, network_id=network_id).id
 
         return await run_in_threadpool(networks.ingest, network_id, add, epoch_text)
     if not content_type.startswith("application/json"):
@@ -118,7 +118,8 @@ async def post_epoch(
     sset = epoch_to_stations(body, "epoch", settings.max_stations)
 
     def add_inline() -> str:
-        return store.add_stations(sset, name=f"epoch-{body.epoch or 'inline'}").id
+        name = f"epoch-{body.epoch or 'inline'}"
+        return store.add_stations(sset, name=name, network_id=network_id).id
 
     return await run_in_threadpool(networks.ingest, network_id, add_inline, body.epoch)
 

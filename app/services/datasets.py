@@ -20,7 +20,7 @@ import numpy as np
 from sqlalchemy import delete as sa_delete
 from sqlalchemy import select
 
-from app.db import Database, Dataset
+from app.db import Database, Dataset, Network, NetworkEpoch, now
 from app.errors import ProblemError
 from app.schemas import DatasetOut
 from geodesy.epochs import EpochLike
@@ -160,10 +160,40 @@ class DatasetStore:
         for folder in self.root.iterdir():
             if folder.name not in known and _age_s(folder) > self.stale_s:
                 shutil.rmtree(folder, ignore_errors=True)
+        for ds_id in self.orphans():
+            self.delete(ds_id)
+
+    def orphans(self) -> list[str]:
+        """Datasets an ingest stored for a network whose epoch never came to hold them (the
+        process died between the two), older than ``stale_s`` (an ingest of another
+        process may still be on its way)."""
+        held = select(NetworkEpoch.dataset_id)
+        references = select(Network.reference_dataset).where(
+            Network.reference_dataset.is_not(None)  # NOT IN and a NULL match nothing
+        )
+        cutoff = now() - dt.timedelta(seconds=self.stale_s)
+        with self.db.session() as s:
+            return list(
+                s.scalars(
+                    select(Dataset.id).where(
+                        Dataset.network_id.is_not(None),
+                        Dataset.created < cutoff,
+                        Dataset.id.not_in(held),
+                        Dataset.id.not_in(references),
+                    )
+                )
+            )
 
     def add(
-        self, uploads: list[tuple[str, BinaryIO]], *, name: str | None, format: str | None
+        self,
+        uploads: list[tuple[str, BinaryIO]],
+        *,
+        name: str | None,
+        format: str | None,
+        network_id: str | None = None,
     ) -> DatasetOut:
+        """Store an upload as a dataset. ``network_id``: the network whose ingest stores it
+        (:meth:`cleanup` removes it if no epoch of that network came to hold it)."""
         if not uploads:
             raise ProblemError(
                 422, "Invalid request", "no file in the form field 'files'", field="files"
@@ -232,6 +262,7 @@ class DatasetStore:
             files=stored,
             original_names=[u[0] for u in uploads],
             summary=summary,
+            network_id=network_id,
         )
         try:
             self.db.write(lambda s: s.add(row))
@@ -241,7 +272,9 @@ class DatasetStore:
         self.on_ingest()
         return _out(row)
 
-    def add_stations(self, sset: StationSet, *, name: str) -> DatasetOut:
+    def add_stations(
+        self, sset: StationSet, *, name: str, network_id: str | None = None
+    ) -> DatasetOut:
         """Store an inline epoch as a station CSV dataset (what an upload of it would be)."""
         buffer = io.BytesIO()
         with tempfile.TemporaryDirectory() as tmp:
@@ -249,7 +282,7 @@ class DatasetStore:
             write_station_csv(sset, path)
             buffer.write(path.read_bytes())
         buffer.seek(0)
-        return self.add([(f"{name}.csv", buffer)], name=name, format="csv")
+        return self.add([(f"{name}.csv", buffer)], name=name, format="csv", network_id=network_id)
 
     def delete(self, ds_id: str) -> None:
         """Remove a dataset, its row first (a folder without a row is only clutter)."""

@@ -872,7 +872,8 @@ class NetworkService:
         if expect is not None:
             expect(2 * len(epochs))
         adds = [
-            partial(_add_epoch, self.store, sset, f"{net.name}: {sset.source}") for sset in epochs
+            partial(_add_epoch, self.store, sset, f"{net.name}: {sset.source}", net.id)
+            for sset in epochs
         ]
         outcomes = self.ingest_many(network_id, adds, None, scheduler=scheduler, progress=progress)
         done = [o for o in outcomes if isinstance(o, EpochIngestOut)]
@@ -1195,8 +1196,8 @@ def _outcome(ingest: Callable[[], EpochIngestOut]) -> EpochIngestOut | Exception
         return err
 
 
-def _add_epoch(store: DatasetStore, sset: StationSet, name: str) -> str:
-    return store.add_stations(sset, name=name).id
+def _add_epoch(store: DatasetStore, sset: StationSet, name: str, network_id: str) -> str:
+    return store.add_stations(sset, name=name, network_id=network_id).id
 
 
 def read_network_epoch(

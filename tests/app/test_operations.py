@@ -7,6 +7,7 @@ import json
 import logging
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from alembic import command
@@ -17,6 +18,7 @@ from app.db import MIGRATIONS, Database, Job, now
 from app.services.datasets import DatasetStore
 from app.services.networks import NetworkService
 from app.services.queue import JobQueue
+from geodesy.io import read_stations
 from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA
 from tests.app.server import ROOT
@@ -279,3 +281,33 @@ def test_stale_staging_folders_go_live_ones_stay(app_client) -> None:
         store.cleanup()
         assert mine.exists() and other_host.exists()  # live owner, or maybe live elsewhere
         assert not dead.exists() and not old.exists()
+
+
+def test_an_ingest_that_died_leaves_no_dataset_after_a_restart(app_client) -> None:
+    """A process killed between storing an epoch's dataset and its network epoch left the
+    dataset for ever (11 after 19 kills): a restart removes it once it is stale; the epochs
+    the network holds, its reference and a user's own upload stay."""
+    with app_client(load_samples=False, stale_upload_s=0.001) as client:
+        store, networks = client.app.state.store, client.app.state.networks
+        levels = {
+            "horizontal_mm": {"warning": 10, "alarm": 20},
+            "vertical_mm": {"warning": 30, "alarm": 60},
+        }
+        r = client.post("/v1/networks", json={"name": "n", "thresholds": levels})
+        net = r.json()["id"]
+        epochs = [read_stations(DATA / f"istanbul_{m}.csv") for m in ("1997-10", "1998-03")]
+        for k, e in enumerate(epochs):
+            networks.ingest(
+                net, lambda e=e, k=k: store.add_stations(e, name=f"e{k}", network_id=net).id, None
+            )
+        orphan = store.add_stations(epochs[1], name="died", network_id=net).id  # no epoch holds it
+        own = client.post(
+            "/v1/datasets",
+            files=[("files", ("x.csv", (DATA / "istanbul_1998-03.csv").read_bytes()))],
+        )
+        kept = {d["id"] for d in client.get("/v1/datasets").json()} - {orphan}
+        time.sleep(0.05)  # older than stale_upload_s
+        assert store.orphans() == [orphan]
+        store.cleanup()  # what a process does at start
+        assert {d["id"] for d in client.get("/v1/datasets").json()} == kept
+        assert own.json()["id"] in kept and client.get(f"/v1/networks/{net}").json()["epochs"] == 2

@@ -1,7 +1,10 @@
-"""Webhook secrets: each network's key of its webhook signatures.
+"""Webhook secrets: each network's key of its webhook signatures; the network an ingest
+stored a dataset for.
 
-A network made before gets one now when it has a webhook URL (its receiver learns it from
-the operator: the secret is in the database, not in any earlier answer).
+A network made before gets a secret now when it has a webhook URL (its receiver learns it
+from the operator: the secret is in the database, not in any earlier answer). A dataset
+an ingest stores names its network, so that one the ingest never finished (its process
+died) is found and removed (``DatasetStore.orphans``).
 
 Revision ID: 0006
 Revises: 0005
@@ -23,6 +26,8 @@ depends_on = None
 def upgrade() -> None:
     with op.batch_alter_table("networks") as batch:
         batch.add_column(sa.Column("webhook_secret", sa.String(64), nullable=True))
+    with op.batch_alter_table("datasets") as batch:
+        batch.add_column(sa.Column("network_id", sa.String(32), nullable=True))
     networks = sa.table(
         "networks", sa.column("id", sa.String), sa.column("webhook_url", sa.String),
         sa.column("webhook_secret", sa.String),
@@ -38,5 +43,7 @@ def upgrade() -> None:
 
 
 def downgrade() -> None:
+    with op.batch_alter_table("datasets") as batch:
+        batch.drop_column("network_id")
     with op.batch_alter_table("networks") as batch:
         batch.drop_column("webhook_secret")
