@@ -686,11 +686,6 @@ class NetworkService:
         except GeodesyError as err:
             raise ProblemError(**library_problem(err)) from None
 
-    def _fit_start(self, network_id: str) -> float | None:
-        """The first epoch the network's model in use applies to (None: no model)."""
-        version = self._model_version(network_id)
-        return None if version is None else version[0] / EPOCH_KEY_PER_YEAR
-
     def _write(
         self,
         net: Network,
@@ -923,7 +918,8 @@ class NetworkService:
             rows = {r.station: r for r in _latest_rows(s, net.id, summaries)}
             lasts = [(rows[x.station], x) for x in summaries]
             reference = _reference_out(s, net)
-        expected = self._expected(net) if net.reference is not None else None
+        where = self._expected(net)  # read once: the velocities and the plan
+        expected = where if net.reference is not None else None
         model = expected if isinstance(expected, ReferenceModel) else None
         fitted = {m.station: m for m in model.stations} if model is not None else {}
         supplied = (
@@ -987,7 +983,7 @@ class NetworkService:
                     p_value=None,
                 )
             )
-        self._place(net, stations, None if latest is None else latest.epoch)
+        _place(stations, where, None if latest is None else latest.epoch)
         stations.sort(key=lambda st: st.id)
         return StatusOut(
             reference=reference,
@@ -997,21 +993,6 @@ class NetworkService:
             stations=stations,
             parameters=None if latest is None else latest.parameters,
         )
-
-    def _place(self, net: Network, stations: list[StationStatusOut], epoch: float | None) -> None:
-        """Each station's expected position at ``epoch`` on the plan (lon/lat, metres)."""
-        where = self._expected(net)
-        if where is None or epoch is None:
-            return
-        sset = where if isinstance(where, StationSet) else where.at([epoch])[0]
-        plan, lon_lat = plan_coordinates(sset.xyz)
-        index = {sid: k for k, sid in enumerate(sset.ids)}
-        for st in stations:
-            k = index.get(st.id)
-            if k is not None:
-                st.plan_m = plan[k].tolist()
-                if lon_lat is not None:
-                    st.lon_deg, st.lat_deg = float(lon_lat[k, 0]), float(lon_lat[k, 1])
 
     def timeseries(
         self, network_id: str, station: str, start: float | None, end: float | None
@@ -1186,6 +1167,25 @@ class NetworkService:
                 for a in self.alerts(network_id)
             ],
         )
+
+
+def _place(
+    stations: list[StationStatusOut],
+    where: StationSet | ExpectedPositions | None,
+    epoch: float | None,
+) -> None:
+    """Each station's expected position at ``epoch`` on the plan (lon/lat, metres)."""
+    if where is None or epoch is None:
+        return
+    sset = where if isinstance(where, StationSet) else where.at([epoch])[0]
+    plan, lon_lat = plan_coordinates(sset.xyz)
+    index = {sid: k for k, sid in enumerate(sset.ids)}
+    for st in stations:
+        k = index.get(st.id)
+        if k is not None:
+            st.plan_m = plan[k].tolist()
+            if lon_lat is not None:
+                st.lon_deg, st.lat_deg = float(lon_lat[k, 0]), float(lon_lat[k, 1])
 
 
 def _outcome(ingest: Callable[[], EpochIngestOut]) -> EpochIngestOut | Exception:
