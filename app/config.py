@@ -43,7 +43,20 @@ class Settings(BaseSettings):
         description="Series fits with more records than this (and a correlated noise model) run "
         "as background jobs.",
     )
+    sync_budget_s: float = Field(
+        20.0,
+        gt=0,
+        description="Longest time (s) a computation answered at once may run (POST "
+        "/v1/similarity, /v1/analyses, /v1/triangulations; geodesy.budget): past it an analysis "
+        "of stored datasets goes on as a background job, the others answer 422.",
+    )
     max_concurrent_jobs: int = Field(2, description="Worker threads for jobs.")
+    webhook_threads: int = Field(
+        2,
+        ge=1,
+        description="Threads that deliver webhooks, apart from the job threads (a slow "
+        "receiver holds one of these, never a job's).",
+    )
     dask_scheduler: str | None = Field(
         None,
         description="Address of a dask.distributed scheduler (tcp://host:8786) that runs the "

@@ -14,7 +14,7 @@ import datetime as dt
 import fcntl
 import logging
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
@@ -249,10 +249,13 @@ class Database:
         with self.engine.connect() as conn:
             conn.execute(text("SELECT 1"))
 
-    def active_jobs(self) -> int:
+    def active_jobs(self, kinds: Sequence[str]) -> int:
+        """Jobs of ``kinds`` queued or running."""
         with self.session() as s:
             count = s.scalar(
-                select(func.count()).select_from(Job).where(Job.state.in_(("queued", "running")))
+                select(func.count())
+                .select_from(Job)
+                .where(Job.state.in_(("queued", "running")), Job.kind.in_(kinds))
             )
         return int(count or 0)
 

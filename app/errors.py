@@ -13,7 +13,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.observability import request_id_of
 from app.routes import allowed_methods
-from geodesy.exceptions import ConvergenceError, GeodesyError
+from geodesy.exceptions import ConvergenceError, GeodesyError, TimeBudgetError
 
 log = logging.getLogger("geodesy.errors")
 
@@ -42,7 +42,11 @@ def library_problem(exc: GeodesyError) -> dict[str, Any]:
 def named_library_problem(error_type: str, detail: str) -> dict[str, Any]:
     """:func:`library_problem` of an error known by its class name and message (one that
     came back from another process)."""
-    title = "Did not converge" if error_type == ConvergenceError.__name__ else "Invalid data"
+    titles = {
+        ConvergenceError.__name__: "Did not converge",
+        TimeBudgetError.__name__: "Over the time budget",
+    }
+    title = titles.get(error_type, "Invalid data")
     return {"title": title, "status": 422, "detail": detail, "error": error_type}
 
 
@@ -131,4 +135,7 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
             request_id=request_id,
         )
         response.headers["X-Request-ID"] = request_id
+        # the server drops the connection after an error it did not expect: say so, or a
+        # keep-alive client's next request on it fails too
+        response.headers["Connection"] = "close"
         return response

@@ -14,6 +14,7 @@ from pydantic import (
     model_validator,
 )
 
+from geodesy.conditioning import MAX_COORDINATE
 from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
 from geodesy.monitoring import (
     DEFAULT_NOISE,
@@ -24,6 +25,7 @@ from geodesy.monitoring import (
     TrainingWindow,
 )
 from geodesy.options import AnalysisOptions, EstimationOptions, OptionField, option_fields
+from geodesy.photogrammetry.triangulation import MAX_SIGMA_PX
 from geodesy.timeseries import NoiseModel
 
 # strict scalars: no numeric strings, no booleans as numbers (ints are fine as floats)
@@ -379,11 +381,15 @@ class TriangulationRequest(_Model):
         False, description="Estimate the homography and triangulate on it."
     )
     sigma_px: Number = Field(
-        1.0, gt=0, description="Image noise per coordinate (pixels) for the covariances."
+        1.0,
+        gt=0,
+        le=MAX_SIGMA_PX,
+        description="Image noise per coordinate (pixels) for the covariances.",
     )
     plane_sigma: Number | None = Field(
         None,
         gt=0,
+        le=MAX_COORDINATE,
         description=(
             "Uncertainty of the plane along its normal n (world units); plane_sigma^2 n n^T "
             "is added to each planar point's covariance, which otherwise has rank 2 and "

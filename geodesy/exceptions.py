@@ -65,3 +65,7 @@ class EpochError(GeodesyError, ValueError):
 
 class OptionError(GeodesyError, ValueError):
     """An option is outside its choices or bounds; the message names the option."""
+
+
+class TimeBudgetError(GeodesyError, RuntimeError):
+    """A computation ran past the wall-clock budget it was given (:mod:`geodesy.budget`)."""

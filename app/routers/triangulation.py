@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from app.deps import SettingsDep
 from app.schemas import TriangulationRequest, TriangulationResponse
 from app.services.triangulation import triangulations
 
@@ -15,5 +16,7 @@ router = APIRouter(tags=["photogrammetry"])
     response_model=TriangulationResponse,
     summary="Optimal two-view triangulation",
 )
-def post_triangulations(request: TriangulationRequest) -> TriangulationResponse:
-    return triangulations(request)
+def post_triangulations(
+    request: TriangulationRequest, settings: SettingsDep
+) -> TriangulationResponse:
+    return triangulations(request, settings.sync_budget_s)

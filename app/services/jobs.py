@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import time
 import uuid
 from functools import partial
@@ -41,13 +42,15 @@ from app.services.queue import JobFailedError, JobQueue, Progress, Workers
 from app.services.series import SeriesFitRequest, fit_series
 from app.services.similarity import compute
 from app.services.webhooks import deliver
-from geodesy.exceptions import GeodesyError
+from geodesy.budget import time_budget
+from geodesy.exceptions import GeodesyError, TimeBudgetError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.reprocess import reprocess
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
+log = logging.getLogger("geodesy.jobs")
 RESULT_ROUTES = {"analysis": "analyses", "batch": "batches", "series": "series/fits"}
 """Where the result of each kind of job is read (under /v1)."""
 
@@ -62,26 +65,30 @@ class JobRunner:
         )
         self.workers = Workers(
             self.queue,
-            {
-                "analysis": self._run_analysis,
-                "batch": self._run_batch,
-                "series": self._run_series,
-                "webhook": self._run_webhook,
-            },
+            {"analysis": self._run_analysis, "batch": self._run_batch, "series": self._run_series},
             threads=settings.max_concurrent_jobs,
+            poll_s=settings.job_poll_s,
+        )
+        # deliveries have threads of their own: slow receivers never hold a user's job
+        self.deliveries = Workers(
+            self.queue,
+            {"webhook": self._run_webhook},
+            threads=settings.webhook_threads,
             poll_s=settings.job_poll_s,
         )
 
     def start(self) -> None:
         self.workers.start()
+        self.deliveries.start()
 
     def shutdown(self) -> None:
         self.workers.stop()
+        self.deliveries.stop(timeout_s=5.0)  # a delivery cut short is retried from the queue
 
     # --- jobs ---------------------------------------------------------------------------
 
     def submit(self, kind: str, payload: dict[str, Any]) -> JobOut:
-        if self.db.active_jobs() >= self.settings.max_queued_jobs:
+        if self.db.active_jobs(self.workers.kinds) >= self.settings.max_queued_jobs:
             raise ProblemError(
                 429,
                 "Too many requests",
@@ -110,9 +117,9 @@ class JobRunner:
         )
 
     def notify(self, payload: dict[str, Any]) -> None:
-        """Queue the webhook delivery of new alerts (past the queue limit: never refused)."""
+        """Queue the webhook delivery of new alerts (not counted in the queue limit)."""
         self.queue.enqueue("webhook", payload)
-        self.workers.wake()
+        self.deliveries.wake()
 
     def _run_webhook(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
         """POST each pending alert, retrying with a doubling wait; the outcome is on the alert."""
@@ -197,14 +204,21 @@ class JobRunner:
     # --- analyses -------------------------------------------------------------------------
 
     def analysis(self, req: AnalysisRequest) -> AnalysisOut | JobOut:
+        """Analyse now (at most ``sync_station_limit`` stations, within ``sync_budget_s``),
+        else queue: an analysis that runs past the budget starts again as a job."""
         source, target = self._analysis_epochs(req)
-        if max(len(source), len(target)) <= self.settings.sync_station_limit:
-            result = compute(source, target, AnalysisOptions.from_mapping(req.model_dump()))
-            payload = req.model_dump(mode="json")
-            return self.get_analysis(
-                self._store("analysis", payload, result.model_dump_json(), uuid.uuid4().hex)
-            )
-        return self.submit("analysis", req.model_dump(mode="json"))
+        payload = req.model_dump(mode="json")
+        if max(len(source), len(target)) > self.settings.sync_station_limit:
+            return self.submit("analysis", payload)
+        try:
+            with time_budget(self.settings.sync_budget_s):
+                result = compute(source, target, AnalysisOptions.from_mapping(req.model_dump()))
+        except TimeBudgetError:
+            log.info("analysis over the %g s budget: queued", self.settings.sync_budget_s)
+            return self.submit("analysis", payload)
+        return self.get_analysis(
+            self._store("analysis", payload, result.model_dump_json(), uuid.uuid4().hex)
+        )
 
     def _stations(self, ref: DatasetRef) -> StationSet:
         """A dataset's stations, within the station limit (422 otherwise)."""

@@ -20,7 +20,7 @@ import socket
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -77,20 +77,21 @@ class JobQueue:
         log.info("job %s queued (%s)", job_id, kind)
         return job_id
 
-    def claim(self, worker: str) -> Claimed | None:
-        """The oldest claimable job, now running under ``worker``'s lease (or None)."""
+    def claim(self, worker: str, kinds: Sequence[str]) -> Claimed | None:
+        """The oldest claimable job of one of ``kinds``, now running under ``worker``'s lease
+        (or None)."""
         while True:
-            outcome = self.db.write(lambda s: self._claim_one(s, worker))
+            outcome = self.db.write(lambda s: self._claim_one(s, worker, kinds))
             if not isinstance(outcome, str):  # "retry": an exhausted job was failed; again
                 return outcome
 
-    def _claim_one(self, s: Session, worker: str) -> Claimed | str | None:
+    def _claim_one(self, s: Session, worker: str, kinds: Sequence[str]) -> Claimed | str | None:
         t = now()
         expired = or_(Job.lease_expires.is_(None), Job.lease_expires < t)
         claimable = or_(Job.state == "queued", and_(Job.state == "running", expired))
         job = s.scalars(
             select(Job)
-            .where(claimable)
+            .where(claimable, Job.kind.in_(kinds))
             .order_by(Job.created)
             .limit(1)
             .with_for_update(skip_locked=True)
@@ -151,7 +152,8 @@ class JobQueue:
 
 
 class Workers:
-    """The worker threads of one process and their heartbeat."""
+    """The worker threads of one process for some kinds of job (those of ``functions``),
+    and their heartbeat."""
 
     def __init__(
         self,
@@ -164,6 +166,7 @@ class Workers:
         self.queue, self.functions, self.poll_s = queue, functions, poll_s
         self.id = worker_id()
         self.threads = threads
+        self.kinds = tuple(functions)
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -174,30 +177,35 @@ class Workers:
             return
         self._stop.clear()
         self._threads = [
-            threading.Thread(target=self._loop, name=f"job-{k}", daemon=True)
+            threading.Thread(target=self._loop, name=f"{self.kinds[0]}-{k}", daemon=True)
             for k in range(self.threads)
         ]
-        self._threads.append(threading.Thread(target=self._beat, name="job-lease", daemon=True))
+        lease = threading.Thread(target=self._beat, name=f"{self.kinds[0]}-lease", daemon=True)
+        self._threads.append(lease)
         for t in self._threads:
             t.start()
-        log.info("job workers started: %s (%d threads)", self.id, self.threads)
+        log.info(
+            "workers started for %s: %s (%d threads)", ", ".join(self.kinds), self.id, self.threads
+        )
 
     def wake(self) -> None:
         """A job was queued here: look now rather than at the next poll."""
         self._wake.set()
 
     def stop(self, timeout_s: float = 30.0) -> None:
-        """Let running jobs finish (up to ``timeout_s``); unfinished ones are re-queued later."""
+        """Let running jobs finish (up to ``timeout_s`` in all, s); the threads are daemons,
+        so the process ends without the others, and their jobs are claimed again once their
+        leases run out."""
         self._stop.set()
         self._wake.set()
+        deadline = time.monotonic() + timeout_s
         for t in self._threads:
-            if t.is_alive():
-                t.join(timeout_s)
+            t.join(max(0.0, deadline - time.monotonic()))
 
     def _loop(self) -> None:
         while not self._stop.is_set():
             try:
-                job = self.queue.claim(self.id)
+                job = self.queue.claim(self.id, self.kinds)
             except Exception:
                 log.exception("claiming a job failed")
                 job = None

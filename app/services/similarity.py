@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from app.config import Settings
+from app.errors import ProblemError, library_problem
 from app.schemas import SimilarityRequest, SimilarityResponse
 from app.services.convert import epoch_to_stations, response
+from geodesy.budget import time_budget
+from geodesy.exceptions import TimeBudgetError
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
 from geodesy.stations import StationSet
@@ -30,6 +33,16 @@ def compute(source: StationSet, target: StationSet, options: AnalysisOptions) ->
 
 
 def similarity(request: SimilarityRequest, settings: Settings) -> SimilarityResponse:
+    """The analysis of two inline epochs, within ``settings.sync_budget_s``."""
     source = epoch_to_stations(request.source, "source", settings.max_stations)
     target = epoch_to_stations(request.target, "target", settings.max_stations)
-    return compute(source, target, AnalysisOptions.from_mapping(request.model_dump()))
+    try:
+        with time_budget(settings.sync_budget_s):
+            return compute(source, target, AnalysisOptions.from_mapping(request.model_dump()))
+    except TimeBudgetError as err:
+        problem = library_problem(err)
+        problem["detail"] += (
+            " (GEODESY_SYNC_BUDGET_S); upload the two epochs (POST /v1/datasets) and "
+            "POST /v1/analyses, which goes on as a background job past the budget"
+        )
+        raise ProblemError(**problem) from None

@@ -6,6 +6,7 @@ import numpy as np
 
 from app.errors import ProblemError
 from app.schemas import CameraIn, TriangulatedPoint, TriangulationRequest, TriangulationResponse
+from geodesy.budget import time_budget
 from geodesy.photogrammetry import Camera, triangulate_points
 
 
@@ -16,20 +17,22 @@ def _camera(c: CameraIn) -> Camera:
         raise ProblemError(422, "Invalid data", str(err)) from None
 
 
-def triangulations(req: TriangulationRequest) -> TriangulationResponse:
+def triangulations(req: TriangulationRequest, budget_s: float) -> TriangulationResponse:
+    """Triangulate the request's points within ``budget_s`` (s) of wall-clock time."""
     p1 = np.array([p.p1 for p in req.points], dtype=float)
     p2 = np.array([p.p2 for p in req.points], dtype=float)
     plane = None if req.plane is None else (np.array(req.plane.normal), req.plane.distance)
-    out = triangulate_points(
-        p1,
-        p2,
-        _camera(req.camera1),
-        _camera(req.camera2),
-        plane=plane,
-        estimate_plane=req.estimate_plane,
-        sigma_px=req.sigma_px,
-        plane_sigma=req.plane_sigma,
-    )
+    with time_budget(budget_s):
+        out = triangulate_points(
+            p1,
+            p2,
+            _camera(req.camera1),
+            _camera(req.camera2),
+            plane=plane,
+            estimate_plane=req.estimate_plane,
+            sigma_px=req.sigma_px,
+            plane_sigma=req.plane_sigma,
+        )
     t = out.triangulation
     xyz, cov, corr = t.points.tolist(), t.points_covariance.tolist(), t.corrected_px.tolist()
     return TriangulationResponse(

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 from scipy import stats
 
 from geodesy._typing import BoolArray, FloatArray
+from geodesy.budget import check_budget
 from geodesy.covariance import EpochCovariances, blocks_of, epoch_covariances, inverse_spd
 from geodesy.deformation.statistics import (
     Ellipse,
@@ -533,6 +534,7 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
     mask = np.ones(len(ctx.ids), dtype=bool)
     history: list[str] = []
     while True:
+        check_budget()
         gt = ctx.test(fit)
         history.append(_describe(gt, int(mask.sum())))
         if gt.passed:
@@ -565,6 +567,7 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
     history = []
     iteration = 0
     for iteration in range(1, ROBUST_MAX_ITER + 1):  # noqa: B007 (reported below)
+        check_budget()
         fit = ctx.fit(everything, weights)
         S = fit.scale * fit.rotation_matrix
         d = ctx.tgt - fit.transform(ctx.src)
@@ -657,6 +660,7 @@ def _combinatorial(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
         best: tuple[float, tuple[int, ...]] | None = None
         passing = ruled_out = 0
         for subset in combinations(range(n), size):
+            check_budget()
             bits = sum(1 << a for a in subset)
             if any(t & bits == t for t in ruling):
                 ruled_out += 1

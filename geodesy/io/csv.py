@@ -21,6 +21,7 @@ mm/yr (the units of a velocity table such as ``geodesy series velocity`` prints)
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
@@ -211,15 +212,37 @@ def write_station_csv(stations: StationSet, path: str | Path) -> None:
             out.writerow([sid, *values, float(t) if np.isfinite(t) else ""])
 
 
+_TOO_MANY = re.compile(r"Expected (\d+) fields in line (\d+), saw (\d+)")
+_OPEN_QUOTE = re.compile(r"EOF inside string starting at row (\d+)")
+
+
 def _table(path: Path) -> pd.DataFrame:
-    """The file's cells as strings, with stripped column names."""
+    """The file's cells as strings, with stripped column names.
+
+    The header is read as a row of its own: every line must then have no more fields
+    than the header (pandas would otherwise take the first column of a file whose lines
+    are longer as an index, shifting every value by a column).
+    """
     try:
-        table = pd.read_csv(path, dtype=str, comment="#", skipinitialspace=True)
+        raw = pd.read_csv(path, dtype=str, comment="#", skipinitialspace=True, header=None)
     except pd.errors.EmptyDataError:
         raise file_error(str(path), "the file is empty.") from None
-    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:
+    except pd.errors.ParserError as err:
+        # pandas's tokenizer names the line; the message is said in the file's terms
+        if m := _TOO_MANY.search(str(err)):
+            raise file_error(
+                str(path), f"{m[3]} fields, the header has {m[1]}.", line=int(m[2])
+            ) from None
+        if m := _OPEN_QUOTE.search(str(err)):
+            raise file_error(
+                str(path), 'a quoted field opened here is never closed (a lone ").',
+                line=int(m[1]) + 1,
+            ) from None  # fmt: skip
+        raise file_error(str(path), "cannot be read as CSV (quoting or separators).") from None
+    except (OSError, UnicodeDecodeError) as err:
         raise file_error(str(path), f"cannot be read as CSV ({err}).") from err
-    table.columns = [str(c).strip() for c in table.columns]
+    table = raw.iloc[1:].reset_index(drop=True)
+    table.columns = [str(c).strip() for c in raw.iloc[0]]
     return table
 
 
@@ -244,9 +267,11 @@ def _numeric(
         bad = ~np.isfinite(parsed)
         if bad.any():
             row = int(np.argmax(bad))
+            cell = table[col].iloc[row]
+            got = "an empty field (or too few fields)" if pd.isna(cell) else repr(cell)
             raise file_error(
                 name,
-                f"expected a finite number, got {table[col].iloc[row]!r}.",
+                f"expected a finite number, got {got}.",
                 line=line_of[row],
                 field=col,
             )

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.budget import check_budget
 from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
 from geodesy.photogrammetry.cameras import F0, Camera
@@ -161,6 +162,7 @@ def _fns(xi: FloatArray, T: FloatArray, h: FloatArray, max_iter: int) -> tuple[F
     is nearest 0, ``M = sum W^kl xi^k xi^lT``, ``L = sum v^k v^l V^kl``, ``v = W (xi, h)``.
     """
     for k in range(1, max_iter + 1):
+        check_budget()
         Tq = np.einsum("nkij,i->nkj", T, h)  # T^(k)T h
         W = _pinv_rank(np.einsum("nki,nli->nkl", Tq, Tq), 2)
         e = xi @ h  # (n, 3)
@@ -181,6 +183,11 @@ def _fns(xi: FloatArray, T: FloatArray, h: FloatArray, max_iter: int) -> tuple[F
     )
 
 
+DEGENERATE_RTOL = 1e-12
+"""The second-smallest eigenvalue of ``sum xi xi^T`` below this times the largest: the
+algebraic system has more than one solution (a two-dimensional null space)."""
+
+
 def estimate_homography(
     p1: ArrayLike, p2: ArrayLike, *, method: str = "exact", max_iter: int = 100
 ) -> HomographyFit:
@@ -197,7 +204,12 @@ def estimate_homography(
     if len(p) < 4:
         raise DegenerateGeometryError(f"estimate_homography: need 4 correspondences, got {len(p)}.")
     xi, T = homography_xi(p)
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->ij", xi, xi))
+    ev, vec = np.linalg.eigh(np.einsum("nki,nkj->ij", xi, xi))
+    if ev[1] <= DEGENERATE_RTOL * ev[-1]:  # more than one homography fits exactly
+        raise DegenerateGeometryError(
+            "estimate_homography: the correspondences do not determine a homography "
+            "(fewer than 4 distinct points, or points too nearly on one line)."
+        )
     h = _unit(vec[:, 0])
     iterations = 0
     if method == "fns":

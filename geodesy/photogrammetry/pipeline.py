@@ -8,6 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.conditioning import MAX_COORDINATE
+from geodesy.exceptions import OptionError
 from geodesy.photogrammetry.cameras import Camera
 from geodesy.photogrammetry.homography import estimate_homography, homography_from_plane
 from geodesy.photogrammetry.triangulation import Triangulation, triangulate, triangulate_planar
@@ -46,9 +48,12 @@ def triangulate_points(
     through the points when the homography is estimated).
     """
     if plane is not None and estimate_plane:
-        raise ValueError("triangulate_points: give a plane or ask to estimate it, not both.")
-    if plane_sigma is not None and not (plane_sigma > 0 and np.isfinite(plane_sigma)):
-        raise ValueError(f"triangulate_points: plane_sigma must be positive, got {plane_sigma}.")
+        raise OptionError("triangulate_points: give a plane or ask to estimate it, not both.")
+    if plane_sigma is not None and not (0 < plane_sigma <= MAX_COORDINATE):
+        raise OptionError(
+            f"triangulate_points: plane_sigma must be in (0, {MAX_COORDINATE:g}] world units, "
+            f"got {plane_sigma}."
+        )
     if plane is not None:
         normal, distance = plane
         H = homography_from_plane(np.asarray(normal, dtype=float), float(distance), cam1, cam2)
@@ -63,7 +68,7 @@ def triangulate_points(
             _widen(tri, normal, plane_sigma), "planar (estimated homography)", H
         )
     if plane_sigma is not None:
-        raise ValueError("triangulate_points: plane_sigma needs a plane (known or estimated).")
+        raise OptionError("triangulate_points: plane_sigma needs a plane (known or estimated).")
     return SceneReconstruction(triangulate(p1, p2, cam1, cam2, sigma_px=sigma_px), "general", None)
 
 

@@ -24,10 +24,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
+from geodesy.budget import check_budget
+from geodesy.exceptions import (
+    ConvergenceError,
+    DegenerateGeometryError,
+    InputShapeError,
+    OptionError,
+)
 from geodesy.photogrammetry.cameras import F0, Camera, fundamental_matrix
 
 MAX_ITER = 100
+MAX_SIGMA_PX = 1e6
+"""Largest image noise (pixels) a covariance is predicted for: far beyond any image, and
+its square far from overflow."""
 TOL_PX2 = 1e-12  # relative change of the squared correction that ends the iteration
 # (its rounding noise is ~1e-14 relative: products of f0^2-sized terms)
 
@@ -179,6 +188,7 @@ def _correct(
     p_tilde = np.zeros_like(p)
     e0 = np.inf
     for k in range(1, max_iter + 1):
+        check_budget()
         p_tilde = step(p_hat, p_tilde)
         p_hat = p - p_tilde
         e = float(np.sum(p_tilde * p_tilde))
@@ -233,7 +243,15 @@ def reconstruct(cam1: Camera, cam2: Camera, p: FloatArray) -> FloatArray:
         rows.append((v / F0)[:, None] * P[2] - P[1])
     A = np.stack(rows, axis=1)  # (n, 4, 4): A [X; 1] = 0
     M, b = A[:, :, :3], -A[:, :, 3]
-    X = np.linalg.solve(np.swapaxes(M, 1, 2) @ M, np.einsum("nki,nk->ni", M, b)[..., None])[..., 0]
+    normal = np.swapaxes(M, 1, 2) @ M
+    try:
+        X = np.linalg.solve(normal, np.einsum("nki,nk->ni", M, b)[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        worst = int(np.argmax(np.linalg.cond(normal)))
+        raise DegenerateGeometryError(
+            f"triangulation: the two rays of point {worst} are parallel (a point at infinity, "
+            "or a plane seen edge-on): it cannot be reconstructed."
+        ) from None
     behind = (cam1.depth(X) <= 0) | (cam2.depth(X) <= 0)
     if behind.any():
         raise DegenerateGeometryError(
@@ -263,6 +281,10 @@ def _result(
     rank: int,
     sigma_px: float | None,
 ) -> Triangulation:
+    if sigma_px is not None and not (0 < sigma_px <= MAX_SIGMA_PX):
+        raise OptionError(
+            f"triangulation: sigma_px must be in (0, {MAX_SIGMA_PX:g}] pixels, got {sigma_px}."
+        )
     points = reconstruct(cam1, cam2, corrected)
     cov = None
     if sigma_px is not None:

@@ -10,6 +10,7 @@ import numpy as np
 import scipy.linalg
 
 from geodesy._typing import FloatArray
+from geodesy.budget import check_budget
 from geodesy.conditioning import ConditionedProblem
 from geodesy.exceptions import ConvergenceError, CovarianceError, DegenerateGeometryError
 from geodesy.similarity._model import ModelState, evaluate
@@ -93,6 +94,7 @@ def iterate(
     trace = [state.cost]
     step_norm = float("inf")
     for k in range(1, max_iter + 1):
+        check_budget()
         try:
             delta, memory = step(problem, state, memory)
         except DegenerateGeometryError as err:

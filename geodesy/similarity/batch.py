@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from geodesy._typing import BoolArray, FloatArray
+from geodesy.budget import check_budget
 from geodesy.covariance import block_defects, defect_text, inverse_spd_unchecked
 from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.options import EstimationOptions, Uncertainty
@@ -406,6 +407,7 @@ def _estimate(
     for k in range(1, opts.max_iter + 1):
         if not running.any():
             break
+        check_budget()
         delta, r0_new, singular = _step(opts.method, problem, state, r0, model)
         fail(singular & running, _SINGULAR if k == 1 else _DIVERGED)
         running &= ~singular

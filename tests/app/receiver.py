@@ -1,11 +1,13 @@
 """A webhook receiver on loopback for the tests: records every POST, answers each with a
-status (the first ``fail`` with ``fail_status``, and a Location when given)."""
+status (the first ``fail`` with ``fail_status``, and a Location when given), after
+``delay_s`` when it is to be slow."""
 
 from __future__ import annotations
 
 import http.server
 import json
 import threading
+import time
 
 
 class Receiver:
@@ -13,7 +15,9 @@ class Receiver:
     headers and raw body of each POST (``raw``); it answers ``fail_status`` to the first
     ``fail`` of them, 200 after."""
 
-    def __init__(self, fail: int = 0, *, fail_status: int = 500, location: str = "") -> None:
+    def __init__(
+        self, fail: int = 0, *, fail_status: int = 500, location: str = "", delay_s: float = 0.0
+    ) -> None:
         self.received: list[dict] = []
         self.raw: list[tuple[dict[str, str], bytes]] = []
         received, raw, state = self.received, self.raw, {"left": fail}
@@ -23,6 +27,7 @@ class Receiver:
                 body = self.rfile.read(int(self.headers["Content-Length"]))
                 received.append(json.loads(body))
                 raw.append((dict(self.headers), body))
+                time.sleep(delay_s)
                 status = fail_status if state["left"] > 0 else 200
                 state["left"] -= 1
                 self.send_response(status)

@@ -129,6 +129,7 @@ def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, geod
     body = assert_problem(r, 500, "internal error")
     assert "SELECT" not in r.text and "/srv" not in r.text and "RuntimeError" not in r.text
     assert r.headers["x-request-id"] == body["request_id"]
+    assert r.headers["connection"] == "close"  # the server drops it after a 500
     logged = [rec for rec in geodesy_log if body["request_id"] in rec.getMessage()]
     assert logged and "SELECT * FROM secrets" in (logged[0].exc_text or str(logged[0].exc_info))
 

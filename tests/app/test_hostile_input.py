@@ -140,3 +140,18 @@ def test_text_that_postgresql_cannot_hold_is_refused(client) -> None:
     assert_problem(deep, 422, "nested too deeply")
     for path in ("/v1/jobs/a%00b", f"{url.rsplit('/', 1)[0]}/timeseries?station=S%00"):
         assert_problem(client.get(path), 400, "control character")
+
+
+def test_degenerate_triangulations_are_4xx(client) -> None:
+    """They gave 500: a plane seen edge-on (normal 1e308 x), a noise of 1e308 px, and six
+    copies of one correspondence to estimate a homography from."""
+    from tests.app.test_findings import CAMERAS, POINTS
+
+    body = {**CAMERAS, "points": POINTS}
+    edge_on = {**body, "plane": {"normal": [1e308, 0, 1], "distance": 5}}
+    assert_problem(client.post("/v1/triangulations", json=edge_on), 422, "rays of point 0")
+    noisy = {**body, "sigma_px": 1e308}
+    assert_problem(client.post("/v1/triangulations", json=noisy), 422, "sigma_px")
+    same = [{"id": f"p{k}", "p1": [1, 2], "p2": [-50, 2]} for k in range(6)]
+    copies = {**body, "points": same, "estimate_plane": True}
+    assert_problem(client.post("/v1/triangulations", json=copies), 422, "do not determine")

@@ -207,19 +207,20 @@ def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:
     db.upgrade()
     queue = JobQueue(db, lease_s=60.0, max_attempts=2)
     job_id = queue.enqueue("batch", {"x": 1})
-    first = queue.claim("w1")
+    assert queue.claim("w0", ("webhook",)) is None  # a worker takes only its own kinds
+    first = queue.claim("w1", ("batch",))
     assert first is not None and first.id == job_id and first.attempts == 1
-    assert queue.claim("w2") is None  # held by a live lease
+    assert queue.claim("w2", ("batch",)) is None  # held by a live lease
     with db.session.begin() as s:  # w1 dies: its lease runs out
         s.get(Job, job_id).lease_expires = now() - dt.timedelta(seconds=1)
-    second = queue.claim("w2")
+    second = queue.claim("w2", ("batch",))
     assert second is not None and second.attempts == 2 and second.payload == {"x": 1}
     queue.succeed(job_id, "w1", "late")  # the dead worker's late word is ignored
     with db.session() as s:
         assert s.get(Job, job_id).state == "running"
     with db.session.begin() as s:
         s.get(Job, job_id).lease_expires = now() - dt.timedelta(seconds=1)
-    assert queue.claim("w3") is None  # max_attempts reached: failed, not claimed
+    assert queue.claim("w3", ("batch",)) is None  # max_attempts reached: failed, not claimed
     with db.session() as s:
         job = s.get(Job, job_id)
     assert job.state == "failed" and "stopped 2 times" in job.error["detail"]

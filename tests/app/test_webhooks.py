@@ -8,11 +8,12 @@ import ipaddress
 import json
 import socket
 import threading
+import time
 
 import pytest
 
 from app.services.webhooks import WebhookTargetError, check_target, deliver, signature
-from tests.app.conftest import assert_problem
+from tests.app.conftest import assert_problem, wait_job
 from tests.app.receiver import Receiver
 
 LOOPBACK = (ipaddress.ip_network("127.0.0.1/32"),)
@@ -107,3 +108,45 @@ def test_a_listener_that_does_not_speak_http_is_a_failed_attempt() -> None:
     finally:
         listener.close()
     assert error is not None and error.startswith(("BadStatusLine", "RemoteDisconnected")), error
+
+
+def test_slow_receivers_hold_no_job_and_fill_no_queue(app_client, epochs) -> None:
+    """Deliveries have threads of their own and do not count in the queue limit: while a
+    slow receiver holds the delivery thread and more deliveries wait, a batch is accepted
+    (it was 429) and finishes at once (it waited behind the deliveries)."""
+    slow = Receiver(delay_s=1.5)
+    settings = {"webhook_allow_networks": "127.0.0.1/32", "webhook_attempts": 1}
+    try:
+        with app_client(
+            webhook_threads=1, max_concurrent_jobs=1, max_queued_jobs=1, **settings
+        ) as c:
+            nets = []
+            for k in range(3):
+                net = c.post("/v1/networks", json={
+                    "name": f"slow-{k}", "thresholds": LEVELS, "webhook_url": slow.url,
+                    "options": {"alpha": 1e-4}, "persistence": {"epochs": 1, "of": 1},
+                }).json()["id"]  # fmt: skip
+                c.post(f"/v1/networks/{net}/epochs", json=epochs[0])
+                assert c.post(f"/v1/networks/{net}/epochs", json=epochs[45]).status_code == 201
+                nets.append(net)
+            ids = {d["name"]: d["id"] for d in c.get("/v1/datasets").json()}
+            body = {
+                "reference": {"dataset": ids["istanbul_1997-10.csv"]},
+                "epochs": [{"dataset": ids["istanbul_1998-03.csv"]}],
+            }
+            started = time.monotonic()
+            r = c.post("/v1/batches", json=body)
+            assert r.status_code == 202, r.text
+            assert wait_job(c, r.json()["id"])["state"] == "succeeded"
+            assert time.monotonic() - started < 1.5  # less than one slow delivery
+            alerts = [a for n in nets for a in c.get(f"/v1/networks/{n}/alerts").json()]
+            assert len(alerts) == 6 and any(a["delivery"] == "pending" for a in alerts)
+            deadline = time.monotonic() + 30
+            while any(a["delivery"] == "pending" for a in alerts):
+                assert time.monotonic() < deadline, alerts
+                time.sleep(0.1)
+                alerts = [a for n in nets for a in c.get(f"/v1/networks/{n}/alerts").json()]
+    finally:
+        slow.close()
+    assert {a["delivery"] for a in alerts} == {"delivered"}
+    assert len(slow.received) == 6

@@ -57,7 +57,14 @@ def test_columns_in_any_order_comments_and_decimal_year(tmp_path: Path) -> None:
             (HEADER, GOOD, "B,1000.0,abc,3000.0,1e-6,0,0,2e-6,0,3e-6"),
             r"line 3, field 'y_m': expected a finite number, got 'abc'",
         ),
-        ((HEADER, GOOD, "B,1000.0,,3000.0,1e-6,0,0,2e-6,0,3e-6"), r"line 3, field 'y_m'"),
+        (
+            (HEADER, GOOD, "B,1000.0,,3000.0,1e-6,0,0,2e-6,0,3e-6"),
+            r"line 3, field 'y_m': expected a finite number, got an empty field",
+        ),
+        ((HEADER, GOOD, "B,1000.0"), r"line 3, field 'y_m': .* \(or too few fields\)"),
+        # a longer line was read with its first field as an index, every value a column off
+        ((HEADER, "# c", GOOD + ",9"), r"line 3: 11 fields, the header has 10\."),
+        ((HEADER, GOOD, 'B,1000.0,"2000.0,3000.0'), r"line 3: a quoted field .* never closed"),
         ((HEADER, "# c", GOOD, GOOD), r"line 4, field 'station': duplicate station id 'A'"),
         (
             (HEADER, GOOD, "C,1,2,3,1e-6,0,0,-2e-6,0,3e-6"),
