@@ -26,6 +26,7 @@ from app.routers import (
     analyses,
     dashboard,
     datasets,
+    docs,
     health,
     networks,
     series,
@@ -96,6 +97,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         ),
         lifespan=lifespan,
         responses=COMMON_ERRORS,
+        docs_url=None,  # served from the vendored assets (app/routers/docs.py)
+        redoc_url=None,
     )
     app.state.settings, app.state.db, app.state.store = settings, db, store
     app.state.jobs = JobRunner(db, settings, store)
@@ -126,6 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestLog, metrics=metrics)
     app.include_router(health.router, dependencies=[Depends(known_query_only)])
     app.include_router(dashboard.router)
+    app.include_router(docs.router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     guarded = [Depends(require_api_key), Depends(known_query_only)]
     if settings.metrics:

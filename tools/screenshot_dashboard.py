@@ -149,15 +149,25 @@ def make_shapes(url: str) -> dict[str, tuple[str, str | None]]:
     }
 
 
-def page_check(page: str, width: int, height: int, png: Path | None = None) -> dict[str, Any]:
+DATA_CHECK = "document.body ? (document.body.dataset.check || '') : ''"
+"""What the dashboard reports of itself once drawn (its body's data-check, JSON)."""
+
+
+def page_check(
+    page: str, width: int, height: int, png: Path | None = None, expression: str = DATA_CHECK
+) -> dict[str, Any]:
     """Load ``page`` in headless Chromium with a viewport of exactly ``width`` x ``height``
     CSS px (DevTools ``Emulation.setDeviceMetricsOverride``: a window cannot be narrower
-    than 500 px; below 800 px as a phone, so the viewport tag counts); the page's
-    data-check, decoded, once it is set; with ``png``, a screenshot of the whole page."""
-    return asyncio.run(_page_check(page, width, height, png))
+    than 500 px; below 800 px as a phone, so the viewport tag counts); ``expression``
+    (JavaScript giving a JSON text, or '' while the page is not ready: by default the
+    dashboard's data-check), decoded, once it is not empty; with ``png``, a screenshot
+    of the whole page."""
+    return asyncio.run(_page_check(page, width, height, png, expression))
 
 
-async def _page_check(page: str, width: int, height: int, png: Path | None) -> dict[str, Any]:
+async def _page_check(
+    page: str, width: int, height: int, png: Path | None, expression: str
+) -> dict[str, Any]:
     # chromium's helper processes may still write to the profile as it exits
     with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         browser = subprocess.Popen(
@@ -200,10 +210,7 @@ async def _page_check(page: str, width: int, height: int, png: Path | None) -> d
                     if time.monotonic() > deadline:
                         return {"status": "error", "errors": ["the page set no data-check"]}
                     await asyncio.sleep(0.25)
-                    got = await send(
-                        "Runtime.evaluate",
-                        expression="document.body ? (document.body.dataset.check || '') : ''",
-                    )
+                    got = await send("Runtime.evaluate", expression=expression)
                     check = got["result"].get("value", "")
                 if png is not None:
                     shot = await send(

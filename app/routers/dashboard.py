@@ -13,7 +13,8 @@ router = APIRouter(include_in_schema=False)
 FRONT = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>geodesy</title></head>
 <body style="font-family:sans-serif;margin:2em"><h1>geodesy</h1>
 <ul><li><a href="/dashboard">Monitoring dashboard</a></li>
-<li><a href="/docs">API documentation</a> (<a href="/openapi.json">OpenAPI</a>)</li></ul>
+<li><a href="/docs">API documentation</a> (<a href="/redoc">ReDoc</a>,
+<a href="/openapi.json">OpenAPI</a>)</li></ul>
 </body></html>"""
 
 

@@ -42,7 +42,9 @@ _INGEST_BODY = {
     "requestBody": {
         "required": True,
         "content": {
-            "application/json": {"schema": EpochIn.model_json_schema()},
+            # the component (it is also /v1/similarity's): an inline schema with $defs of
+            # its own is valid OpenAPI 3.1, but ReDoc resolves every $ref from the root
+            "application/json": {"schema": {"$ref": f"#/components/schemas/{EpochIn.__name__}"}},
             "multipart/form-data": {
                 "schema": {
                     "type": "object",
