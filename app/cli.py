@@ -47,6 +47,7 @@ from geodesy.monitoring import (
     ALIGN_RULES,
     DEFAULT_NOISE,
     DEFAULT_PERSISTENCE,
+    DEFAULT_THRESHOLDS,
     REFERENCE_MODELS,
     Persistence,
     TrainingWindow,
@@ -55,8 +56,11 @@ from geodesy.options import AnalysisOptions
 from geodesy.report.monitoring import render_monitoring_html
 from geodesy.timeseries import NOISE_MODELS, SERIES_FORMATS
 
-DEFAULT_WARNING_MM = (10.0, 30.0)
-DEFAULT_ALARM_MM = (20.0, 60.0)
+DEFAULT_WARNING_MM = (
+    DEFAULT_THRESHOLDS.horizontal_warning_mm,
+    DEFAULT_THRESHOLDS.vertical_warning_mm,
+)
+DEFAULT_ALARM_MM = (DEFAULT_THRESHOLDS.horizontal_alarm_mm, DEFAULT_THRESHOLDS.vertical_alarm_mm)
 
 
 def _levels(text: str) -> tuple[float, float]:

@@ -19,12 +19,20 @@ from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
 from geodesy.monitoring import (
     DEFAULT_NOISE,
     DEFAULT_PERSISTENCE,
+    DEFAULT_THRESHOLDS,
     AlignRule,
     ReferenceModelName,
     State,
+    Thresholds,
     TrainingWindow,
 )
-from geodesy.options import AnalysisOptions, EstimationOptions, OptionField, option_fields
+from geodesy.options import (
+    AnalysisOptions,
+    EstimationOptions,
+    OptionField,
+    SimilarityOptions,
+    option_fields,
+)
 from geodesy.photogrammetry.triangulation import MAX_SIGMA_PX
 from geodesy.timeseries import NoiseModel
 
@@ -166,9 +174,14 @@ EstimationOptionsIn: Any = _options_model(
 AnalysisOptionsIn: Any = _options_model(
     AnalysisOptions, "AnalysisOptionsIn", "Analysis options (geodesy.AnalysisOptions)."
 )
+SimilarityOptionsIn: Any = _options_model(
+    SimilarityOptions,
+    "SimilarityOptionsIn",
+    "Options of POST /v1/similarity (geodesy.SimilarityOptions: no detection unless asked).",
+)
 
 
-class SimilarityRequest(AnalysisOptionsIn):
+class SimilarityRequest(SimilarityOptionsIn):
     source: EpochIn = Field(description="Epoch 1 (from).")
     target: EpochIn = Field(description="Epoch 2 (to); stations matched to source by id.")
 
@@ -452,6 +465,13 @@ class ThresholdsIn(_Model):
     horizontal_mm: LevelsIn = Field(description="Of the horizontal displacement length (mm).")
     vertical_mm: LevelsIn = Field(description="Of the absolute vertical displacement (mm).")
 
+    @classmethod
+    def of(cls, t: Thresholds) -> ThresholdsIn:
+        return cls(
+            horizontal_mm=LevelsIn(warning=t.horizontal_warning_mm, alarm=t.horizontal_alarm_mm),
+            vertical_mm=LevelsIn(warning=t.vertical_warning_mm, alarm=t.vertical_alarm_mm),
+        )
+
 
 class TrainingIn(_Model):
     start: EpochText = Field(description="First epoch of the training window (ISO date).")
@@ -557,7 +577,14 @@ class NetworkIn(_Model):
         default_factory=lambda: AnalysisOptionsIn(),
         description="Analysis options of every epoch against its reference.",
     )
-    thresholds: ThresholdsIn
+    thresholds: ThresholdsIn = Field(
+        default_factory=lambda: ThresholdsIn.of(DEFAULT_THRESHOLDS),
+        description="Warning and alarm levels (mm); default those of `geodesy monitor init`: "
+        f"{DEFAULT_THRESHOLDS.horizontal_warning_mm:g} / "
+        f"{DEFAULT_THRESHOLDS.horizontal_alarm_mm:g} horizontal, "
+        f"{DEFAULT_THRESHOLDS.vertical_warning_mm:g} / "
+        f"{DEFAULT_THRESHOLDS.vertical_alarm_mm:g} vertical.",
+    )
     reference: ReferenceIn | None = Field(
         None,
         description="The reference model; without it: model epoch, the first epoch ingested "

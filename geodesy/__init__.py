@@ -10,6 +10,7 @@ from geodesy.exceptions import (
     InputShapeError,
     OptionError,
     StationFileError,
+    TimeBudgetError,
 )
 from geodesy.io import read_stations
 from geodesy.options import (
@@ -18,6 +19,7 @@ from geodesy.options import (
     MODELS,
     AnalysisOptions,
     EstimationOptions,
+    SimilarityOptions,
 )
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.similarity import (
@@ -46,9 +48,11 @@ __all__ = [
     "InputShapeError",
     "OptionError",
     "SimilarityBatch",
+    "SimilarityOptions",
     "SimilarityResult",
     "StationFileError",
     "StationSet",
+    "TimeBudgetError",
     "analyze_deformation",
     "estimate_similarity",
     "estimate_similarity_batch",

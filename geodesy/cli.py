@@ -36,7 +36,7 @@ from geodesy.options import (
 )
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
-from geodesy.report.serialize import similarity_fields
+from geodesy.report.serialize import deformation_fields, similarity_fields
 from geodesy.reprocess import reprocess
 from geodesy.samples import sample_path
 from geodesy.similarity import PARAMETER_NAMES
@@ -152,11 +152,14 @@ def _parser(plugins: dict[str, EntryPoint]) -> argparse.ArgumentParser:
         description=CONVENTIONS,
     )
     est.add_argument("--json", action="store_true", help="JSON with the field names of the service")
-    sub.add_parser(
+    ana = sub.add_parser(
         "analyze",
         parents=[_two_files(), _ESTIMATION, _ANALYSIS],
         help="which stations moved (HELMR1-style text)",
         description=CONVENTIONS,
+    )
+    ana.add_argument(
+        "--json", action="store_true", help="JSON: the result of the service's POST /v1/analyses"
     )
     rep = sub.add_parser(
         "report",
@@ -300,9 +303,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     pair = _pair(args)
     result = pair.analyze(_options(args, AnalysisOptions))
     _notes(pair)
-    sys.stdout.write(
-        format_deformation_report(result, title=f"Deformation {args.source} -> {args.target}")
-    )
+    if args.json:
+        json.dump(deformation_fields(result, pair.source.xyz), sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(
+            format_deformation_report(result, title=f"Deformation {args.source} -> {args.target}")
+        )
     if not result.decided:
         raise _UndecidableError("the analysis is undecidable (see HISTORY); exit code 4")
     return EXIT_OK

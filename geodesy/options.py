@@ -304,18 +304,18 @@ class EstimationOptions(_Options):
     )
 
 
+_DETECTION = (
+    "Stable-point detection: exclusion (iterative data snooping), robust (Huber "
+    "reweighting), combinatorial (largest passing subset, n <= 16, exact with "
+    "pruning) or none (test only)."
+)
+
+
 @dataclass(frozen=True, kw_only=True)
 class AnalysisOptions(EstimationOptions):
     """:class:`EstimationOptions` plus the tests of :func:`geodesy.analyze_deformation`."""
 
-    detection: Detection = field(
-        default="exclusion",
-        metadata=_doc(
-            "Stable-point detection: exclusion (iterative data snooping), robust (Huber "
-            "reweighting), combinatorial (largest passing subset, n <= 16, exact with "
-            "pruning) or none (test only).",
-        ),
-    )
+    detection: Detection = field(default="exclusion", metadata=_doc(_DETECTION))
     alpha: Annotated[float, Gt(0), Lt(1)] = field(
         default=0.05,
         metadata=_doc("Significance level of every test, global and per station."),
@@ -349,12 +349,23 @@ class AnalysisOptions(EstimationOptions):
         return EstimationOptions.from_mapping(self.as_dict())
 
 
+@dataclass(frozen=True, kw_only=True)
+class SimilarityOptions(AnalysisOptions):
+    """:class:`AnalysisOptions` of the similarity of every station given, with its tests:
+    detection is off unless asked. What ``POST /v1/similarity`` takes; its similarity is
+    that of ``geodesy estimate`` (:class:`EstimationOptions`), detection being what
+    ``geodesy analyze`` and ``POST /v1/analyses`` are for."""
+
+    detection: Detection = field(default="none", metadata=_doc(_DETECTION))
+
+
 def options_table() -> str:
     """The options as a Markdown table: default, CLI flag, JSON field, meaning.
 
     What ``geodesy options`` prints and the README shows (a test keeps them equal).
     """
     estimation = {f.name for f in option_fields(EstimationOptions)}
+    similarity = {f.name: f.default for f in option_fields(SimilarityOptions)}
     rows = [
         "| option | default | CLI flag | JSON field | kind | what |",
         "|---|---|---|---|---|---|",
@@ -363,7 +374,9 @@ def options_table() -> str:
         flag = "--" + f.name.replace("_", "-")
         if f.kind is bool:
             flag = f"{flag} / --no-{f.name.replace('_', '-')}"
-        default = json.dumps(f.default)
+        default = f"`{json.dumps(f.default)}`"
+        if (other := similarity[f.name]) != f.default:
+            default += f" (`POST /v1/similarity`: `{json.dumps(other)}`)"
         used = "estimation" if f.name in estimation else "analysis"
-        rows.append(f"| `{f.name}` | `{default}` | `{flag}` | `{f.name}` | {used} | {f.doc} |")
+        rows.append(f"| `{f.name}` | {default} | `{flag}` | `{f.name}` | {used} | {f.doc} |")
     return "\n".join(rows) + "\n"

@@ -14,7 +14,7 @@ router = APIRouter(tags=["similarity"])
 @router.post(
     "/similarity",
     response_model=SimilarityResponse,
-    summary="ML similarity (and optional stable-point detection) of two inline epochs",
+    summary="ML similarity of two inline epochs, with its tests (detection only if asked)",
 )
 def post_similarity(request: SimilarityRequest, settings: SettingsDep) -> Response:
     # serialised once by pydantic; the declared response_model documents the shape

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from app.errors import ProblemError
-from app.schemas import EllipseOut, EpochIn, GlobalTestOut, SimilarityResponse, StationOut
+from app.schemas import EpochIn, SimilarityResponse
 from geodesy.covariance import blocks_of, cov_from_sigma_corr
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
-from geodesy.report.serialize import similarity_fields
+from geodesy.report.serialize import deformation_fields
 from geodesy.stations import StationSet
 
 
@@ -81,55 +79,11 @@ def _full_covariance(rows: list[list[float]], n: int, label: str) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
-def _nullable(values: np.ndarray) -> list[Any]:
-    """Nested lists with NaN/inf as None (JSON has no NaN)."""
-    out = values.astype(object)
-    out[~np.isfinite(values)] = None
-    listed: list[Any] = out.tolist()
-    return listed
-
-
 def response(
     result: DeformationResult, source_xyz: np.ndarray, notes: list[str]
 ) -> SimilarityResponse:
-    """The response body of a similarity/analysis."""
-    gt = result.global_test
-    recs = result.stations
-    # one conversion per array for all stations (a per-element loop costs more than the fit)
-    columns = {
-        "xyz_m": source_xyz.tolist(),
-        "residual_ecef_m": np.array([s.displacement_ecef_m for s in recs]).tolist(),
-        "displacement_enu_m": np.array([s.displacement_enu_m for s in recs]).tolist(),
-        "sigma_enu_m": np.array([s.sigma_enu_m for s in recs]).tolist(),
-        "covariance_enu_m2": np.array([s.covariance_enu_m2 for s in recs]).tolist(),
-        "w_enu": _nullable(np.array([s.w_enu for s in recs])),
-        "redundancy_enu": _nullable(np.array([s.redundancy_enu for s in recs])),
-        "mdb_enu_m": _nullable(np.array([s.mdb_enu_m for s in recs])),
-    }
-    stations = [
-        StationOut.model_construct(
-            id=s.id,
-            stable=s.stable,
-            moved=s.moved,
-            significant=s.significant,
-            ellipse=EllipseOut.model_construct(**vars(s.ellipse)),
-            statistic=s.statistic,
-            dof=s.dof,
-            p_value=s.p_value,
-            **{name: values[k] for name, values in columns.items()},
-        )
-        for k, s in enumerate(recs)
-    ]
-    return SimilarityResponse(
-        **similarity_fields(result.similarity),
-        global_test=GlobalTestOut(**vars(gt)),
-        detection=result.detection,
-        decided=result.decided,
-        stable_ids=list(result.stable_ids),
-        moved_ids=list(result.moved_ids),
-        history=list(result.history),
-        axes=result.axes,
-        axis_labels=list(result.axes_labels.components),
-        stations=stations,
-        notes=notes,
+    """The response body of a similarity/analysis: the library's fields (what
+    ``geodesy analyze --json`` prints) and what reading and pairing noted."""
+    return SimilarityResponse.model_validate(
+        {**deformation_fields(result, source_xyz), "notes": notes}
     )

@@ -8,7 +8,7 @@ from app.schemas import SimilarityRequest, SimilarityResponse
 from app.services.convert import epoch_to_stations, response
 from geodesy.budget import time_budget
 from geodesy.exceptions import TimeBudgetError
-from geodesy.options import AnalysisOptions
+from geodesy.options import AnalysisOptions, SimilarityOptions
 from geodesy.pairing import pair_epochs
 from geodesy.stations import StationSet
 
@@ -38,7 +38,7 @@ def similarity(request: SimilarityRequest, settings: Settings) -> SimilarityResp
     target = epoch_to_stations(request.target, "target", settings.max_stations)
     try:
         with time_budget(settings.sync_budget_s):
-            return compute(source, target, AnalysisOptions.from_mapping(request.model_dump()))
+            return compute(source, target, SimilarityOptions.from_mapping(request.model_dump()))
     except TimeBudgetError as err:
         problem = library_problem(err)
         problem["detail"] += (

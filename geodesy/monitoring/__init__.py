@@ -49,6 +49,7 @@ from geodesy.monitoring.reference import (
     fit_reference,
 )
 from geodesy.monitoring.states import (
+    DEFAULT_THRESHOLDS,
     LEVELS,
     MIN_TREND_EPOCHS,
     STATES,
@@ -66,6 +67,7 @@ __all__ = [
     "ALIGN_RULES",
     "DEFAULT_NOISE",
     "DEFAULT_PERSISTENCE",
+    "DEFAULT_THRESHOLDS",
     "LEVELS",
     "MIN_TREND_EPOCHS",
     "REFERENCE_MODELS",

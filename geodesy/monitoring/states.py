@@ -90,6 +90,17 @@ class Thresholds:
         return tuple(cast(State, str(s)) if k else "ok" for s, k in zip(level, sig, strict=True))
 
 
+DEFAULT_THRESHOLDS = Thresholds(
+    horizontal_warning_mm=10.0,
+    horizontal_alarm_mm=20.0,
+    vertical_warning_mm=30.0,
+    vertical_alarm_mm=60.0,
+)
+"""The levels of a network created without any (``geodesy monitor init``, ``POST
+/v1/networks``): 10 / 20 mm horizontal, 30 / 60 mm vertical (GNSS heights are about
+three times noisier than positions)."""
+
+
 @dataclass(frozen=True)
 class StationState:
     """What a dashboard shows of one station at one epoch.

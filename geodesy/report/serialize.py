@@ -1,4 +1,4 @@
-"""Plain-dict form of a similarity result, with the field names of the Python result."""
+"""Plain-dict forms of the results (JSON-ready), with the field names of the service."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from geodesy.deformation import DeformationResult
 from geodesy.similarity import PARAMETER_NAMES, SimilarityResult
 
 
@@ -46,4 +47,56 @@ def similarity_fields(sim: SimilarityResult) -> dict[str, Any]:
         "converged": sim.converged,
         "cost_trace": list(sim.cost_trace),
         "proj_pipeline": sim.to_proj_pipeline(),
+    }
+
+
+def _nullable(values: np.ndarray) -> list[Any]:
+    """Nested lists with NaN/inf as None (JSON has no NaN)."""
+    out = values.astype(object)
+    out[~np.isfinite(values)] = None
+    listed: list[Any] = out.tolist()
+    return listed
+
+
+def deformation_fields(result: DeformationResult, source_xyz: np.ndarray) -> dict[str, Any]:
+    """The fields of ``geodesy analyze --json`` and of the service's analysis responses
+    (JSON-ready): :func:`similarity_fields`, the global test, the detection and one record
+    per station with its source position ``source_xyz`` ((n, 3) float, metres)."""
+    recs = result.stations
+    # one conversion per array for all stations (a per-element loop costs more than the fit)
+    columns = {
+        "xyz_m": np.asarray(source_xyz).tolist(),
+        "residual_ecef_m": np.array([s.displacement_ecef_m for s in recs]).tolist(),
+        "displacement_enu_m": np.array([s.displacement_enu_m for s in recs]).tolist(),
+        "sigma_enu_m": np.array([s.sigma_enu_m for s in recs]).tolist(),
+        "covariance_enu_m2": np.array([s.covariance_enu_m2 for s in recs]).tolist(),
+        "w_enu": _nullable(np.array([s.w_enu for s in recs])),
+        "redundancy_enu": _nullable(np.array([s.redundancy_enu for s in recs])),
+        "mdb_enu_m": _nullable(np.array([s.mdb_enu_m for s in recs])),
+    }
+    stations = [
+        {
+            "id": s.id,
+            "stable": s.stable,
+            "moved": s.moved,
+            "significant": s.significant,
+            "ellipse": vars(s.ellipse),
+            "statistic": s.statistic,
+            "dof": s.dof,
+            "p_value": s.p_value,
+            **{name: values[k] for name, values in columns.items()},
+        }
+        for k, s in enumerate(recs)
+    ]
+    return {
+        **similarity_fields(result.similarity),
+        "global_test": vars(result.global_test),
+        "detection": result.detection,
+        "decided": result.decided,
+        "stable_ids": list(result.stable_ids),
+        "moved_ids": list(result.moved_ids),
+        "history": list(result.history),
+        "axes": result.axes,
+        "axis_labels": list(result.axes_labels.components),
+        "stations": stations,
     }
