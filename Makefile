@@ -13,15 +13,24 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,dask]'
 	touch $(STAMP)
 
-run: $(STAMP)
-	GEODESY_LOAD_SAMPLES=1 GEODESY_SAMPLE_NETWORK_DAYS=300 $(BIN)/python -m app
+HOST ?= 127.0.0.1
+PORT ?= 8000
 
+run: $(STAMP)
+	GEODESY_HOST=$(HOST) GEODESY_PORT=$(PORT) GEODESY_LOAD_SAMPLES=1 \
+		GEODESY_SAMPLE_NETWORK_DAYS=300 $(BIN)/python -m app
+
+# The analysis of the sample is undecidable, which is right: its exit code 4 is expected.
 demo: $(STAMP)
 	$(BIN)/geodesy estimate data/istanbul_1997-10.csv data/istanbul_1998-03.csv
-	-$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv
-	$(BIN)/geodesy demo
+	$(BIN)/geodesy analyze data/istanbul_1997-10.csv data/istanbul_1998-03.csv || test $$? -eq 4
+	@echo "(exit code 4 is expected: the Istanbul stations moved relative to each other, even"
+	@echo " the last 3 fail the global test, so no stable set is found; see HISTORY above)"
+	mkdir -p var
+	$(BIN)/geodesy demo -o var/geodesy-demo-report.html
 
 test: $(STAMP)
+	bash tools/system_packages.sh
 	$(BIN)/ruff check geodesy app tests benchmarks experiments tools
 	$(BIN)/ruff format --check geodesy app tests benchmarks experiments tools
 	$(BIN)/mypy

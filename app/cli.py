@@ -40,7 +40,16 @@ from app.schemas import (
 from app.services.datasets import DatasetStore
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
-from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_OK, EXIT_USAGE, option_flags, progress
+from geodesy._words import counted
+from geodesy.cli import (
+    EXIT_CONVERGENCE,
+    EXIT_INPUT,
+    EXIT_OK,
+    EXIT_USAGE,
+    error_text,
+    option_flags,
+    progress,
+)
 from geodesy.exceptions import GeodesyError, OptionError
 from geodesy.io import FORMATS, read_stations
 from geodesy.monitoring import (
@@ -363,14 +372,14 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
     for path, out in zip(args.files, outcomes, strict=True):
         if isinstance(out, (OSError, GeodesyError)):
             failed += 1
-            print(f"geodesy monitor: {path}: {out}", file=sys.stderr)
+            print(f"geodesy monitor: {error_text(out, path)}", file=sys.stderr)
         elif isinstance(out, ProblemError):
             if out.status == 409:  # a re-run over the same files skips what is there
                 skipped += 1
                 print(f"geodesy monitor: {path}: skipped: {out.detail}", file=sys.stderr)
             else:
                 failed += 1
-                print(f"geodesy monitor: {path}: {out.detail}", file=sys.stderr)
+                print(f"geodesy monitor: {error_text(out, path)}", file=sys.stderr)
         elif isinstance(out, Exception):
             raise out
         else:
@@ -381,7 +390,8 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
                 )
     done = len(args.files) - failed - skipped
     print(
-        f"geodesy monitor: {done} epochs ingested, {skipped} already there, {failed} failed",
+        f"geodesy monitor: {counted(done, 'epoch')} ingested, {skipped} already there, "
+        f"{failed} failed",
         file=sys.stderr,
     )
     return EXIT_INPUT if failed else EXIT_OK
@@ -425,9 +435,9 @@ def _cmd_import(args: argparse.Namespace) -> int:
         print(out.model_dump_json(indent=2))
     bad = sum(f.error is not None for f in out.files)
     print(
-        f"geodesy monitor: {len(out.files) - bad} of {len(out.files)} files, {out.epochs} epochs: "
-        f"{out.ingested} ingested, {out.skipped} already there, {len(out.failed)} failed; "
-        f"{out.alerts} alerts",
+        f"geodesy monitor: {len(out.files) - bad} of {counted(len(out.files), 'file')}, "
+        f"{counted(out.epochs, 'epoch')}: {out.ingested} ingested, {out.skipped} already "
+        f"there, {len(out.failed)} failed; {counted(out.alerts, 'alert')}",
         file=sys.stderr,
     )
     return EXIT_INPUT if bad or out.failed else EXIT_OK

@@ -35,8 +35,10 @@ def problem_fields(exc: ProblemError) -> dict[str, Any]:
 
 
 def library_problem(exc: GeodesyError) -> dict[str, Any]:
-    """A library error as a 422 problem: the library's message names station, file, line."""
-    return named_library_problem(type(exc).__name__, str(exc))
+    """A library error as a 422 problem: the library's message names station, file, line
+    (and ``option`` the request field that resolves it, when one does)."""
+    problem = named_library_problem(type(exc).__name__, str(exc))
+    return problem if exc.option is None else {**problem, "option": exc.option}
 
 
 def named_library_problem(error_type: str, detail: str) -> dict[str, Any]:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesy._words import counted
 from geodesy.allocator import keep_freed_memory
 from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
 from geodesy.io import FORMATS, SINEX_CONSTRAINTS, read_stations
@@ -440,7 +441,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             ]
         )
         w.writerows(rows)
-    print(f"geodesy: {len(rows)} epochs written to {Path(args.output).resolve()}", file=sys.stderr)
+    written = counted(len(rows), "epoch")
+    print(f"geodesy: {written} written to {Path(args.output).resolve()}", file=sys.stderr)
     if args.plot and epochs:
         from geodesy.report import figures
 
@@ -550,20 +552,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _parser(plugins).parse_args(argv)
         return COMMANDS[args.command](args)
     except OptionError as err:
-        print(f"geodesy: {err}", file=sys.stderr)
+        print(f"geodesy: {error_text(err)}", file=sys.stderr)
         return EXIT_USAGE
     except StationFileError as err:
-        print(f"geodesy: invalid input file: {err}", file=sys.stderr)
+        print(f"geodesy: invalid input file: {error_text(err)}", file=sys.stderr)
         return EXIT_INPUT
     except (ConvergenceError, _UndecidableError) as err:
-        print(f"geodesy: {err}", file=sys.stderr)
+        print(f"geodesy: {error_text(err)}", file=sys.stderr)
         return EXIT_CONVERGENCE
-    except GeodesyError as err:
-        print(f"geodesy: {err}", file=sys.stderr)
+    except (GeodesyError, OSError) as err:
+        print(f"geodesy: {error_text(err)}", file=sys.stderr)
         return EXIT_INPUT
-    except OSError as err:
-        print(f"geodesy: {err}", file=sys.stderr)
-        return EXIT_INPUT
+
+
+def error_text(err: BaseException, path: str | Path | None = None) -> str:
+    """An error as the command line says it: the flag of the option that resolves it
+    (``--format``), a file that cannot be opened as ``NAME: reason`` (not ``[Errno 2]``),
+    and ``path`` in front unless the message names it already (by path or by name)."""
+    if isinstance(err, OSError) and err.filename is not None:
+        text = f"{err.filename}: {err.strerror or err}"
+    else:  # a service's problem (geodesy monitor) says it in its detail
+        text = str(getattr(err, "detail", err))
+    option = getattr(err, "option", None) or getattr(err, "extra", {}).get("option")
+    if option:
+        text = f"{text.rstrip('.')} ({'--' + option.replace('_', '-')})."
+    if path is not None and not text.startswith((str(path), Path(path).name)):
+        text = f"{path}: {text}"
+    return text
 
 
 if __name__ == "__main__":

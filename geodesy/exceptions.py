@@ -11,7 +11,19 @@ from typing import Any
 
 
 class GeodesyError(Exception):
-    """Base class of all errors raised by :mod:`geodesy`."""
+    """Base class of all errors raised by :mod:`geodesy`.
+
+    Attributes
+    ----------
+    option : str or None
+        The option that resolves the error when one does (``"format"``, ``"frame"``):
+        the message names it as an option, and each interface says how it is given
+        (the command line as its flag, ``--format``).
+    """
+
+    def __init__(self, *args: object, option: str | None = None) -> None:
+        super().__init__(*args)
+        self.option = option
 
 
 class InputShapeError(GeodesyError, ValueError):

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from geodesy._typing import FloatArray
+from geodesy._words import counted
 from geodesy.covariance import has_correlations
 from geodesy.deformation import DeformationResult, analyze_deformation
 from geodesy.exceptions import DegenerateGeometryError, GeodesyError
@@ -110,7 +111,8 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
     only_tgt = tuple(s for s in target.ids if s not in in_source)
     if len(common) < 3:
         raise DegenerateGeometryError(
-            f"only {len(common)} stations are common to {source.source or 'the source'} and "
+            f"only {counted(len(common), 'station')} in common between "
+            f"{source.source or 'the source'} and "
             f"{target.source or 'the target'} (need 3); only in source: {list(only_src)}, "
             f"only in target: {list(only_tgt)}."
         )

@@ -132,7 +132,11 @@ class StationSet:
             The set has no frame, a frame is unknown, or an epoch is missing.
         """
         if self.frame is None:
-            raise FrameError(f"{self.source or 'station set'}: its frame is unknown; pass frame=.")
+            raise FrameError(
+                f"{self.source or 'station set'}: its frame is unknown; name it with the "
+                "frame option.",
+                option="frame",
+            )
         xyz, cov, full, how = transform_frame(
             self.xyz, self.cov, self.full_cov, self.epochs, self.frame, frame
         )

@@ -44,7 +44,7 @@ def test_too_few_common_stations_exit_3(tmp_path: Path, capsys) -> None:
     few = tmp_path / "few.csv"
     few.write_text("\n".join(lines[:3]) + "\n")
     assert main(["estimate", E1, str(few)]) == 3
-    assert "only 2 stations are common" in capsys.readouterr().err
+    assert "only 2 stations in common" in capsys.readouterr().err
 
 
 def test_convergence_failure_exit_4(capsys) -> None:
@@ -81,3 +81,21 @@ def test_analyze_report_undecidable_exit_4(capsys) -> None:
     out = captured.out
     assert "GLOBAL TEST" in out and "RESIDUALS IN LOCAL SYSTEM (NORTH, EAST, UP)" in out
     assert "UNDECIDABLE" in out and "HISTORY" in out
+
+
+def test_messages_say_flags_file_names_and_counts(tmp_path: Path, capsys) -> None:
+    """A hint names the flag (it said `pass format=`), a missing file its name and reason
+    (not `[Errno 2]`), and one station is not "1 stations"."""
+    odd = tmp_path / "notes.txt"
+    odd.write_text("nothing a reader knows\n")
+    assert main(["estimate", str(odd), E2]) == 3
+    err = capsys.readouterr().err
+    assert "format is not recognised" in err and "(--format)" in err and "format=" not in err
+    assert main(["estimate", str(tmp_path / "nope.csv"), E2]) == 3
+    err = capsys.readouterr().err
+    assert "nope.csv: cannot be read (No such file or directory)" in err and "Errno" not in err
+    lines = Path(E2).read_text().splitlines()
+    one = tmp_path / "one.csv"
+    one.write_text("\n".join(lines[:2]) + "\n")
+    assert main(["estimate", E1, str(one)]) == 3
+    assert "only 1 station in common" in capsys.readouterr().err

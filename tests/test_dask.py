@@ -109,7 +109,7 @@ def test_the_service_batch_job_on_a_cluster(tmp_path: Path, cluster) -> None:
     # the dataset ids differ between the two services; every other cell is equal, as text
     local, remote = ([line.split(",", 1)[1] for line in b.splitlines()] for b in bodies.values())
     assert remote == local and len(local) == 42
-    assert "only 0 stations are common" in local[-1]
+    assert "only 0 stations in common" in local[-1]
 
 
 def test_monitor_backfill_on_a_cluster_equals_the_in_process_run(

@@ -21,7 +21,7 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import select
 
 from app.db import Database, Dataset, Network, NetworkEpoch, now
-from app.errors import ProblemError
+from app.errors import ProblemError, library_problem
 from app.schemas import DatasetOut
 from geodesy.epochs import EpochLike
 from geodesy.exceptions import GeodesyError, StationFileError
@@ -94,7 +94,7 @@ class DatasetFiles:
 def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet:
     """The stations of ``ds`` (at ``epoch`` for a time series); 422 problems name the
     uploaded files, never stored paths."""
-    if ds.format in TIME_SERIES_FORMATS and epoch is None:
+    if is_time_series(ds.format) and epoch is None:
         raise ProblemError(
             422,
             "Invalid request",
@@ -103,10 +103,13 @@ def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet
         )
     files, original = list(ds.files), list(ds.original_names)
     try:
-        sset = read_stations([ds.folder / f for f in files], format=ds.format, epoch=epoch)
+        sset = read_stations(
+            [ds.folder / f for f in files], format=reading_format(ds.format), epoch=epoch
+        )
     except GeodesyError as err:
-        detail = uploaded_names(str(err), ds.folder, files, original)
-        raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+        problem = library_problem(err)
+        problem["detail"] = uploaded_names(str(err), ds.folder, files, original)
+        raise ProblemError(**problem) from None
     notes = tuple(uploaded_names(n, ds.folder, files, original) for n in sset.notes)
     return replace(sset, source=f"dataset {ds.name!r}", notes=notes)
 
@@ -232,8 +235,9 @@ class DatasetStore:
                 with target.open("wb") as out:
                     shutil.copyfileobj(stream, out, CHUNK)
                 stored.append(target.name)
-            fmt = format or detect_format(tmp / stored[0])
-            summary = _summarize([tmp / f for f in stored], fmt)
+            formats = [format or detect_format(tmp / f) for f in stored]  # each its own
+            fmt = format_label(formats)
+            summary = _summarize([tmp / f for f in stored], formats)
             n = len(summary["ids"])
             if self.max_stations and n > self.max_stations:
                 raise ProblemError(
@@ -246,12 +250,9 @@ class DatasetStore:
             tmp.replace(final)
         except GeodesyError as err:
             shutil.rmtree(tmp, ignore_errors=True)
-            raise ProblemError(
-                422,
-                "Invalid data",
-                uploaded_names(str(err), tmp, stored, names),
-                error=type(err).__name__,
-            ) from None
+            problem = library_problem(err)
+            problem["detail"] = uploaded_names(str(err), tmp, stored, names)
+            raise ProblemError(**problem) from None
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -329,10 +330,28 @@ class DatasetStore:
             return s.scalars(select(Dataset.id).where(Dataset.name == name)).first()
 
 
-def _summarize(paths: list[Path], fmt: str) -> dict[str, Any]:
-    if fmt in TIME_SERIES_FORMATS:
+def format_label(formats: list[str]) -> str:
+    """The format of a dataset's files: one name, or them all joined by ``+`` in the
+    order of the files (``pos+tenv3``), or ``mixed`` past the column's 16 characters."""
+    label = "+".join(dict.fromkeys(formats))
+    return label if len(label) <= 16 else "mixed"
+
+
+def reading_format(label: str | None) -> str | None:
+    """The ``format=`` that reads a dataset of ``label``: None (each file detected) for
+    several formats."""
+    return label if label in FORMATS else None
+
+
+def is_time_series(label: str | None) -> bool:
+    """Every file of a dataset of ``label`` is a time series (an epoch picks its record)."""
+    return label is not None and all(f in TIME_SERIES_FORMATS for f in label.split("+"))
+
+
+def _summarize(paths: list[Path], formats: list[str]) -> dict[str, Any]:
+    if all(f in TIME_SERIES_FORMATS for f in formats):
         ids, first, last = [], [], []
-        for p in paths:
+        for p, fmt in zip(paths, formats, strict=True):
             site, epochs = time_series_epochs(p, format=fmt)
             ids.append(site)
             first.append(float(epochs.min()))
@@ -346,7 +365,7 @@ def _summarize(paths: list[Path], fmt: str) -> dict[str, Any]:
             "notes": [],
             "span": [min(first), max(last)],
         }
-    s = read_stations(paths, format=fmt)
+    s = read_stations(paths, format=reading_format(format_label(formats)))
     return {"ids": list(s.ids), "epoch": s.epoch, "frame": s.frame, "notes": list(s.notes)}
 
 

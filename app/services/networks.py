@@ -66,6 +66,7 @@ from app.services.datasets import (
     DatasetFiles,
     DatasetStore,
     _utc,
+    is_time_series,
     read_stored_epoch,
     uploaded_names,
 )
@@ -75,7 +76,7 @@ from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.frames import AXES_LABELS, LocalAxes, plan_coordinates
-from geodesy.io import TIME_SERIES_FORMATS, read_sinex
+from geodesy.io import read_sinex
 from geodesy.monitoring import (
     MIN_TREND_EPOCHS,
     SEVERITY,
@@ -805,7 +806,7 @@ class NetworkService:
     def _reference(self, net: Network) -> StationSet:
         """The stations of the network's reference epoch."""
         row = self.store.get_row(net.reference_dataset or "")
-        ref_epoch = str(net.reference_epoch) if row.format in TIME_SERIES_FORMATS else None
+        ref_epoch = str(net.reference_epoch) if is_time_series(row.format) else None
         return self.store.stations(row.id, ref_epoch)
 
     def _analyze(
@@ -1207,7 +1208,7 @@ def read_network_epoch(
     as a refit reads it (picklable with partial, for Dask): a time series at that epoch,
     and the epoch set where the file gives none."""
     files, epoch = epochs[key]
-    text = str(epoch) if files.format in TIME_SERIES_FORMATS else None
+    text = str(epoch) if is_time_series(files.format) else None
     sset = read_stored_epoch({key: (files, text)}, max_stations, key)
     return sset if sset.epoch is not None else replace(sset, epochs=np.full(len(sset), epoch))
 

@@ -82,7 +82,8 @@ def detect_format(path: str | Path) -> str:
         return "txyz2"
     raise StationFileError(
         f"{path}: line 1: the format is not recognised (expected one of {FORMATS}); "
-        "pass format= to read it as one."
+        "name it with the format option to read it as one.",
+        option="format",
     )
 
 

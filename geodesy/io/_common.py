@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import calendar
 from collections.abc import Callable
 from pathlib import Path
 
@@ -129,8 +130,14 @@ def check_sigma_corr(
             )
 
 
-TIME_SERIES_TOLERANCE_YR = 0.5 / 365.25
-"""A time-series record is taken for an epoch when it lies within half a day of it."""
+TIME_SERIES_TOLERANCE_DAYS = 0.5
+"""A time-series record is taken for an epoch when it lies within half a day of it
+(inclusive: the noon record of a date given as its midnight is exactly half a day off)."""
+
+
+def _days_in_year(epoch: float) -> float:
+    year = int(np.floor(epoch))
+    return 366.0 if calendar.isleap(year) else 365.0
 
 
 def select_record(
@@ -138,10 +145,13 @@ def select_record(
 ) -> int:
     """Index of the record of a time series at ``epoch`` (decimal years).
 
+    Of two records equally near, the later: a date names its day, whose noon record
+    follows its midnight (the daily solutions of PBO, NGL and others are at noon).
+
     Raises
     ------
     StationFileError
-        No epoch given, or no record within :data:`TIME_SERIES_TOLERANCE_YR`.
+        No epoch given, or no record within :data:`TIME_SERIES_TOLERANCE_DAYS`.
     """
     if epoch is None:
         raise file_error(
@@ -149,8 +159,10 @@ def select_record(
             f"a time-series file ({len(times)} records, {times.min():.4f}-{times.max():.4f}) "
             "needs an epoch to pick a record.",
         )
-    k = int(np.argmin(np.abs(times - epoch)))
-    if abs(times[k] - epoch) > TIME_SERIES_TOLERANCE_YR:
+    days = (times - epoch) * _days_in_year(epoch)
+    # nearest first, then the later of a tie (1e-6 d: the rounding of decimal years)
+    k = int(np.lexsort((-days, np.round(np.abs(days), 6)))[0])
+    if abs(days[k]) > TIME_SERIES_TOLERANCE_DAYS + 1e-6:
         raise file_error(
             path,
             f"no record within half a day of {epoch:.4f}; the nearest is {times[k]:.4f}.",

@@ -103,7 +103,7 @@ def test_batch_json_and_csv(client, datasets) -> None:
     out = client.get(job["result_url"]).json()
     rows = out["rows"]
     assert rows[0]["parameters"] == rows[1]["parameters"]  # CSV and SINEX of the same epoch
-    assert rows[2]["error"].startswith("only 0 stations are common")
+    assert rows[2]["error"].startswith("only 0 stations in common")
     text = client.get(job["result_url"] + "/results.csv").text
     table = list(csv.DictReader(io.StringIO(text)))
     assert float(table[0]["tx_m"]) == rows[0]["parameters"][0] and table[2]["error"]

@@ -34,14 +34,17 @@ def _epochs(n: int, moved: int, seed: int = 1) -> tuple[dict, dict]:
 
 
 LONG = _epochs(1500, 300)
-"""Exclusion removes the 300 moved stations one fit at a time: 5.5 s here unbudgeted."""
+"""With detection "exclusion", which removes the 300 moved stations one fit at a time: 5.5 s here unbudgeted."""
 
 
 def test_a_similarity_over_its_budget_is_a_422(app_client) -> None:
     source, target = LONG
     with app_client(sync_budget_s=0.3, load_samples=False) as c:
         started = time.perf_counter()
-        r = c.post("/v1/similarity", json={"source": source, "target": target})
+        r = c.post(
+            "/v1/similarity",
+            json={"source": source, "target": target, "detection": "exclusion"},
+        )
         took = time.perf_counter() - started
     body = assert_problem(r, 422, "time budget of 0.3 s", "GEODESY_SYNC_BUDGET_S", "/v1/analyses")
     assert body["title"] == "Over the time budget" and body["error"] == "TimeBudgetError"
@@ -83,7 +86,7 @@ def test_a_stopped_server_does_not_wait_for_long_work(tmp_path) -> None:
         target=lambda: answer.append(
             httpx.post(
                 server.url + "/v1/similarity",
-                json={"source": source, "target": target},
+                json={"source": source, "target": target, "detection": "exclusion"},
                 timeout=60,
             )
         )

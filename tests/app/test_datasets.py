@@ -95,3 +95,21 @@ def test_upload_over_the_limit_is_413_while_streaming(app_client) -> None:
         assert_problem(r, 413)
         with c.app.state.db.session() as s:
             assert s.query(Dataset).count() == len(SAMPLE_DATASETS)  # only the samples
+
+
+def test_files_of_different_formats_are_read_each_in_its_own(client) -> None:
+    """A tenv3 and a PBO .pos series in one upload (the first file's format was applied
+    to both: "line 1, field 'n0': expected at least 23 fields"), as read_stations reads
+    the pair."""
+    names = ("LHAS.tenv3", "P156.pbo.final_igs08.pos")
+    files = [("files", (n, (DATA / "timeseries" / n).read_bytes())) for n in names]
+    r = client.post("/v1/datasets", files=files)
+    assert r.status_code == 201, r.text
+    assert r.json()["format"] == "tenv3+pos" and r.json()["station_ids"] == ["LHAS", "P156"]
+    at = client.get(f"/v1/datasets/{r.json()['id']}/stations", params={"epoch": "2006-06-15"})
+    assert at.status_code == 200, at.text
+    expected = read_stations([DATA / "timeseries" / n for n in names], epoch="2006-06-15")
+    assert [s["id"] for s in at.json()["stations"]] == list(expected.ids)
+    assert [s["xyz_m"] for s in at.json()["stations"]] == expected.xyz.tolist()
+    no_epoch = client.get(f"/v1/datasets/{r.json()['id']}/stations")
+    assert_problem(no_epoch, 422, "give an epoch")

@@ -123,6 +123,13 @@ def test_ingesting_only_bad_files_into_a_new_network_reports_each(tmp_path: Path
     err = capsys.readouterr().err
     assert "a.csv, line 1: missing column" in err and "b.csv, line 1: missing column" in err
     assert "0 epochs ingested, 0 already there, 2 failed" in err
+    # a missing file by name and reason, an unknown one named once and with its flag
+    odd = tmp_path / "README.md"
+    odd.write_text("nothing a reader knows\n")
+    assert main(["monitor", "ingest", "empty", str(tmp_path / "nope.csv"), str(odd), *store]) == 3
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'nope.csv'}: No such file or directory" in err and "Errno" not in err
+    assert err.count("README.md") == 1 and "(--format)" in err
     assert main(["monitor", "status", "empty", "--json", *store]) == 0
     status = json.loads(capsys.readouterr().out)
     assert status["reference_epoch"] is None and status["stations"] == []

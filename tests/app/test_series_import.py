@@ -147,7 +147,7 @@ def test_a_bad_file_leaves_the_network_as_it_was(client, excerpts, tmp_path) -> 
     out = client.post(f"{url}/series", files=_upload([excerpts[0], bad, excerpts[2]])).json()
     assert [f["error"] is None for f in out["files"]] == [True, False, True]
     assert out["files"][0]["records"] > 200 and out["ingested"] == 1
-    assert all("stations are common" in f and "(need 3)" in f for f in out["failed"])
+    assert all("in common between" in f and "(need 3)" in f for f in out["failed"])
     # displacements only: the error says what to give
     tenv = SERIES / "LHAS.tenv"
     fresh = _network(client, "tenv")

@@ -99,7 +99,7 @@ def test_library_errors_name_the_station(client) -> None:
     )
     assert body["station"] == "IST1"
     few = {"source": {"stations": epoch_json(E1)["stations"][:2]}, "target": tgt}
-    assert_problem(client.post("/v1/similarity", json=few), 422, "only 2 stations are common")
+    assert_problem(client.post("/v1/similarity", json=few), 422, "only 2 stations in common")
 
 
 def test_request_and_station_limits(app_client) -> None:
