@@ -73,13 +73,15 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
     frame : str, optional
         Frame of a set whose files name none.
 
-    When the two sets are in different frames, ``target`` is moved into the
-    frame of ``source`` at its own epochs (:meth:`StationSet.to_frame`).
-
     Raises
     ------
     DegenerateGeometryError
         Fewer than 3 common stations; the message lists the unmatched ids.
+
+    Notes
+    -----
+    When the two sets are in different frames, ``target`` is moved into the
+    frame of ``source`` at its own epochs (:meth:`StationSet.to_frame`).
 
     Examples
     --------

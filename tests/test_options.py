@@ -20,6 +20,7 @@ from geodesy import (
     ConvergenceError,
     EstimationOptions,
     OptionError,
+    SimilarityOptions,
     analyze_deformation,
     estimate_similarity,
     pair_epochs,
@@ -241,7 +242,7 @@ def test_cli_has_every_option_with_its_default(command: str, cls: type) -> None:
 @pytest.mark.parametrize(
     ("model", "cls"),
     [
-        (SimilarityRequest, AnalysisOptions),
+        (SimilarityRequest, SimilarityOptions),
         (AnalysisRequest, AnalysisOptions),
         (BatchRequest, EstimationOptions),
     ],
@@ -264,6 +265,6 @@ def test_openapi_has_every_option_with_its_default(client, model, cls: type) -> 
             assert number[json_key] == limit, f.name
 
 
-def test_readme_shows_the_options_table_of_the_code() -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert options_table() in readme  # regenerate with `geodesy options`
+def test_the_docs_show_the_options_table_of_the_code() -> None:
+    page = (Path(__file__).resolve().parents[1] / "docs" / "options.md").read_text()
+    assert options_table() in page  # regenerate with `geodesy options`
