@@ -138,7 +138,8 @@ class AxesLabels:
     report_order : (3,) tuple of int
         Indices into the storage order, in the order reports show them.
     system : str
-        The axes in words, for a sentence.
+        The axes in words, for a sentence (``"local system"``); :meth:`described` adds
+        the components in the order a table shows them.
     horizontal : str
         What "horizontal" is: ``"horizontal"`` or ``"x-y"``.
     azimuth : str
@@ -161,6 +162,12 @@ class AxesLabels:
         """``components`` in ``report_order``."""
         return tuple(self.components[k] for k in self.report_order)
 
+    def described(self, order: tuple[int, int, int] = (0, 1, 2)) -> str:
+        """:attr:`system` with the long names in ``order`` (the columns of the table it
+        heads: ``report_order`` for the analysis reports, storage order by default),
+        e.g. ``"local system (East, North, Up)"``."""
+        return f"{self.system} ({', '.join(self.names[k] for k in order)})"
+
 
 AXES_LABELS: dict[str, AxesLabels] = {
     "enu": AxesLabels(
@@ -168,7 +175,7 @@ AXES_LABELS: dict[str, AxesLabels] = {
         ("E", "N", "U"),
         ("East", "North", "Up"),
         (1, 0, 2),
-        "local system (North, East, Up)",
+        "local system",
         "horizontal",
         "azimuth",
         "ECEF",
@@ -178,7 +185,7 @@ AXES_LABELS: dict[str, AxesLabels] = {
         ("x", "y", "z"),
         ("x", "y", "z"),
         (0, 1, 2),
-        "the input axes (x, y, z)",
+        "the input axes",
         "x-y",
         "angle from y to x",
         "Cartesian",

@@ -93,7 +93,8 @@ def _model_sentence(a: DeformationResult) -> str:
     return (
         "Model: target = scale * R @ source + translation (position-vector convention, "
         f"{axes.frame} metres); source = epoch 1 (from), target = epoch 2 (to). "
-        f"Displacements are relative to the similarity of the stable set, in {axes.system}."
+        "Displacements are relative to the similarity of the stable set, in "
+        f"{axes.described(axes.report_order)}."
     )
 
 

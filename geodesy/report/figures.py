@@ -276,9 +276,24 @@ def station_series(
         panels[0].text(training_yr[0], 1.0, " training", transform=panels[0].get_xaxis_transform(),
                        va="top", fontsize=7, color="#76688a")  # fmt: skip
     panels[-1].set_xlabel("epoch [decimal year]")
+    panels[-1].set_xlim(*_epoch_range(t, training_yr))
     panels[-1].ticklabel_format(axis="x", useOffset=False, style="plain")
     panels[0].set_title(title, fontsize=9)
     return _png(fig)
+
+
+MIN_PAD_YR = 15 / 365.25
+"""Least margin (a fortnight) either side of a series' epochs on its time axis."""
+
+
+def _epoch_range(t: FloatArray, training_yr: tuple[float, float] | None) -> tuple[float, float]:
+    """The time axis: the epochs (and the training window) with a margin of 5 % of their
+    span, at least :data:`MIN_PAD_YR`; a single epoch got matplotlib's 5 % of the year
+    itself (1900-2100 for a network of two epochs)."""
+    ends = [float(np.min(t)), float(np.max(t)), *(training_yr or ())]
+    lo, hi = min(ends), max(ends)
+    pad = max(0.05 * (hi - lo), MIN_PAD_YR)
+    return lo - pad, hi + pad
 
 
 def _levels(ax, levels: Sequence[tuple[float, str]], *, symmetric: bool) -> None:

@@ -111,7 +111,7 @@ def render_monitoring_html(r: MonitoringReport) -> str:
         f"<p>Reference: {html.escape(reference)}; latest epoch {_epoch(r.latest_epoch_yr)} "
         f"(decimal years). Displacements are each station's motion from its reference "
         f"relative to the similarity of the other stable stations, in "
-        f"{html.escape(r.axes.system)}. {html.escape(levels)}</p>",
+        f"{html.escape(r.axes.described())}. {html.escape(levels)}</p>",
         "<h2>Stations</h2>",
         page.table(
             [

@@ -116,7 +116,8 @@ def format_deformation_report(
         f"  stable stations: {', '.join(r.stable_ids)}",
         f"  moved stations:  {', '.join(r.moved_ids) or 'none'}",
         "",
-        f"RESIDUALS IN {axes.system.upper()} [mm], relative to the stable-set similarity;",
+        f"RESIDUALS IN {axes.described(axes.report_order).upper()} [mm], relative to the "
+        "stable-set similarity;",
         "  flags: M moved (outside the stable set), * station test significant;",
         f"  T: station test statistic; ell95: 95 % {axes.horizontal} ellipse semi-axes; "
         f"az: {axes.azimuth} [deg]",

@@ -59,7 +59,8 @@ def test_monitor_commands_on_the_service_store(
     bad.write_text("station,x_m,y_m,z_m\nA,1,2\n")
     assert main(["monitor", "ingest", "slope", *files[:30], str(bad), *files[30:], *store]) == 3
     err = capsys.readouterr().err
-    assert re.search(r"bad\.csv: bad\.csv, line 1: missing column", err), err
+    assert re.search(r"bad\.csv, line 1: missing column", err), err
+    assert "bad.csv: bad.csv" not in err  # the file named once
     assert f"{DAYS} epochs ingested, 0 already there, 1 failed" in err
     assert f"{CREEP}: ok -> " in err and f"{JUMP}: ok -> alarm" in err  # the alerts
     assert main(["monitor", "ingest", "slope", *files[:3], *store]) == 0  # a re-run skips
@@ -100,6 +101,8 @@ def test_monitor_commands_on_the_service_store(
     assert main(["monitor", "report", "slope", "-o", str(report), *store]) == 0
     page = report.read_text()
     assert page.count("<img") == 12 + 1  # every station's series, the parameters
+    # the sentence names the components in the order of the columns under it
+    assert "in local system (East, North, Up)" in page and "E/N/U [mm]" in page
     assert re.search(rf"<td>{JUMP}</td><td>alarm</td>", page)
     assert re.search(rf"<td>{JUMP}</td><td>2025\.\d+</td><td>ok</td><td>alarm</td>", page)
     sys.path.insert(0, str(ROOT / "tools"))
@@ -177,7 +180,7 @@ def test_monitor_reference_webhook_epoch_and_format_flags(
     assert "gives no epoch" in capsys.readouterr().err
     argv = ["monitor", "ingest", "ist", str(path), "--format", "csv", "--epoch", "1998.2"]
     assert main([*argv, *store]) == 0
-    assert "1 epochs ingested" in capsys.readouterr().err
+    assert "1 epoch ingested" in capsys.readouterr().err
     quick = {
         "webhook_attempts": 1,
         "webhook_backoff_s": 0.01,
