@@ -35,9 +35,12 @@ if [ "$n" != "$expected" ]; then
   cat "$work/server.log" >&2
   exit 1
 fi
-# the dashboard's vendored charting and map libraries come from inside the package
+# the dashboard's vendored charting and map libraries, and the API reference pages'
+# Swagger UI and ReDoc, come from inside the package
 for asset in static/vendor/uplot-1.6.32/uPlot.iife.min.js static/vendor/leaflet-1.9.4/leaflet.js \
-  static/vendor/leaflet-1.9.4/images/layers.png static/dashboard.js; do
+  static/vendor/leaflet-1.9.4/images/layers.png static/dashboard.js \
+  static/vendor/swagger-ui-5.36.0/swagger-ui-bundle.js static/vendor/redoc-2.5.2/redoc.standalone.js \
+  docs redoc; do
   curl -fsS -o /dev/null "http://127.0.0.1:$port/$asset" || {
     echo "check_install: /$asset is not served by the installed package" >&2
     exit 1
