@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -143,8 +145,6 @@ class SimilarityResult:
     residuals: FloatArray
     source_adjusted: FloatArray
     target_adjusted: FloatArray
-    combined_covariance: FloatArray
-    residual_covariance: FloatArray
     normal_matrix_condition: float
     conditioned: bool
     uncertainty: Uncertainty = "apriori"
@@ -154,11 +154,30 @@ class SimilarityResult:
     _theta_covariance: FloatArray = field(repr=False, default_factory=lambda: np.zeros((7, 7)))
     _centre: FloatArray = field(repr=False, default_factory=lambda: np.zeros(3))
     _length: float = field(repr=False, default=1.0)
+    # the per-station (n, 3, 3) blocks, computed when first read: most callers (a batch,
+    # the monitoring of many epochs, an isotropic estimate of 100,000 stations) never do
+    _combined_covariance: Callable[[], FloatArray] = field(
+        repr=False, compare=False, default=lambda: np.zeros((0, 3, 3))
+    )
+    _residual_covariance: Callable[[], FloatArray] = field(
+        repr=False, compare=False, default=lambda: np.zeros((0, 3, 3))
+    )
 
     def __post_init__(self) -> None:
         for value in vars(self).values():
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False
+
+    @cached_property
+    def combined_covariance(self) -> FloatArray:
+        """``S V[r] S^T + V[r']`` per station (n, 3, 3), m^2 (see the class docstring)."""
+        return _read_only(self._combined_covariance())
+
+    @cached_property
+    def residual_covariance(self) -> FloatArray:
+        """Covariance of the fitted residuals per station (n, 3, 3), m^2 (see the class
+        docstring)."""
+        return _read_only(self._residual_covariance())
 
     @property
     def parameters(self) -> FloatArray:
@@ -286,3 +305,8 @@ class SimilarityResult:
             f"+proj=helmert +x={tx!r} +y={ty!r} +z={tz!r} +rx={rx!r} +ry={ry!r} +rz={rz!r} "
             f"+s={s_ppm!r} +convention=position_vector +exact"
         )
+
+
+def _read_only(a: FloatArray) -> FloatArray:
+    a.flags.writeable = False
+    return a

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -400,8 +401,6 @@ def _build_result(
         # of conditioned positions
         source_adjusted=src + L * state.source_correction,
         target_adjusted=tgt - L * state.weights.target_gain(state.weighted_residuals),
-        combined_covariance=state.weights.scaled_blocks(L**2),
-        residual_covariance=residual_covariance(problem, state, cov_theta, opts.method, L**2),
         normal_matrix_condition=condition_number,
         conditioned=problem.exact,
         uncertainty=opts.uncertainty,
@@ -409,4 +408,8 @@ def _build_result(
         _theta_covariance=cov_theta,
         _centre=problem.centre,
         _length=L,
+        _combined_covariance=partial(state.weights.scaled_blocks, L**2),
+        _residual_covariance=partial(
+            residual_covariance, problem, state, cov_theta, opts.method, L**2
+        ),
     )
