@@ -194,9 +194,12 @@ class DatasetStore:
         name: str | None,
         format: str | None,
         network_id: str | None = None,
+        parsed: StationSet | None = None,
     ) -> DatasetOut:
         """Store an upload as a dataset. ``network_id``: the network whose ingest stores it
-        (:meth:`cleanup` removes it if no epoch of that network came to hold it)."""
+        (:meth:`cleanup` removes it if no epoch of that network came to hold it);
+        ``parsed``: the stations the one file holds, when the caller wrote it (it is not
+        read back)."""
         if not uploads:
             raise ProblemError(
                 422, "Invalid request", "no file in the form field 'files'", field="files"
@@ -237,7 +240,11 @@ class DatasetStore:
                 stored.append(target.name)
             formats = [format or detect_format(tmp / f) for f in stored]  # each its own
             fmt = format_label(formats)
-            summary = _summarize([tmp / f for f in stored], formats)
+            summary = (
+                _summarize([tmp / f for f in stored], formats)
+                if parsed is None
+                else _summary_of(parsed)
+            )
             n = len(summary["ids"])
             if self.max_stations and n > self.max_stations:
                 raise ProblemError(
@@ -283,7 +290,9 @@ class DatasetStore:
             write_station_csv(sset, path)
             buffer.write(path.read_bytes())
         buffer.seek(0)
-        return self.add([(f"{name}.csv", buffer)], name=name, format="csv", network_id=network_id)
+        return self.add(
+            [(f"{name}.csv", buffer)], name=name, format="csv", network_id=network_id, parsed=sset
+        )
 
     def delete(self, ds_id: str) -> None:
         """Remove a dataset, its row first (a folder without a row is only clutter)."""
@@ -365,7 +374,10 @@ def _summarize(paths: list[Path], formats: list[str]) -> dict[str, Any]:
             "notes": [],
             "span": [min(first), max(last)],
         }
-    s = read_stations(paths, format=reading_format(format_label(formats)))
+    return _summary_of(read_stations(paths, format=reading_format(format_label(formats))))
+
+
+def _summary_of(s: StationSet) -> dict[str, Any]:
     return {"ids": list(s.ids), "epoch": s.epoch, "frame": s.frame, "notes": list(s.notes)}
 
 

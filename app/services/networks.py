@@ -163,6 +163,7 @@ class NetworkService:
         self.webhook_allow = tuple(webhook_allow)
         self._models: dict[str, tuple[tuple[int, float], ReferenceModel]] = {}
         self._solutions: dict[str, SolutionReference | VelocityTable] = {}
+        self._references: dict[tuple[str, str | None], StationSet] = {}
 
     # --- networks -------------------------------------------------------------------------
 
@@ -804,10 +805,14 @@ class NetworkService:
         return cached
 
     def _reference(self, net: Network) -> StationSet:
-        """The stations of the network's reference epoch."""
+        """The stations of the network's reference epoch (kept in memory: a dataset's
+        files do not change; reading them again cost 12 ms of every 50-station ingest)."""
         row = self.store.get_row(net.reference_dataset or "")
         ref_epoch = str(net.reference_epoch) if is_time_series(row.format) else None
-        return self.store.stations(row.id, ref_epoch)
+        key = (row.id, ref_epoch)
+        if key not in self._references:
+            self._references[key] = self.store.stations(row.id, ref_epoch)
+        return self._references[key]
 
     def _analyze(
         self, net: Network, sset: StationSet, epoch: float, model: ReferenceModel | None = None
