@@ -190,8 +190,7 @@ def _evaluate(p: _Batch, theta: FloatArray) -> _State:
 
 def _combined(p: _Batch, S: FloatArray) -> FloatArray:
     """``V_a = S V[r_a] S^T + V[r'_a]`` (B, n, 3, 3) of every problem (eq. 12)."""
-    # one contraction (1.5x the two broadcast matmuls of (B, n, 3, 3) at B = 1,000, n = 20)
-    return np.einsum("bij,bnjk,blk->bnil", S, p.vs, S, optimize=True) + p.vt
+    return S[:, None] @ p.vs @ np.swapaxes(S, 1, 2)[:, None] + p.vt
 
 
 def _true_source(p: _Batch, st: _State) -> FloatArray:
