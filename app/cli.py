@@ -46,6 +46,7 @@ from geodesy.cli import (
     EXIT_INPUT,
     EXIT_OK,
     EXIT_USAGE,
+    cli_message,
     error_text,
     option_flags,
     progress,
@@ -379,7 +380,8 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
                 print(f"geodesy monitor: {path}: skipped: {out.detail}", file=sys.stderr)
             else:
                 failed += 1
-                print(f"geodesy monitor: {error_text(out, path)}", file=sys.stderr)
+                said = cli_message(out.detail, out.extra.get("option"), path)
+                print(f"geodesy monitor: {said}", file=sys.stderr)
         elif isinstance(out, Exception):
             raise out
         else:

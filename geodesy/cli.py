@@ -566,14 +566,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def error_text(err: BaseException, path: str | Path | None = None) -> str:
-    """An error as the command line says it: the flag of the option that resolves it
-    (``--format``), a file that cannot be opened as ``NAME: reason`` (not ``[Errno 2]``),
-    and ``path`` in front unless the message names it already (by path or by name)."""
+    """An error as the command line says it (:func:`cli_message`); a file that cannot be
+    opened as ``NAME: reason`` (not ``[Errno 2]``)."""
     if isinstance(err, OSError) and err.filename is not None:
-        text = f"{err.filename}: {err.strerror or err}"
-    else:  # a service's problem (geodesy monitor) says it in its detail
-        text = str(getattr(err, "detail", err))
-    option = getattr(err, "option", None) or getattr(err, "extra", {}).get("option")
+        return cli_message(f"{err.filename}: {err.strerror or err}", None, path)
+    return cli_message(str(err), getattr(err, "option", None), path)
+
+
+def cli_message(text: str, option: str | None = None, path: str | Path | None = None) -> str:
+    """``text`` with the flag of the ``option`` that resolves it (``--format``) and
+    ``path`` in front unless the message names it already (by path or by name)."""
     if option:
         text = f"{text.rstrip('.')} ({'--' + option.replace('_', '-')})."
     if path is not None and not text.startswith((str(path), Path(path).name)):
