@@ -90,6 +90,8 @@ def _validated_blocks(
     return c, rows
 
 
+_LOWER = np.array([3, 6, 7])
+"""Flat indices (row-major) of ``yx, zx, zy`` in a 3x3 block."""
 NOT_FINITE, TOO_LARGE, ASYMMETRIC, INDEFINITE = 1, 2, 3, 4
 """The codes of :func:`block_defects` (0: a valid covariance block)."""
 
@@ -111,7 +113,7 @@ def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
     flat = c.reshape(*c.shape[:-2], 9)
     upper = packed.pack(c)
-    lower = np.moveaxis(flat[..., [3, 6, 7]], -1, 0)  # yx, zx, zy
+    lower = np.moveaxis(flat[..., _LOWER], -1, 0)  # yx, zx, zy
     # finite and within bounds, without temporaries: NaN fails both comparisons
     clean = upper.size == 0 or all(
         bool(part.max() <= MAX_VARIANCE) and bool(part.min() >= -MAX_VARIANCE)
@@ -130,8 +132,11 @@ def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
         np.maximum(np.abs(rows[1] - lower[0]), np.abs(rows[2] - lower[1])),
         np.abs(rows[4] - lower[2]),
     )
-    codes[(codes == 0) & (gap > SYMMETRY_RTOL * diagonal)] = ASYMMETRIC
-    codes[(codes == 0) & ~packed.leading_minors_ok(rows, PSD_RTOL)] = INDEFINITE
+    asymmetric = gap > SYMMETRY_RTOL * diagonal
+    indefinite = ~packed.leading_minors_ok(rows, PSD_RTOL)
+    if asymmetric.any() or indefinite.any():  # the rare path: code each station
+        codes[(codes == 0) & asymmetric] = ASYMMETRIC
+        codes[(codes == 0) & indefinite] = INDEFINITE
     return codes, upper
 
 

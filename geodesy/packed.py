@@ -16,11 +16,11 @@ import numpy as np
 
 from geodesy._typing import BoolArray, FloatArray
 
-PACKED = (0, 1, 2, 4, 5, 8)
+PACKED = np.array([0, 1, 2, 4, 5, 8])
 """Flat indices (row-major) of ``xx, xy, xz, yy, yz, zz`` in a 3x3 block."""
-UNPACK = (0, 1, 2, 1, 3, 4, 2, 4, 5)
+UNPACK = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 """The packed row of each of the nine elements of a block (row-major)."""
-EXPAND = np.eye(6)[list(UNPACK)]
+EXPAND = np.eye(6)[UNPACK]
 """(9, 6): the full row-major block from its packed elements."""
 _TINY = 64 * np.finfo(float).eps
 """A leading minor of a block divided by its largest diagonal element at or below this
@@ -30,14 +30,14 @@ counts as zero (rounding level)."""
 def pack(blocks: FloatArray) -> FloatArray:
     """``(6, ...)`` contiguous rows of the symmetric blocks ``(..., 3, 3)``."""
     lead = blocks.shape[:-2]
-    return np.moveaxis(blocks.reshape(*lead, 9), -1, 0)[list(PACKED)]
+    return np.moveaxis(blocks.reshape(*lead, 9), -1, 0)[PACKED]
 
 
 def unpack(rows: FloatArray) -> FloatArray:
     """The ``(..., 3, 3)`` blocks of packed ``rows`` (6, ...): a new array, laid out as the
     gather from the rows leaves it (the element index slowest in memory; making it
     C-contiguous would cost four times the gather)."""
-    return np.moveaxis(rows, 0, -1)[..., list(UNPACK)].reshape(*rows.shape[1:], 3, 3)
+    return np.moveaxis(rows, 0, -1)[..., UNPACK].reshape(*rows.shape[1:], 3, 3)
 
 
 def congruence_matrix(S: FloatArray) -> FloatArray:
@@ -47,7 +47,7 @@ def congruence_matrix(S: FloatArray) -> FloatArray:
     ``S (x) S`` restricted to the packed rows and applied to the expanded block.
     """
     kron = (S[:, None, :, None] * S[None, :, None, :]).reshape(9, 9)  # S (x) S, as np.kron
-    return kron[list(PACKED)] @ EXPAND
+    return kron[PACKED] @ EXPAND
 
 
 def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
@@ -121,8 +121,7 @@ def leading_minors_ok(rows: FloatArray, tol: float) -> BoolArray:
     """Whether every principal minor of each packed block (6, ...), divided by the
     block's largest diagonal element, is at least ``-tol`` (positive semi-definite)."""
     scale = diagonal_scale(rows)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a, b, c, d, e, f = rows / np.where(scale > 0, scale, 1.0)
+    a, b, c, d, e, f = rows / np.where(scale > 0, scale, 1.0)
     ok = (a >= -tol) & (d >= -tol) & (f >= -tol)
     df_ee = d * f - e * e
     for minor in (a * d - b * b, a * f - c * c, df_ee):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
+from scipy.linalg import lapack
 
 from geodesy._typing import FloatArray
 from geodesy.budget import check_budget
@@ -51,7 +51,17 @@ def solve_normal_equations(
             f"estimate_similarity: the normal matrix is singular (condition number {cond:.3g}); "
             "the stations are collinear or coincident and do not determine the parameters."
         )
-    return scipy.linalg.cho_solve(scipy.linalg.cho_factor(N), b)
+    # LAPACK directly: the 7x7 system costs microseconds, scipy.linalg's checking
+    # wrappers ten times that (a monitoring backfill solves millions of them)
+    factor, info = lapack.dpotrf(N)
+    if info == 0:
+        x, info = lapack.dpotrs(factor, b)
+    if info != 0:  # positive definite to the condition limit, so only on NaN
+        raise DegenerateGeometryError(
+            "estimate_similarity: the normal matrix is not positive definite; the stations "
+            "do not determine the parameters."
+        )
+    return x
 
 
 def normal_matrix_condition(N: FloatArray) -> float:
@@ -59,8 +69,10 @@ def normal_matrix_condition(N: FloatArray) -> float:
     d = np.sqrt(np.diag(N))
     if not np.all(d > 0):
         return float("inf")
-    eig = np.linalg.eigvalsh(N / np.outer(d, d))
-    return float(eig[-1] / eig[0]) if eig[0] > 0 else float("inf")
+    eig, _, info = lapack.dsyevd(N / d / d[:, None], compute_v=0)
+    if info != 0 or not eig[0] > 0:
+        return float("inf")
+    return float(eig[-1] / eig[0])
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,8 @@ from geodesy.rotation import (
 from geodesy.similarity._design import Design
 from geodesy.similarity._weights import BlockWeights, FullWeights, Weights
 
+_EYE3 = np.eye(3)
+
 
 @dataclass(frozen=True)
 class ModelState:
@@ -81,7 +83,7 @@ class ModelState:
     @property
     def S(self) -> FloatArray:
         """Scale-rotation matrix ``S`` (3, 3)."""
-        return self.s_minus_i + np.eye(3)
+        return self.s_minus_i + _EYE3
 
     @property
     def Q(self) -> FloatArray:
@@ -99,13 +101,16 @@ def evaluate(
         s_minus_i = scale_rotation_minus_identity(dq)
         # e = d - (S - I) x - tau: every term is of the size of the motion.
         # one product [x, 1] @ [-(S - I)^T; -tau^T]: a (3,) broadcast over (n, 3) costs more
-        e = problem.source_and_ones @ np.vstack([-s_minus_i.T, -tau])
+        motion = np.empty((4, 3))
+        np.negative(s_minus_i.T, out=motion[:3])
+        np.negative(tau, out=motion[3])
+        e = problem.source_and_ones @ motion
         e += problem.displacement
-        S = s_minus_i + np.eye(3)
+        S = s_minus_i + _EYE3
     else:
         # The seed's plain form on raw coordinates: S from eq. (3), e = r' - S r - t.
         S = scale_rotation_matrix(q)
-        s_minus_i = S - np.eye(3)
+        s_minus_i = S - _EYE3
         e = problem.target - problem.source @ S.T - tau
     W: Weights
     if problem.full is None:

@@ -19,7 +19,7 @@ from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import solve_normal_equations
 from geodesy.similarity._model import ModelState, design
 from geodesy.similarity._parameters import parameter_basis
-from geodesy.similarity._weights import BlockWeights
+from geodesy.similarity._weights import BlockWeights, block_normal
 
 PPB = 1e9
 
@@ -45,20 +45,19 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
 
     The closed form of eq. (45) agrees with unit-weight least squares to first
     order, whose covariance under the true (anisotropic) errors is
-    ``H^-1 (sum A^T V A) H^-1`` with ``H = sum A^T A``.
+    ``H^-1 (sum A^T V A) H^-1`` with ``H = sum A^T A`` (both from moments of the
+    stations, :func:`~geodesy.similarity._weights.block_normal`: no (n, 3, 7) stack).
     """
-    A = design(state, problem.source).dense()
+    A = design(state, problem.source)
     H_inv = _unit_weight_inverse(A, problem, state)
-    VA = state.weights.times(A)
-    return H_inv @ (A.reshape(-1, 7).T @ VA.reshape(-1, 7)) @ H_inv
+    return H_inv @ state.weights.covariance_normal(A) @ H_inv
 
 
-def _unit_weight_inverse(
-    A: FloatArray, problem: ConditionedProblem, state: ModelState
-) -> FloatArray:
+def _unit_weight_inverse(A: Design, problem: ConditionedProblem, state: ModelState) -> FloatArray:
     """``H^-1`` (7, 7), ``H = sum A^T A`` on the estimated parameters."""
-    flat = A.reshape(-1, 7)
-    return solve_normal_equations(flat.T @ flat, np.eye(7), parameter_basis(problem.model, state.q))
+    identity = np.broadcast_to(packed.pack(np.eye(3))[:, None], (6, problem.n))
+    H = block_normal(identity, A)
+    return solve_normal_equations(H, np.eye(7), parameter_basis(problem.model, state.q))
 
 
 def residual_covariance(
@@ -85,8 +84,9 @@ def residual_covariance(
         A_dense = A.dense()
         return scale * (state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
     V = state.combined_cov
-    A_dense = design(state, problem.source).dense()
-    H_inv = _unit_weight_inverse(A_dense, problem, state)
+    A_source = design(state, problem.source)
+    A_dense = A_source.dense()
+    H_inv = _unit_weight_inverse(A_source, problem, state)
     K = A_dense @ H_inv @ np.swapaxes(state.weights.times(A_dense), 1, 2)  # A H^-1 A^T V
     return scale * (V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
 
@@ -102,8 +102,8 @@ def _fitted_rows(A: Design, cov_theta: FloatArray) -> FloatArray:
     G = np.einsum("kri,ij,msj->kmrs", M, cov_theta[:4, :4], M).reshape(9, 9)
     H = np.einsum("kri,is->krs", M, cov_theta[:4, 4:])
     # pack (k, m) by summing both orders (outer_products keeps one), (r, s) by picking
-    G_rows = (packed.EXPAND.T @ G)[:, list(packed.PACKED)]
-    H_rows = (H + np.swapaxes(H, 1, 2)).reshape(3, 9)[:, list(packed.PACKED)]
+    G_rows = (packed.EXPAND.T @ G)[:, packed.PACKED]
+    H_rows = (H + np.swapaxes(H, 1, 2)).reshape(3, 9)[:, packed.PACKED]
     out = G_rows.T @ packed.outer_products(A.points)
     out += H_rows.T @ A.points.T
     out += packed.pack(cov_theta[4:, 4:])[:, None]

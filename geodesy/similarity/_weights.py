@@ -48,6 +48,28 @@ def _per_station(M: FloatArray, x: FloatArray) -> FloatArray:
     return np.einsum("ij,nj...->ni...", M, x)
 
 
+def block_normal(rows: FloatArray, design: Design) -> FloatArray:
+    """``A^T X A`` (7, 7) for block-diagonal ``X`` of packed ``rows`` (6, n), from moments of
+    the design's points ``p`` (:mod:`._design`).
+
+    With ``U(p)[r, i] = sum_k p_k M[k, r, i]``:
+    ``N_qq = M M : sum_a p p^T (x) X_a``, ``N_qt = M : sum_a p (x) X_a`` and
+    ``N_tt = sum_a X_a``; each moment is one BLAS product over the stations.
+    """
+    p = design.points
+    M = design.M.reshape(9, 4)  # [(k, r), i]
+    # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m X_rs, reordered to [(k, r), (m, s)]
+    moment2 = packed.EXPAND @ (packed.outer_products(p) @ rows.T) @ packed.EXPAND.T
+    moment2 = moment2.reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
+    moment1 = (rows @ p).T @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k X_rs
+    N = np.empty((7, 7))
+    N[:4, :4] = M.T @ moment2 @ M
+    N[:4, 4:] = M.T @ moment1.reshape(9, 3)
+    N[4:, :4] = N[:4, 4:].T
+    N[4:, 4:] = (packed.EXPAND @ rows.sum(axis=1)).reshape(3, 3)
+    return 0.5 * (N + N.T)
+
+
 @dataclass(frozen=True)
 class BlockWeights:
     """Block-diagonal ``V`` and its inverse ``W`` (no cross-station correlation), as
@@ -99,22 +121,12 @@ class BlockWeights:
         return np.einsum("nij,nj...->ni...", self.inv, x)
 
     def normal(self, design: Design) -> FloatArray:
-        """``A^T W A`` (7, 7) from moments of the design's points ``p`` (:mod:`._design`).
+        """``A^T W A`` (7, 7) (:func:`block_normal` of ``W``)."""
+        return block_normal(self.inv_rows, design)
 
-        With ``U(p)[r, i] = sum_k p_k M[k, r, i]``:
-        ``N_qq = M M : sum_a p p^T (x) W_a``, ``N_qt = M : sum_a p (x) W_a`` and
-        ``N_tt = sum_a W_a``; each moment is one BLAS product over the stations.
-        """
-        p, M, W = design.points, design.M, self.inv_rows
-        # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m W_rs
-        moment2 = packed.EXPAND @ (packed.outer_products(p) @ W.T) @ packed.EXPAND.T
-        moment1 = (W @ p).T @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k W_rs
-        N = np.empty((7, 7))
-        N[:4, :4] = np.einsum("kri,msj,kmrs->ij", M, M, moment2.reshape(3, 3, 3, 3))
-        N[:4, 4:] = np.einsum("kri,krs->is", M, moment1.reshape(3, 3, 3))
-        N[4:, :4] = N[:4, 4:].T
-        N[4:, 4:] = (packed.EXPAND @ W.sum(axis=1)).reshape(3, 3)
-        return 0.5 * (N + N.T)
+    def covariance_normal(self, design: Design) -> FloatArray:
+        """``A^T V A`` (7, 7), the middle of a sandwich covariance."""
+        return block_normal(self.cov_rows, design)
 
     def times(self, A: FloatArray) -> FloatArray:
         """``V A`` (n, 3, k) for ``A`` (n, 3, k)."""
@@ -258,6 +270,11 @@ class FullWeights:
         flat = design.dense().reshape(-1, 7)
         N = flat.T @ self._solve(flat)
         return 0.5 * (N + N.T)
+
+    def covariance_normal(self, design: Design) -> FloatArray:
+        """``A^T V A`` (7, 7), the middle of a sandwich covariance."""
+        flat = design.dense().reshape(-1, 7)
+        return flat.T @ self.full_cov.matvec(self.S, flat)
 
     def times(self, A: FloatArray) -> FloatArray:
         """``V A`` (n, 3, k) for ``A`` (n, 3, k)."""

@@ -1,7 +1,8 @@
 """Closed-form similarity under the homogeneous isotropic noise model (seed 001 sec. 7).
 
 Scale from the ratio of RMS distances to the centroids (eq. 45), rotation from
-the SVD of the cross-covariance (the Kabsch/Umeyama solution), translation from
+the cross-covariance (Horn's quaternion: the rotation of the Kabsch/Umeyama SVD
+solution, :func:`geodesy.rotation.optimal_rotation_quaternion`), translation from
 the centroids. Used as the default initial value of the iterative methods and as
 the ``"isotropic"`` method that most tools report.
 """
@@ -9,11 +10,14 @@ the ``"isotropic"`` method that most tools report.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import ConditionedProblem
-from geodesy.rotation import quaternion_increment, scale_rotation_minus_identity
+from geodesy.rotation import (
+    optimal_rotation_quaternion,
+    scale_rotation_minus_identity,
+    scaled_quaternion_increment,
+)
 
 
 def isotropic_theta(problem: ConditionedProblem) -> FloatArray:
@@ -58,13 +62,8 @@ def closed_form_theta(
     scale_change = np.zeros_like(sxx)
     if model == "similarity":
         scale_change = s2_minus_1 / (1.0 + np.sqrt(1.0 + s2_minus_1))
-    H = xx + dx  # sum x'_a x_a^T; R maximises tr(R^T H)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.broadcast_to(np.eye(3), H.shape).copy()  # a rotation, not a reflection
-    D[..., 2, 2] = np.sign(np.linalg.det(U @ Vt))
-    R = (U @ D @ Vt).reshape(-1, 3, 3)
-    rotvec = Rotation.from_matrix(R).as_rotvec().reshape(*H.shape[:-2], 3)
-    dq = quaternion_increment(scale_change, rotvec)
+    H = xx + dx  # sum x'_a x_a^T; R maximises tr(R^T H) (Horn's quaternion)
+    dq = scaled_quaternion_increment(scale_change, optimal_rotation_quaternion(H))
     # tau = mean(x') - S mean(x) = mean(d) - (S - I) mean(x)
     s_minus_i = scale_rotation_minus_identity(dq)
     tau = mean_d - np.einsum("...ij,...j->...i", s_minus_i, mean_x)

@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, centroid, condition
@@ -379,7 +378,7 @@ def _build_result(
         translation=problem.translation_to_origin(tau, state.s_minus_i),
         scale=1.0 + scale_change,
         scale_change_ppb=1e9 * scale_change,
-        rotation_matrix=Rotation.from_rotvec(rotvec_rad).as_matrix(),
+        rotation_matrix=state.S / (state.q @ state.q),  # R = S / s
         rotation_vector_mas=rotvec_mas,
         rotation_axis=rotvec_rad / angle_rad if angle_rad > 0 else np.zeros(3),
         rotation_angle_deg=float(np.degrees(angle_rad)),

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
+    optimal_rotation_quaternion,
     quaternion_derivative_matrices,
     quaternion_increment,
     quaternion_jacobian,
@@ -17,6 +18,7 @@ from geodesy.rotation import (
     rotvec_jacobian,
     scale_rotation_matrix,
     scale_rotation_minus_identity,
+    scaled_quaternion_increment,
 )
 
 RNG_SEED = 20261212
@@ -99,3 +101,39 @@ def test_rotvec_jacobian_matches_finite_differences(q: list[float]) -> None:
     np.testing.assert_allclose(
         rotvec_jacobian(q), _numeric_jacobian(rotvec_from_quaternion, q), atol=1e-7
     )
+
+
+def _svd_rotation(H: np.ndarray) -> np.ndarray:
+    """The Kabsch/Umeyama rotation maximising tr(R^T H): an independent computation."""
+    U, _, Vt = np.linalg.svd(H)
+    return U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+
+
+@pytest.mark.parametrize("reflected", [False, True])
+def test_horn_quaternion_is_the_svd_rotation(reflected: bool) -> None:
+    """Horn's eigenvector gives the rotation of the SVD solution, also for data whose best
+    orthogonal fit is a reflection (then both give the best rotation), one or a stack."""
+    rng = np.random.default_rng(RNG_SEED + 7)
+    H = []
+    for k in range(50):
+        x = rng.normal(size=(8, 3))
+        R = Rotation.random(random_state=k).as_matrix()
+        y = (x @ R.T) * (-1.0 if reflected else 1.0) + rng.normal(scale=0.1, size=x.shape)
+        H.append((y - y.mean(0)).T @ (x - x.mean(0)))
+    q = optimal_rotation_quaternion(np.array(H))
+    assert q.shape == (50, 4) and np.all(q[:, 0] >= 0)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, rtol=1e-15)
+    for qk, Hk in zip(q, H, strict=True):
+        np.testing.assert_allclose(scale_rotation_matrix(qk), _svd_rotation(Hk), atol=1e-13)
+
+
+def test_scaled_increment_keeps_the_digits_of_small_motions() -> None:
+    """sqrt(s) q - 1 formed without the cancellation of q0 - 1: against the exact rational
+    value for a rotation of 1e-9 rad and a scale change of 2e-9."""
+    w, ds = 1e-9, 2e-9
+    q = np.array([np.cos(w / 2), np.sin(w / 2), 0.0, 0.0])
+    dq = scaled_quaternion_increment(ds, q)
+    # sqrt(1 + ds) cos(w/2) - 1 = ds/2 - ds^2/8 - w^2/8 + O(1e-27)
+    expected = ds / 2 - ds**2 / 8 - w**2 / 8
+    assert abs(dq[0] - expected) <= 1e-16 * abs(expected)
+    np.testing.assert_allclose(dq, quaternion_increment(ds, [w, 0.0, 0.0]), rtol=1e-15)
