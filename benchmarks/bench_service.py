@@ -55,7 +55,11 @@ def request_body(src, tgt, cov) -> dict:
     return {"source": epoch(src), "target": epoch(tgt)}
 
 
-def start_server(data_dir: Path, workers: int) -> tuple[subprocess.Popen, str]:
+def start_server(
+    data_dir: Path, workers: int, *, database_url: str | None = None, root: Path = ROOT
+) -> tuple[subprocess.Popen, str]:
+    """``python -m app`` of the checkout ``root`` on a free loopback port (SQLite in
+    ``data_dir``, or ``database_url``); returns the process and its URL once ready."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -67,7 +71,11 @@ def start_server(data_dir: Path, workers: int) -> tuple[subprocess.Popen, str]:
         "GEODESY_WORKERS": str(workers),
         "GEODESY_LOG_LEVEL": "WARNING",
     }
-    proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=ROOT, env=env)
+    if database_url is not None:
+        env["GEODESY_DATABASE_URL"] = database_url
+    # the checkout's own packages first (another checkout times its own code)
+    env["PYTHONPATH"] = str(root)
+    proc = subprocess.Popen([sys.executable, "-m", "app"], cwd=root, env=env)
     url = f"http://127.0.0.1:{port}"
     for _ in range(300):
         try:
