@@ -128,7 +128,8 @@ def main() -> None:
                 db = "PostgreSQL" if opts.postgres else "SQLite"
                 print(
                     f"python -m app of {opts.root.resolve()}, {db}; "
-                    f"{opts.stations} stations, {opts.days} daily epochs"
+                    f"{opts.stations} stations, {opts.days} daily epochs; the analysis column "
+                    f"is the library of {ROOT}, in this process"
                 )
                 first, last = (
                     analysis_ms(epochs[1:21], epochs[0]),

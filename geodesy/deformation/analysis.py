@@ -22,7 +22,7 @@ global test still fails there, the result says the network is undecidable.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import combinations
 from math import comb
@@ -321,6 +321,7 @@ class _Context:
     ids: tuple[str, ...]
     options: AnalysisOptions
     estimation: EstimationOptions  # options.estimation, built once for every fit
+    _fits: dict[bytes, SimilarityResult] = field(default_factory=dict)  # by mask, unweighted
 
     @cached_property
     def axes(self) -> tuple[FloatArray, LocalAxes]:
@@ -328,6 +329,17 @@ class _Context:
         return local_axes(self.src)
 
     def fit(self, mask: BoolArray, scale: FloatArray | None = None) -> SimilarityResult:
+        """The fit of the stations in ``mask`` (covariances inflated by ``scale``, the robust
+        weights); unweighted fits are kept: the final result refits the stable set the
+        search ended with, which it has fitted already (all stations, when none moved)."""
+        if scale is not None:
+            return self._fit(mask, scale)
+        key = mask.tobytes()
+        if key not in self._fits:
+            self._fits[key] = self._fit(mask, None)
+        return self._fits[key]
+
+    def _fit(self, mask: BoolArray, scale: FloatArray | None) -> SimilarityResult:
         covs = self.covs.subset(mask)
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
             covs = covs.inflated(scale[mask])
