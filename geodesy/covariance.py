@@ -202,13 +202,6 @@ def inverse_spd_rows(
     return inv
 
 
-def inverse_spd_unchecked(cov: FloatArray) -> tuple[FloatArray, BoolArray]:
-    """:func:`inverse_spd` of blocks (..., 3, 3) without raising: the inverses (garbage
-    where not positive definite) and the (...,) mask of the blocks that are not."""
-    inv, bad = packed.inverse(packed.pack(cov))
-    return packed.unpack(inv), bad
-
-
 def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:
     """First-order propagation ``J C J^T`` (batched over leading axes)."""
     return jacobian @ cov @ np.swapaxes(jacobian, -1, -2)

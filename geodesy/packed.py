@@ -41,20 +41,31 @@ def unpack(rows: FloatArray) -> FloatArray:
 
 
 def congruence_matrix(S: FloatArray) -> FloatArray:
-    """``K`` (6, 6) with ``pack(S X S^T) = K @ pack(X)`` for every symmetric ``X``.
+    """``K`` (..., 6, 6) with ``pack(S X S^T) = K @ pack(X)`` for every symmetric ``X``, of
+    ``S`` (..., 3, 3).
 
     Row-major, ``(S X S^T)_rs = sum_kl S_rk S_sl X_kl``: the Kronecker product
     ``S (x) S`` restricted to the packed rows and applied to the expanded block.
     """
-    kron = (S[:, None, :, None] * S[None, :, None, :]).reshape(9, 9)  # S (x) S, as np.kron
-    return kron[PACKED] @ EXPAND
+    lead = S.shape[:-2]
+    kron = S[..., :, None, :, None] * S[..., None, :, None, :]  # S (x) S, as np.kron
+    return kron.reshape(*lead, 9, 9)[..., PACKED, :] @ EXPAND
+
+
+def congruence(S: FloatArray, rows: FloatArray) -> FloatArray:
+    """Packed ``S X_a S^T`` (6, ..., n) of packed blocks ``rows`` (6, ..., n), one ``S``
+    (..., 3, 3) per leading index: one (6, 6) x (6, n) product per ``S``."""
+    K = congruence_matrix(S)
+    if rows.ndim == 2:
+        return K @ rows
+    return np.moveaxis(K @ np.moveaxis(rows, 0, -2), -2, 0)
 
 
 def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
-    """``X_a x_a`` per station: packed ``rows`` (6, n), ``x`` (n, 3) -> (n, 3)."""
+    """``X_a x_a`` per station: packed ``rows`` (6, ..., n), ``x`` (..., n, 3) -> (..., n, 3)."""
     xx, xy, xz, yy, yz, zz = rows
-    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
-    out = np.empty((3, x.shape[0]))
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+    out = np.empty((3, *x.shape[:-1]))
     np.multiply(xx, x0, out=out[0])
     out[0] += xy * x1
     out[0] += xz * x2
@@ -64,14 +75,14 @@ def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
     np.multiply(xz, x0, out=out[2])
     out[2] += yz * x1
     out[2] += zz * x2
-    return out.T
+    return np.moveaxis(out, 0, -1)
 
 
 def outer_products(x: FloatArray) -> FloatArray:
-    """Packed ``x_a x_a^T`` (6, n) of points ``x`` (n, 3)."""
-    out = np.empty((6, x.shape[0]))
+    """Packed ``x_a x_a^T`` (6, ..., n) of points ``x`` (..., n, 3)."""
+    out = np.empty((6, *x.shape[:-1]))
     for row, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
-        np.multiply(x[:, i], x[:, j], out=out[row])
+        np.multiply(x[..., i], x[..., j], out=out[row])
     return out
 
 

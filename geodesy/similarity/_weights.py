@@ -49,25 +49,30 @@ def _per_station(M: FloatArray, x: FloatArray) -> FloatArray:
 
 
 def block_normal(rows: FloatArray, design: Design) -> FloatArray:
-    """``A^T X A`` (7, 7) for block-diagonal ``X`` of packed ``rows`` (6, n), from moments of
-    the design's points ``p`` (:mod:`._design`).
+    """``A^T X A`` (..., 7, 7) for block-diagonal ``X`` of packed ``rows`` (6, ..., n), from
+    moments of the design's points ``p`` (..., n, 3) (:mod:`._design`); the leading axes
+    are a batch of problems.
 
     With ``U(p)[r, i] = sum_k p_k M[k, r, i]``:
     ``N_qq = M M : sum_a p p^T (x) X_a``, ``N_qt = M : sum_a p (x) X_a`` and
     ``N_tt = sum_a X_a``; each moment is one BLAS product over the stations.
     """
     p = design.points
-    M = design.M.reshape(9, 4)  # [(k, r), i]
+    lead = p.shape[:-2]
+    M = design.M.reshape(*lead, 9, 4)  # [(k, r), i]
+    X = np.moveaxis(rows, 0, -2)  # (..., 6, n)
     # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m X_rs, reordered to [(k, r), (m, s)]
-    moment2 = packed.EXPAND @ (packed.outer_products(p) @ rows.T) @ packed.EXPAND.T
-    moment2 = moment2.reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
-    moment1 = (rows @ p).T @ packed.EXPAND.T  # (3, 9) [k, (r, s)]: sum_a p_k X_rs
-    N = np.empty((7, 7))
-    N[:4, :4] = M.T @ moment2 @ M
-    N[:4, 4:] = M.T @ moment1.reshape(9, 3)
-    N[4:, :4] = N[:4, 4:].T
-    N[4:, 4:] = (packed.EXPAND @ rows.sum(axis=1)).reshape(3, 3)
-    return 0.5 * (N + N.T)
+    moment2 = np.moveaxis(packed.outer_products(p), 0, -2) @ np.swapaxes(X, -1, -2)
+    moment2 = packed.EXPAND @ moment2 @ packed.EXPAND.T
+    moment2 = np.swapaxes(moment2.reshape(*lead, 3, 3, 3, 3), -3, -2).reshape(*lead, 9, 9)
+    moment1 = np.swapaxes(X @ p, -1, -2) @ packed.EXPAND.T  # (3, 9) [k, (r, s)]
+    Mt = np.swapaxes(M, -1, -2)
+    N = np.empty((*lead, 7, 7))
+    N[..., :4, :4] = Mt @ moment2 @ M
+    N[..., :4, 4:] = Mt @ moment1.reshape(*lead, 9, 3)
+    N[..., 4:, :4] = np.swapaxes(N[..., :4, 4:], -1, -2)
+    N[..., 4:, 4:] = (X.sum(axis=-1) @ packed.EXPAND.T).reshape(*lead, 3, 3)
+    return 0.5 * (N + np.swapaxes(N, -1, -2))
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,7 @@ class BlockWeights:
         ids: Sequence[str] | None,
     ) -> BlockWeights:
         """``V`` and ``W`` at ``S`` from the packed covariances of both epochs (6, n)."""
-        V = packed.congruence_matrix(S) @ source_rows
+        V = packed.congruence(S, source_rows)
         V += target_rows
         W = inverse_spd_rows(V, ids=ids, context="estimate_similarity: ")
         return cls(V, W, source_rows, target_rows, S)

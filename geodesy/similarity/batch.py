@@ -19,19 +19,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
-from geodesy.covariance import block_defects, defect_text, inverse_spd_unchecked
+from geodesy.covariance import block_defects, defect_text
 from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.options import EstimationOptions, Uncertainty
 from geodesy.rotation import (
     RAD2MAS,
     quaternion_derivative_matrices,
-    quaternion_jacobian,
     rotvec_from_quaternion,
     rotvec_jacobian,
     scale_rotation_minus_identity,
 )
+from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import CONDITION_LIMIT, STEP_RTOL
 from geodesy.similarity._parameters import (
     FIXED_PARAMETERS,
@@ -41,6 +42,7 @@ from geodesy.similarity._parameters import (
 )
 from geodesy.similarity._result import SimilarityResult
 from geodesy.similarity._uncertainty import PPB
+from geodesy.similarity._weights import block_normal
 from geodesy.similarity.closed_form import closed_form_theta
 from geodesy.similarity.estimate import COLLINEAR_RTOL
 
@@ -137,13 +139,13 @@ class SimilarityBatch:
         return SimilarityBatch(**arrays, errors=errors, uncertainty=self.uncertainty)
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Batch:
     """The conditioned problems (arrays over the problems still alive)."""
 
     x: FloatArray  # (B, n, 3) (r - c) / L
     d: FloatArray  # (B, n, 3) (r' - r) / L
-    vs: FloatArray  # (B, n, 3, 3) / L^2
+    vs: FloatArray  # (6, B, n) packed covariance blocks / L^2 (geodesy.packed)
     vt: FloatArray
     w: FloatArray  # (B, n) 1 for a present station, 0 for a masked one
     centre: FloatArray  # (B, 3) m
@@ -162,7 +164,7 @@ class _State:
     theta: FloatArray  # (B, 7)
     s_minus_i: FloatArray  # (B, 3, 3)
     e: FloatArray  # (B, n, 3)
-    W: FloatArray  # (B, n, 3, 3), zero for masked stations
+    W: FloatArray  # (6, B, n) packed V^-1 blocks, zero for masked stations
     u: FloatArray  # (B, n, 3) W e
     cost: FloatArray  # (B,)
     singular: BoolArray  # (B,) a combined covariance is not positive definite
@@ -176,46 +178,35 @@ class _State:
         return self.s_minus_i + np.eye(3)
 
 
+# The kernels below are those of the single estimate (geodesy.packed, the implicit Design
+# and block_normal of geodesy.similarity._weights), over a leading batch axis.
+
+
 def _evaluate(p: _Batch, theta: FloatArray) -> _State:
     """Residuals, weights and cost of every problem (eqs. 8, 9, 12), displacement form."""
     s_minus_i = scale_rotation_minus_identity(theta[:, :4])
     e = p.d - np.einsum("bij,bnj->bni", s_minus_i, p.x) - theta[:, None, 4:]
-    W, bad = inverse_spd_unchecked(_combined(p, s_minus_i + np.eye(3)))
+    W, bad = packed.inverse(_combined(p, s_minus_i + np.eye(3)))
     present = p.w > 0
-    W = np.where(present[..., None, None], W, 0.0)
-    u = np.einsum("bnij,bnj->bni", W, e)
+    W = np.where(present, W, 0.0)
+    u = packed.times_vectors(W, e)
     cost = 0.5 * np.einsum("bni,bni->b", e, u)
     return _State(theta, s_minus_i, e, W, u, cost, np.asarray((bad & present).any(axis=1)))
 
 
 def _combined(p: _Batch, S: FloatArray) -> FloatArray:
-    """``V_a = S V[r_a] S^T + V[r'_a]`` (B, n, 3, 3) of every problem (eq. 12)."""
-    return S[:, None] @ p.vs @ np.swapaxes(S, 1, 2)[:, None] + p.vt
+    """Packed ``V_a = S V[r_a] S^T + V[r'_a]`` (6, B, n) of every problem (eq. 12)."""
+    return packed.congruence(S, p.vs) + p.vt
 
 
 def _true_source(p: _Batch, st: _State) -> FloatArray:
     """``r0 = r + V[r] S^T W e`` (eqs. 39, 42) for every problem."""
-    gain = p.vs @ np.swapaxes(st.S, 1, 2)[:, None]
-    return p.x + np.einsum("bnij,bnj->bni", gain, st.u)
+    return p.x + packed.times_vectors(p.vs, st.u @ st.S)
 
 
-def _design(st: _State, points: FloatArray) -> FloatArray:
-    """``A = [U, I]`` (B, n, 3, 7) on ``points`` (eq. 16)."""
-    U = quaternion_jacobian(quaternion_derivative_matrices(st.q), points)
-    eye = np.broadcast_to(np.eye(3), (*points.shape[:2], 3, 3))
-    return np.concatenate([U, eye], axis=3)
-
-
-def _normal(A: FloatArray, W: FloatArray) -> FloatArray:
-    """``sum_a A_a^T W_a A_a`` (B, 7, 7)."""
-    B = A.shape[0]
-    WA = (W @ A).reshape(B, -1, 7)
-    return np.swapaxes(A.reshape(B, -1, 7), 1, 2) @ WA
-
-
-def _rhs(A: FloatArray, u: FloatArray) -> FloatArray:
-    """``sum_a A_a^T W_a e_a`` (B, 7)."""
-    return np.einsum("bnik,bni->bk", A, u)
+def _design(st: _State, points: FloatArray) -> Design:
+    """``A = [U, I]`` on ``points`` (B, n, 3) (eq. 16), implicit."""
+    return Design.of(quaternion_derivative_matrices(st.q), points)
 
 
 def _solve(N: FloatArray, b: FloatArray, P: FloatArray) -> tuple[FloatArray, BoolArray]:
@@ -237,19 +228,19 @@ def _step(method: str, p: _Batch, st: _State, r0: FloatArray, model: str):
     """One step of ``method`` for every problem: (delta theta, new r0, singular)."""
     if method == "modified_gauss_helmert":
         A = _design(st, _true_source(p, st))
-        delta, singular = _solve(_normal(A, st.W), _rhs(A, st.u), _basis(model, st.q))
-        return delta, r0, singular
-    if method == "gauss_newton":
-        N = _normal(_design(st, p.x), st.W)
         delta, singular = _solve(
-            N, _rhs(_design(st, _true_source(p, st)), st.u), _basis(model, st.q)
+            block_normal(st.W, A), A.transpose_apply(st.u), _basis(model, st.q)
         )
         return delta, r0, singular
+    if method == "gauss_newton":
+        N = block_normal(st.W, _design(st, p.x))
+        rhs = _design(st, _true_source(p, st)).transpose_apply(st.u)
+        delta, singular = _solve(N, rhs, _basis(model, st.q))
+        return delta, r0, singular
     A = _design(st, r0)  # Gauss-Helmert, eqs. (36)-(38)
-    delta, singular = _solve(_normal(A, st.W), _rhs(A, st.u), _basis(model, st.q))
-    lam = np.einsum("bnij,bnj->bni", st.W, np.einsum("bnik,bk->bni", A, delta) - st.e)
-    gain = p.vs @ np.swapaxes(st.S, 1, 2)[:, None]
-    return delta, p.x - np.einsum("bnij,bnj->bni", gain, lam), singular
+    delta, singular = _solve(block_normal(st.W, A), A.transpose_apply(st.u), _basis(model, st.q))
+    lam = packed.times_vectors(st.W, A.apply(delta) - st.e)
+    return delta, p.x - packed.times_vectors(p.vs, lam @ st.S), singular
 
 
 def estimate_similarity_batch(
@@ -421,7 +412,7 @@ def _estimate(
             np.where(keep, new.theta, state.theta),
             np.where(keep[..., None], new.s_minus_i, state.s_minus_i),
             np.where(keep[..., None], new.e, state.e),
-            np.where(keep[..., None, None], new.W, state.W),
+            np.where(running[:, None], new.W, state.W),
             np.where(keep[..., None], new.u, state.u),
             np.where(running, new.cost, state.cost),
             state.singular,
@@ -488,8 +479,8 @@ def _condition(src, tgt, cs, ct, present) -> _Batch:
     return _Batch(
         x=(src - centre[:, None]) / L,
         d=(tgt - src) / L,
-        vs=cs / (length**2)[:, None, None, None],
-        vt=ct / (length**2)[:, None, None, None],
+        vs=packed.pack(cs) / (length**2)[:, None],
+        vt=packed.pack(ct) / (length**2)[:, None],
         w=w,
         centre=centre,
         length=length,
@@ -504,13 +495,13 @@ def _results(p, st, method, model, errors, iterations, converged, present) -> Si
     eye7 = np.broadcast_to(np.eye(7), (B, 7, 7))
     if method == "isotropic":
         A = _design(st, p.x)
-        unit = p.w[..., None, None] * np.eye(3)
-        V = _combined(p, st.S) * p.w[..., None, None]
-        H_inv, singular = _solve(_normal(A, unit), eye7, _basis(model, st.q))
-        cov_theta = H_inv @ _normal(A, V) @ H_inv
+        unit = packed.pack(np.eye(3))[:, None, None] * p.w
+        V = _combined(p, st.S) * p.w
+        H_inv, singular = _solve(block_normal(unit, A), eye7, _basis(model, st.q))
+        cov_theta = H_inv @ block_normal(V, A) @ H_inv
     else:
         A = _design(st, _true_source(p, st))
-        cov_theta, singular = _solve(_normal(A, st.W), eye7, _basis(model, st.q))
+        cov_theta, singular = _solve(block_normal(st.W, A), eye7, _basis(model, st.q))
     dead = np.array([e is not None for e in errors]) | singular
     for b in np.flatnonzero(singular):
         errors[b] = errors[b] or _DIVERGED

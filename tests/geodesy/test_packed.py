@@ -51,3 +51,27 @@ def test_inverse_and_minors_flag_what_is_not_positive_definite() -> None:
     psd = packed.leading_minors_ok(rows, 1e-12)
     eig_ok = np.linalg.eigvalsh(X)[:, 0] >= -1e-12 * np.abs(X).max(axis=(1, 2))
     assert psd.tolist() == eig_ok.tolist() == [True, False, True, True, True]
+
+
+def test_the_kernels_take_a_leading_batch_axis() -> None:
+    """Rows (6, B, n) and one S per problem (B, 3, 3), as the batch estimator holds them:
+    every kernel equals the dense algebra of each problem, and the single problem's
+    result bit for bit (the batch and the loop must round alike)."""
+    rng = np.random.default_rng(11)
+    X = np.stack([_spd(rng, 6, 1e-4) for _ in range(4)])  # (B, n, 3, 3)
+    S = rng.normal(size=(4, 3, 3))
+    x = rng.normal(size=(4, 6, 3))
+    rows = packed.pack(X)
+    assert rows.shape == (6, 4, 6)
+    sxs = packed.congruence(S, rows)
+    np.testing.assert_allclose(
+        packed.unpack(sxs), S[:, None] @ X @ np.swapaxes(S, 1, 2)[:, None], rtol=1e-12
+    )
+    Xx = packed.times_vectors(rows, x)
+    np.testing.assert_allclose(Xx, np.einsum("bnij,bnj->bni", X, x), rtol=1e-12)
+    np.testing.assert_allclose(
+        packed.unpack(packed.outer_products(x)), np.einsum("bni,bnj->bnij", x, x)
+    )
+    for b in range(4):
+        np.testing.assert_array_equal(sxs[:, b], packed.congruence(S[b], rows[:, b]))
+        np.testing.assert_array_equal(Xx[b], packed.times_vectors(rows[:, b], x[b]))
