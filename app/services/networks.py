@@ -27,7 +27,7 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
-from sqlalchemy import func, select
+from sqlalchemy import func, insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -521,8 +521,15 @@ class NetworkService:
             assert row is not None
             row.parameters, row.axes = parameters, result.axes
         origin = _series_origin(net, epoch)
+        # the weighted sums of every station's velocity fit, all stations at once
+        sums = _weighted_sums(
+            epoch - origin,
+            np.array([st.displacement_mm for st in states]).reshape(-1, 3),
+            np.array([st.sigma_mm for st in states]).reshape(-1, 3),
+        ).tolist()
         alerts: list[Alert] = []
-        for st in states:
+        rows: list[dict[str, Any]] = []
+        for st, add in zip(states, sums, strict=True):
             raw: State = "training" if training else st.state
             d, sd = st.displacement_mm, st.sigma_mm
             window = _window_of(summaries.get(st.id))
@@ -540,26 +547,29 @@ class NetworkService:
                     starts = [e for e, _ in history] + [epoch]
                     start = starts[held.run_start] if held.run_start is not None else epoch
                     alerts.append(_new_alert(net, st.id, epoch, held.level, window.level, d, start))
-            s.add(
-                StationEpoch(
-                    network_id=net.id,
-                    station=st.id,
-                    epoch_key=key,
-                    epoch=epoch,
-                    state=held.state,
-                    raw_state=raw,
-                    d1_mm=float(d[0]),
-                    d2_mm=float(d[1]),
-                    d3_mm=float(d[2]),
-                    s1_mm=float(sd[0]),
-                    s2_mm=float(sd[1]),
-                    s3_mm=float(sd[2]),
-                    p_value=st.p_value,
-                )
+            rows.append(
+                {
+                    "network_id": net.id,
+                    "station": st.id,
+                    "epoch_key": key,
+                    "epoch": epoch,
+                    "state": held.state,
+                    "raw_state": raw,
+                    "d1_mm": float(d[0]),
+                    "d2_mm": float(d[1]),
+                    "d3_mm": float(d[2]),
+                    "s1_mm": float(sd[0]),
+                    "s2_mm": float(sd[1]),
+                    "s3_mm": float(sd[2]),
+                    "p_value": st.p_value,
+                }
             )
-            x = _accumulate(summaries, s, net, st.id, key, held.state, epoch - origin, d, sd)
+            x = _accumulate(summaries, s, net, st.id, key, held.state, epoch - origin, add)
             if not backfill:
                 x.window = window.after(epoch, raw, held.level, persistence).as_json()
+        # one executemany, outside the unit of work (50 ORM objects cost more to track
+        # than to write); a later query of this transaction sees them like flushed objects
+        s.execute(insert(StationEpoch), rows)
         s.add_all(alerts)
         if not backfill:
             return alerts, []
@@ -1462,6 +1472,14 @@ def _latest_rows(
     return [r for r in found if r is not None]
 
 
+def _weighted_sums(t: float, d: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """What an epoch ``t`` (yr from the reference) adds to the stations' velocity-fit sums
+    (n, 18): ``w, w t, w t^2, w d, w d t, w d^2`` per component, ``d`` and ``sd`` (n, 3) in
+    mm, ``w = 1 / sd^2`` (no weight for a sigma of 0)."""
+    w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0) ** 2, 0.0)
+    return np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d], axis=1)
+
+
 def _accumulate(
     summaries: dict[str, StationSummary],
     s: Session,
@@ -1470,13 +1488,10 @@ def _accumulate(
     key: int,
     state: str,
     t: float,
-    d: np.ndarray,
-    sd: np.ndarray,
+    add: list[float],
 ) -> StationSummary:
-    """Add one epoch (``t`` yr from the reference, d and sd in mm, the station's ``state``
-    there) to a station's summary, and return the summary."""
-    w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0) ** 2, 0.0)  # no weight for sigma 0
-    add = np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d])
+    """Add one epoch (``t`` yr from the reference, its :func:`_weighted_sums` ``add``, the
+    station's ``state`` there) to a station's summary, and return the summary."""
     x = summaries.get(station)
     if x is None:
         x = StationSummary(
@@ -1491,7 +1506,7 @@ def _accumulate(
         )
         s.add(x)
         summaries[station] = x
-    x.sums = (np.asarray(x.sums) + add).tolist()
+    x.sums = [a + b for a, b in zip(x.sums, add, strict=True)]
     x.count += 1
     x.t_min, x.t_max = min(x.t_min, t), max(x.t_max, t)
     if key >= x.latest_key:
