@@ -31,7 +31,7 @@ def _assert_equal_to_the_loop(batch, args, mask=None, options=None) -> None:
         tol = 1e-12 * (np.abs(ref.parameters) + ref.sigmas)
         cost_rtol = 1e-12
         if options is not None and options.method == "isotropic":
-            # The closed form takes its rotation from a 3x3 SVD: absolute rounding of ~eps
+            # The closed form takes its rotation from a 4x4 eigenvector: absolute rounding of ~eps
             # rad (not relative, as the iterations' dq), which the origin translation
             # inherits times the distance to the geocentre; the batch's masked means
             # round differently from the loop's.
