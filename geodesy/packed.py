@@ -55,10 +55,8 @@ def congruence_matrix(S: FloatArray) -> FloatArray:
 def congruence(S: FloatArray, rows: FloatArray) -> FloatArray:
     """Packed ``S X_a S^T`` (6, ..., n) of packed blocks ``rows`` (6, ..., n), one ``S``
     (..., 3, 3) per leading index: one (6, 6) x (6, n) product per ``S``."""
-    K = congruence_matrix(S)
-    if rows.ndim == 2:
-        return K @ rows
-    return np.moveaxis(K @ np.moveaxis(rows, 0, -2), -2, 0)
+    # (6, ..., n) -> (..., 6, n) and back: views, and no move at all for one problem
+    return np.moveaxis(congruence_matrix(S) @ np.moveaxis(rows, 0, -2), -2, 0)
 
 
 def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:

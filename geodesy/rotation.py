@@ -179,8 +179,9 @@ def quaternion_jacobian_matrix(Q: FloatArray) -> FloatArray:
 def quaternion_increment(scale_change: ArrayLike, rotvec: ArrayLike) -> FloatArray:
     """Increment ``dq = q - (1, 0, 0, 0)`` of ``q = sqrt(s) (cos(w/2), sin(w/2) n)``.
 
-    Evaluated without forming ``sqrt(s) cos(w/2) - 1`` so that small rotations and
-    scale changes keep their relative precision. ``q0 >= 0`` (angle <= 180 deg).
+    Evaluated without forming ``sqrt(s) cos(w/2) - 1`` (:func:`scaled_quaternion_increment`)
+    so that small rotations and scale changes keep their relative precision. ``q0 >= 0``
+    (angle <= 180 deg).
 
     Parameters
     ----------
@@ -201,14 +202,10 @@ def quaternion_increment(scale_change: ArrayLike, rotvec: ArrayLike) -> FloatArr
     True
     """
     w = np.asarray(rotvec, dtype=float)
-    ds = np.asarray(scale_change, dtype=float)
-    angle = np.sqrt(np.sum(w * w, axis=-1))
-    sqrt_s = np.sqrt(1.0 + ds)
-    sqrt_s_m1 = ds / (sqrt_s + 1.0)
-    # cos(w/2) - 1 = -2 sin^2(w/4); sin(w/2)/w = sinc(w / (2 pi)) / 2.
-    d0 = sqrt_s_m1 * np.cos(angle / 2.0) - 2.0 * np.sin(angle / 4.0) ** 2
-    v = (sqrt_s * 0.5 * np.sinc(angle / (2.0 * np.pi)))[..., None] * w
-    return np.concatenate([d0[..., None], v], axis=-1)
+    half = 0.5 * np.sqrt(np.sum(w * w, axis=-1))
+    # the unit quaternion (cos(w/2), sin(w/2) n), sin(w/2) / w = sinc(w / (2 pi)) / 2
+    q = np.concatenate([np.cos(half)[..., None], (0.5 * np.sinc(half / np.pi))[..., None] * w], -1)
+    return scaled_quaternion_increment(scale_change, q)
 
 
 def _horn_matrix() -> FloatArray:
