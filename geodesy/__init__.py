@@ -1,6 +1,11 @@
 """Geodetic deformation analysis: ML 3-D similarity with per-station covariances."""
 
-from geodesy.deformation import DeformationResult, analyze_deformation
+from geodesy.deformation import (
+    DeformationBatch,
+    DeformationResult,
+    analyze_deformation,
+    analyze_deformation_batch,
+)
 from geodesy.exceptions import (
     ConvergenceError,
     CovarianceError,
@@ -39,6 +44,7 @@ __all__ = [
     "AnalysisOptions",
     "ConvergenceError",
     "CovarianceError",
+    "DeformationBatch",
     "DeformationResult",
     "DegenerateGeometryError",
     "EpochPair",
@@ -54,6 +60,7 @@ __all__ = [
     "StationSet",
     "TimeBudgetError",
     "analyze_deformation",
+    "analyze_deformation_batch",
     "estimate_similarity",
     "estimate_similarity_batch",
     "pair_epochs",

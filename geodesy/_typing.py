@@ -9,3 +9,5 @@ FloatArray = NDArray[np.float64]
 """A float64 array; shape and unit are stated where it is used."""
 BoolArray = NDArray[np.bool_]
 """A boolean mask, e.g. over stations."""
+IntArray = NDArray[np.int64]
+"""An int64 array, e.g. degrees of freedom or counts."""

@@ -202,11 +202,22 @@ def local_axes(xyz: FloatArray) -> tuple[FloatArray, LocalAxes]:
     frame (a photogrammetric or engineering frame in metres about its own origin):
     the identity, ``"xyz"`` -- its own x, y, z axes, with "horizontal" meaning x, y.
     """
-    xyz = np.asarray(xyz, dtype=float)
-    lon, lat, h = ecef2geodetic(xyz)
-    if np.all(np.abs(h) <= GEOCENTRIC_HEIGHT_LIMIT_M):
-        return ecef2enu_matrix(lon, lat), "enu"
-    return np.broadcast_to(np.eye(3), (len(xyz), 3, 3)).copy(), "xyz"
+    rotations, kinds = local_axes_of_epochs(np.asarray(xyz, dtype=float)[None])
+    return rotations[0], kinds[0]
+
+
+def local_axes_of_epochs(xyz: FloatArray) -> tuple[FloatArray, tuple[LocalAxes, ...]]:
+    """:func:`local_axes` of each epoch of ``xyz`` (B, n, 3), m: the rotations
+    (B, n, 3, 3) and the kind of each epoch (B,), decided epoch by epoch."""
+    B, n = xyz.shape[:2]
+    lon, lat, h = ecef2geodetic(xyz.reshape(-1, 3))
+    geocentric = np.asarray((np.abs(h) <= GEOCENTRIC_HEIGHT_LIMIT_M).reshape(B, n).all(axis=1))
+    rotations = np.broadcast_to(np.eye(3), (B, n, 3, 3)).copy()
+    if geocentric.any():
+        enu = ecef2enu_matrix(lon, lat).reshape(B, n, 3, 3)
+        rotations[geocentric] = enu[geocentric]
+    kinds: tuple[LocalAxes, ...] = tuple("enu" if g else "xyz" for g in geocentric.tolist())
+    return rotations, kinds
 
 
 def plan_coordinates(xyz: FloatArray) -> tuple[FloatArray, FloatArray | None]:

@@ -1,15 +1,19 @@
 """Deformation analysis: global and per-station tests, stable-point detection."""
 
 from geodesy.deformation.analysis import DeformationResult, StationRecord, analyze_deformation
-from geodesy.deformation.statistics import Ellipse, GlobalTest, global_test
+from geodesy.deformation.batch import DeformationBatch, analyze_deformation_batch
+from geodesy.deformation.statistics import Ellipse, GlobalTest, GlobalTests, global_test
 from geodesy.options import DETECTIONS
 
 __all__ = [
     "DETECTIONS",
+    "DeformationBatch",
     "DeformationResult",
     "Ellipse",
     "GlobalTest",
+    "GlobalTests",
     "StationRecord",
     "analyze_deformation",
+    "analyze_deformation_batch",
     "global_test",
 ]

@@ -272,6 +272,35 @@ def analyze_deformation(
     # the keywords are this function's parameters: the options are built from them (and
     # validated) in one place, geodesy.options
     opts = resolve(options, AnalysisOptions.from_mapping(locals()), "analyze_deformation")
+    ctx = prepare(source, target, source_cov, target_cov, cross_cov, opts, ids)
+    n = len(ctx.ids)
+    fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
+    if opts.detection == "none":
+        stable, history, decided = (
+            np.ones(n, dtype=bool),
+            [describe_test(ctx.test(fit_all), n)],
+            True,
+        )
+    elif opts.detection == "exclusion":
+        stable, history, decided = _exclusion(ctx, fit_all)
+    elif opts.detection == "robust":
+        stable, history, decided = _robust(ctx)
+    else:
+        stable, history, decided = _combinatorial(ctx)
+    return ctx.result(stable, history, decided)
+
+
+def prepare(
+    source: ArrayLike,
+    target: ArrayLike,
+    source_cov: ArrayLike,
+    target_cov: ArrayLike,
+    cross_cov: ArrayLike | None,
+    opts: AnalysisOptions,
+    ids: Sequence[str] | None,
+) -> _Context:
+    """The validated inputs of :func:`analyze_deformation` (the same arguments), ready to
+    fit and test (raises as it documents)."""
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
     n = src.shape[0] if src.ndim == 2 else 0
@@ -288,17 +317,7 @@ def analyze_deformation(
         context="analyze_deformation: ",
     )
     src, tgt = validate_points(src, tgt, names)
-    ctx = _Context(src, tgt, covs, names, opts, opts.estimation)
-    fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
-    if opts.detection == "none":
-        stable, history, decided = np.ones(n, dtype=bool), [_describe(ctx.test(fit_all), n)], True
-    elif opts.detection == "exclusion":
-        stable, history, decided = _exclusion(ctx, fit_all)
-    elif opts.detection == "robust":
-        stable, history, decided = _robust(ctx)
-    else:
-        stable, history, decided = _combinatorial(ctx)
-    return ctx.result(stable, history, decided)
+    return _Context(src, tgt, covs, names, opts, opts.estimation)
 
 
 @dataclass(frozen=True)
@@ -397,10 +416,7 @@ class _Context:
         V = S @ self.covs.source @ S.T + self.covs.target
         Q = V + fit.transform_covariance(self.src)  # outside the fit: prediction
         Q[mask] = fit.residual_covariance  # in the fit: the adjustment's residual covariance
-        W = inverse_spd(V, ids=self.ids)
-        M = np.where(mask[:, None, None], W @ Q @ W, np.linalg.pinv(Q, hermitian=True))
-        g = np.einsum("nij,nj->ni", np.where(mask[:, None, None], W, M), d)
-        return Q, g, M, Q @ W
+        return (Q, *bias_information(mask, inverse_spd(V, ids=self.ids), Q, d))
 
     def _full_parts(
         self, mask: BoolArray, fit: SimilarityResult, d: FloatArray
@@ -456,13 +472,7 @@ class _Context:
 
     def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""
-        if mask.sum() < MIN_STATIONS:
-            return False
-        if self.options.model == "translation":
-            return True
-        x = self.src[mask] - self.src[mask].mean(axis=0)
-        sv = np.linalg.svd(x, compute_uv=False)
-        return bool(sv[1] > 1e-9 * sv[0])
+        return bool(usable(self.src, mask, self.options.model))
 
     def result(self, stable: BoolArray, history: list[str], decided: bool) -> DeformationResult:
         fit = self.fit(stable)
@@ -470,21 +480,8 @@ class _Context:
         st = self.station_tests(stable, fit)
         d, Q, t = st.d, st.Q, st.tests
         enu, _ = self.axes
-        d_enu = np.einsum("nij,nj->ni", enu, d)
-        q_enu = enu @ Q @ np.swapaxes(enu, 1, 2)
-        # motion: relative to the similarity of the other stable stations. Outside the fit
-        # it is the prediction displacement; inside, the estimate of a bias at the
-        # station, M^+ g with covariance M^+ (blocks: the deletion residual V Q^+ e and
-        # V Q^+ V; exact for the linearised model), which the redundancy does not shrink
-        # as it shrinks the fitted residual e. When the others are too few to determine
-        # the similarity, the fitted residual is all there is.
-        motion, motion_cov = d.copy(), Q.copy()
-        if stable.sum() - 1 >= MIN_STATIONS:
-            M_plus = np.linalg.pinv(st.M[stable], hermitian=True)
-            motion[stable] = np.einsum("nij,nj->ni", M_plus, st.g[stable])
-            motion_cov[stable] = M_plus
-        m_enu = np.einsum("nij,nj->ni", enu, motion)
-        mq_enu = enu @ motion_cov @ np.swapaxes(enu, 1, 2)
+        enough = np.asarray(stable.sum() - 1 >= MIN_STATIONS)
+        d_enu, q_enu, m_enu, mq_enu = in_reporting_axes(stable, enough, enu, d, Q, st.M, st.g)
         ellipses = horizontal_ellipses(q_enu)
         # every array once for all stations; the loop only hands out rows
         sigma = np.sqrt(np.clip(np.diagonal(q_enu, axis1=1, axis2=2), 0, None))
@@ -530,7 +527,65 @@ class _Context:
         )
 
 
-def _describe(gt: GlobalTest, n: int) -> str:
+def usable(src: FloatArray, mask: BoolArray, model: TransformModel) -> BoolArray:
+    """Whether the stations in ``mask`` (..., n) of ``src`` (..., n, 3), m, determine a fit:
+    at least 3, and not collinear unless the model is a translation (any leading axes)."""
+    count = mask.sum(axis=-1)
+    if model == "translation":
+        return np.asarray(count >= MIN_STATIONS)
+    w = mask[..., None]
+    mean = np.where(w, src, 0.0).sum(axis=-2) / np.maximum(count, 1)[..., None]
+    sv = np.linalg.svd(np.where(w, src - mean[..., None, :], 0.0), compute_uv=False)
+    return np.asarray((count >= MIN_STATIONS) & (sv[..., 1] > 1e-9 * sv[..., 0]))
+
+
+def bias_information(
+    fitted: BoolArray, W: FloatArray, Q: FloatArray, d: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``g``, ``M`` and ``R`` of :func:`point_tests` from per-station blocks (any leading
+    axes): in the fit ``g = W e``, ``M = W Q W``, outside ``M = Q^+`` and ``g = M d``;
+    ``R = Q W``. ``W`` (m^-2) is the inverse of the combined covariance ``V``, ``Q`` (m^2)
+    the covariance of ``d`` (m), ``fitted`` (..., n) bool."""
+    M = W @ Q @ W
+    M[~fitted] = np.linalg.pinv(Q[~fitted], hermitian=True)
+    g = np.einsum("...ij,...j->...i", np.where(fitted[..., None, None], W, M), d)
+    return g, M, Q @ W
+
+
+def in_reporting_axes(
+    stable: BoolArray,
+    enough: BoolArray,
+    enu: FloatArray,
+    d: FloatArray,
+    Q: FloatArray,
+    M: FloatArray,
+    g: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The displacement, the motion and their covariances in the reporting axes (any
+    leading axes: ``stable`` (..., n), ``enough`` (...) bool, ``enu`` (..., n, 3, 3)).
+
+    Motion: relative to the similarity of the other stable stations. Outside the fit it
+    is the prediction displacement ``d``; inside, the estimate of a bias at the station,
+    ``M^+ g`` with covariance ``M^+`` (blocks: the deletion residual ``V Q^+ e`` and
+    ``V Q^+ V``; exact for the linearised model), which the redundancy does not shrink as
+    it shrinks the fitted residual. Where the others are too few to determine the
+    similarity (not ``enough``), the fitted residual is all there is.
+    """
+    motion, motion_cov = d.copy(), Q.copy()
+    inside = stable & enough[..., None]
+    M_plus = np.linalg.pinv(M[inside], hermitian=True)
+    motion[inside] = np.einsum("nij,nj->ni", M_plus, g[inside])
+    motion_cov[inside] = M_plus
+    Et = np.swapaxes(enu, -1, -2)
+    return (
+        np.einsum("...ij,...j->...i", enu, d),
+        enu @ Q @ Et,
+        np.einsum("...ij,...j->...i", enu, motion),
+        enu @ motion_cov @ Et,
+    )
+
+
+def describe_test(gt: GlobalTest, n: int) -> str:
     verdict = "passes" if gt.passed else "fails"
     return (
         f"{n} stations: global test {gt.distribution} = {gt.statistic:.3f}, "
@@ -548,7 +603,7 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
     while True:
         check_budget()
         gt = ctx.test(fit)
-        history.append(_describe(gt, int(mask.sum())))
+        history.append(describe_test(gt, int(mask.sum())))
         if gt.passed:
             return mask, history, True
         tests = ctx.station_tests(mask, fit).tests
@@ -614,7 +669,7 @@ def _robust(ctx: _Context) -> tuple[BoolArray, list[str], bool]:
             history.append("the stations with full weight are too few to decide.")
             return mask, history, False
     gt = ctx.test(ctx.fit(mask))
-    history.append(_describe(gt, int(mask.sum())))
+    history.append(describe_test(gt, int(mask.sum())))
     return mask, history, gt.passed
 
 

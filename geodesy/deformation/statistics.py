@@ -33,11 +33,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 from scipy import optimize, stats
 
-from geodesy._typing import BoolArray, FloatArray
+from geodesy._typing import BoolArray, FloatArray, IntArray
 
 ELLIPSE_95_SCALE = float(np.sqrt(stats.chi2.ppf(0.95, 2)))
 """Factor from 1-sigma to 95 % horizontal error ellipse (2.4477)."""
@@ -75,6 +76,63 @@ class GlobalTest:
     variance_factor: float
 
 
+@dataclass(frozen=True)
+class GlobalTests:
+    """:class:`GlobalTest` of many fits: arrays over the fits (one alpha, one distribution
+    family)."""
+
+    statistic: FloatArray  # (B,)
+    dof: IntArray  # (B,)
+    critical_value: FloatArray  # (B,)
+    p_value: FloatArray  # (B,)
+    passed: BoolArray  # (B,)
+    variance_factor: FloatArray  # (B,)
+    alpha: float
+    prior_dof: float | None  # None: chi^2 form, else the F form's f0
+
+    def at(self, k: int) -> GlobalTest:
+        """The test of fit ``k``."""
+        dof = int(self.dof[k])
+        name = f"chi2({dof})" if self.prior_dof is None else f"F({dof}, {self.prior_dof:g})"
+        return GlobalTest(
+            statistic=float(self.statistic[k]),
+            distribution=name,
+            dof=dof,
+            critical_value=float(self.critical_value[k]),
+            p_value=float(self.p_value[k]),
+            alpha=self.alpha,
+            passed=bool(self.passed[k]),
+            variance_factor=float(self.variance_factor[k]),
+        )
+
+
+def global_tests(
+    two_j: FloatArray,
+    dof: IntArray,
+    *,
+    alpha: float = 0.05,
+    variance_known: bool = True,
+    prior_variance: float = 1.0,
+    prior_dof: float = np.inf,
+) -> GlobalTests:
+    """:func:`global_test` of fits with ``2J = two_j`` and ``dof`` degrees of freedom (B,)."""
+    two_j, dof = np.asarray(two_j, dtype=float), np.asarray(dof, dtype=np.int64)
+    vf = two_j / dof
+    dist, shapes, per_dof = _distribution(dof, variance_known, prior_dof)
+    statistic = (vf if per_dof else two_j) / prior_variance
+    p = dist.sf(statistic, *shapes)
+    return GlobalTests(
+        statistic=statistic,
+        dof=dof,
+        critical_value=dist.ppf(1 - alpha, *shapes),
+        p_value=p,
+        passed=p >= alpha,
+        variance_factor=vf,
+        alpha=alpha,
+        prior_dof=prior_dof if per_dof else None,
+    )
+
+
 def global_test(
     two_j: float,
     dof: int,
@@ -92,21 +150,15 @@ def global_test(
     >>> g.passed, round(g.p_value, 3)
     (True, 0.465)
     """
-    vf = two_j / dof
-    dist, shapes, per_dof = _distribution(dof, variance_known, prior_dof)
-    statistic = (vf if per_dof else two_j) / prior_variance
-    name = f"chi2({dof})" if not per_dof else f"F({dof}, {prior_dof:g})"
-    p = float(dist.sf(statistic, *shapes))
-    return GlobalTest(
-        statistic=float(statistic),
-        distribution=name,
-        dof=dof,
-        critical_value=float(dist.ppf(1 - alpha, *shapes)),
-        p_value=p,
+    tests = global_tests(
+        np.array([two_j]),
+        np.array([dof]),
         alpha=alpha,
-        passed=p >= alpha,
-        variance_factor=float(vf),
+        variance_known=variance_known,
+        prior_variance=prior_variance,
+        prior_dof=prior_dof,
     )
+    return tests.at(0)
 
 
 def critical_two_j(
@@ -129,8 +181,8 @@ def critical_two_j(
 
 
 def _distribution(
-    dof: int, variance_known: bool, prior_dof: float
-) -> tuple[stats.rv_continuous, tuple[float, ...], bool]:
+    dof: int | IntArray, variance_known: bool, prior_dof: float
+) -> tuple[stats.rv_continuous, tuple[Any, ...], bool]:
     """The test's distribution, its shapes, and whether its statistic is 2J per dof."""
     # the distributions' methods with their parameters, not frozen distributions: freezing
     # builds a new distribution object (its docstrings and argument parsers) per call
@@ -189,8 +241,8 @@ def point_tests(
     enu: FloatArray,
     *,
     fitted: BoolArray,
-    two_j: float,
-    dof: int,
+    two_j: float | FloatArray,
+    dof: int | FloatArray,
     alpha: float,
     power: float,
     variance_known: bool,
@@ -216,8 +268,9 @@ def point_tests(
         ECEF -> ENU rotations (rows E, N, U).
     fitted : (n,) bool ndarray
         Whether each station is in the fit.
-    two_j, dof : float, int
-        ``2J`` and ``f`` of the fit, for the relative-covariance F form.
+    two_j, dof : float, int or (n,) ndarray
+        ``2J`` and ``f`` of the fit, for the relative-covariance F form (per station when
+        the stations are those of several fits).
     """
     n = d.shape[0]
     ev, vec = np.linalg.eigh(Q)
@@ -229,7 +282,9 @@ def point_tests(
     mc = np.einsum("nki,nij,nkj->nk", enu, M, enu)  # c^T M c for c = E, N, U
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.einsum("nki,ni->nk", enu, g) / np.sqrt(mc)
-        lam = np.array([noncentrality(int(k), alpha, power) if k > 0 else np.nan for k in r])
+        lam = np.full(n, np.nan)
+        for k in np.unique(r[r > 0]).tolist():  # at most 3 ranks: one root each
+            lam[r == k] = noncentrality(int(k), alpha, power)
         mdb = np.sqrt(lam[:, None] / mc)
     redundancy = np.full((n, 3), np.nan)
     redundancy[fitted] = np.einsum("nki,nij,nkj->nk", enu, R, enu)[fitted]

@@ -310,14 +310,14 @@ def estimate_similarity_batch(
     # twice what 25 calls of 4,000 do
     chunk = max(1, CHUNK_STATIONS // max(n, 1))
     parts = [
-        _estimate(
+        fit_batch(
             src[k : k + chunk],
             tgt[k : k + chunk],
             cs[k : k + chunk],
             ct[k : k + chunk],
             present[k : k + chunk],
             opts,
-        )
+        ).estimate
         for k in range(0, B, chunk)
     ]
     return parts[0] if len(parts) == 1 else concatenate(parts)
@@ -345,15 +345,66 @@ CHUNK_STATIONS = 40_000
 """Stations (summed over problems) per vectorised pass."""
 
 
-def _estimate(
+@dataclass(frozen=True)
+class BatchFit:
+    """The fits of a batch with what the deformation analysis reads of each beyond its
+    :class:`SimilarityBatch` (NaN or stand-in values where ``estimate.errors`` names a
+    problem).
+
+    Attributes
+    ----------
+    estimate : SimilarityBatch
+    s_minus_i : (B, 3, 3) ndarray
+        ``S - I`` with ``S = s R`` (dimensionless).
+    residuals_m : (B, n, 3) ndarray
+        ``target - (S source + t)`` of the stations in the fit (m); zero for masked ones.
+    theta_covariance : (B, 7, 7) ndarray
+        Covariance of the internal parameters ``theta = (dq, tau)`` (conditioned units).
+    Q : (B, 4, 3, 3) ndarray
+        ``dS / dq`` at the estimate.
+    true_source : (B, n, 3) ndarray
+        ML true positions of the source stations, conditioned.
+    centre, length : (B, 3) and (B,) ndarray
+        The conditioning: ``x = (r - centre) / length`` (m).
+    """
+
+    estimate: SimilarityBatch
+    s_minus_i: FloatArray
+    residuals_m: FloatArray
+    theta_covariance: FloatArray
+    Q: FloatArray
+    true_source: FloatArray
+    centre: FloatArray
+    length: FloatArray
+
+    def prediction_spread(self, points: FloatArray) -> FloatArray:
+        """``A Sigma A^T`` (B, n, 3, 3), m^2, at error-free ``points`` (B, n, 3), m: the
+        parameters' part of a predicted position's covariance
+        (:meth:`SimilarityResult.transform_covariance`)."""
+        x = (points - self.centre[:, None]) / self.length[:, None, None]
+        return self._spread(x)
+
+    def residual_spread(self) -> FloatArray:
+        """``A Sigma A^T`` (B, n, 3, 3), m^2, at the ML true positions: what the fit takes
+        off the combined covariance in the residuals' (the ML methods)."""
+        return self._spread(self.true_source)
+
+    def _spread(self, x: FloatArray) -> FloatArray:
+        A = Design.of(self.Q, x).dense()
+        L2 = (self.length**2)[:, None, None, None]
+        return L2 * (A @ self.theta_covariance[:, None] @ np.swapaxes(A, -1, -2))
+
+
+def fit_batch(
     src: FloatArray,
     tgt: FloatArray,
     cs: FloatArray,
     ct: FloatArray,
     present: BoolArray,
     opts: EstimationOptions,
-) -> SimilarityBatch:
-    """One vectorised pass over the problems given (copies: they are overwritten)."""
+) -> BatchFit:
+    """One vectorised pass over the problems given (not modified), without the checks of
+    shapes and options of :func:`estimate_similarity_batch`."""
     B = src.shape[0]
     src, tgt, cs, ct = (a.copy() for a in (src, tgt, cs, ct))
     errors: list[str | None] = [None] * B
@@ -369,7 +420,17 @@ def _estimate(
     # dead problems get a harmless stand-in (the first live one, or zeros) from here on
     stand_in = int(np.argmax(alive)) if alive.any() else None
     if stand_in is None:
-        return _empty(B, errors, opts.uncertainty)
+        n, nan = src.shape[1], np.nan
+        return BatchFit(
+            _empty(B, errors, opts.uncertainty),
+            s_minus_i=np.full((B, 3, 3), nan),
+            residuals_m=np.full((B, n, 3), nan),
+            theta_covariance=np.full((B, 7, 7), nan),
+            Q=np.full((B, 4, 3, 3), nan),
+            true_source=np.full((B, n, 3), nan),
+            centre=np.full((B, 3), nan),
+            length=np.full(B, nan),
+        )
     for arr in (src, tgt, cs, ct):
         arr[~alive] = arr[stand_in]
     present = present.copy()
@@ -429,8 +490,19 @@ def _estimate(
         running &= ~done & np.isfinite(state.cost)
         trace_prev = np.where(running, state.cost, trace_prev)
     fail(running, f"did not converge in {opts.max_iter} iterations")
-    out = _results(problem, state, opts.method, model, errors, iterations, converged, present)
-    return replace(out, uncertainty=opts.uncertainty)
+    out, cov_theta = _results(
+        problem, state, opts.method, model, errors, iterations, converged, present
+    )
+    return BatchFit(
+        replace(out, uncertainty=opts.uncertainty),
+        state.s_minus_i,
+        problem.length[:, None, None] * state.e * problem.w[..., None],
+        cov_theta,
+        quaternion_derivative_matrices(state.q),
+        _true_source(problem, state),
+        problem.centre,
+        problem.length,
+    )
 
 
 _COMBINED = "a combined covariance S V S^T + V' is not positive definite"
@@ -487,7 +559,9 @@ def _condition(src, tgt, cs, ct, present) -> _Batch:
     )
 
 
-def _results(p, st, method, model, errors, iterations, converged, present) -> SimilarityBatch:
+def _results(
+    p, st, method, model, errors, iterations, converged, present
+) -> tuple[SimilarityBatch, FloatArray]:
     """Parameters, covariance and centroid displacement of every problem: the KCR bound,
     or for ``"isotropic"`` the sandwich ``H^-1 (sum A^T V A) H^-1``, ``H = sum A^T A``
     (:func:`geodesy.similarity._uncertainty.isotropic_covariance`)."""
@@ -533,9 +607,10 @@ def _results(p, st, method, model, errors, iterations, converged, present) -> Si
     centroid[dead] = np.nan
     cost = np.where(dead, np.nan, st.cost)
     dof = 3 * present.sum(axis=1) - N_PARAMETERS[model]
-    return SimilarityBatch(
+    out = SimilarityBatch(
         params, cov, centroid, cost, dof, iterations, converged & ~dead, tuple(errors)
     )
+    return out, cov_theta
 
 
 def _empty(

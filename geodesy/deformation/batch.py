@@ -1,0 +1,418 @@
+"""The deformation analysis of many epochs at once (a monitoring backfill, a Monte Carlo).
+
+:func:`analyze_deformation_batch` runs :func:`~geodesy.deformation.analyze_deformation`
+on ``B`` epoch pairs of the same ``n`` stations as arrays with a leading batch axis: the
+fits (:func:`geodesy.similarity.batch.fit_batch`), the global tests, the station tests and
+the stable-point search go over every epoch still searching in one vectorised pass per
+round. The detection ``"exclusion"`` takes one station per round out of every epoch whose
+global test fails, as the single analysis does; ``"none"`` only tests. Its decisions and
+figures are those of the single analysis (tested), and :meth:`DeformationBatch.result`
+gives an epoch's full :class:`~geodesy.deformation.DeformationResult`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from geodesy import packed
+from geodesy._typing import BoolArray, FloatArray
+from geodesy.budget import check_budget
+from geodesy.conditioning import MAX_COORDINATE
+from geodesy.deformation.analysis import (
+    MIN_STATIONS,
+    TIE_RTOL,
+    DeformationResult,
+    analyze_deformation,
+    bias_information,
+    describe_test,
+    in_reporting_axes,
+    prepare,
+    usable,
+)
+from geodesy.deformation.statistics import GlobalTests, global_tests, point_tests
+from geodesy.exceptions import InputShapeError, OptionError
+from geodesy.frames import LocalAxes, local_axes_of_epochs
+from geodesy.options import AnalysisOptions
+from geodesy.similarity.batch import (
+    CHUNK_STATIONS,
+    BatchFit,
+    SimilarityBatch,
+    batch_runs,
+    concatenate,
+    fit_batch,
+)
+
+BATCH_DETECTIONS = ("exclusion", "none")
+"""The stable-point searches :func:`analyze_deformation_batch` runs."""
+
+
+def batch_analysis_runs(options: AnalysisOptions) -> bool:
+    """Whether :func:`analyze_deformation_batch` runs with ``options`` (else it refuses)."""
+    return (
+        options.detection in BATCH_DETECTIONS
+        and options.method != "isotropic"
+        and batch_runs(options.estimation)
+    )
+
+
+@dataclass(frozen=True)
+class DeformationBatch:
+    """The analyses of ``B`` epochs of the same stations (NaN rows, all stations stable,
+    where ``errors`` names an epoch).
+
+    Attributes
+    ----------
+    ids : tuple of str
+        The ``n`` stations, in the order of the arrays.
+    stable : (B, n) ndarray of bool
+        The stable set each epoch's final similarity is fitted to.
+    decided : (B,) ndarray of bool
+        False where the global test still fails with the minimum of stations left.
+    history : tuple of tuple of str
+        The decisions of each epoch, as :attr:`DeformationResult.history`.
+    errors : tuple of (str or None)
+        Why an epoch has no analysis (None where it has one).
+    similarity : SimilarityBatch
+        The similarity fitted to each stable set.
+    global_test : GlobalTests
+        Of those fits.
+    displacement_enu_m, sigma_enu_m : (B, n, 3) ndarray
+        Each station's residual in the fit, its displacement outside (m), and their
+        standard deviations (m), in the reporting axes (``axes``).
+    statistic, p_value : (B, n) ndarray
+        The station tests (:mod:`geodesy.deformation.statistics`).
+    significant : (B, n) ndarray of bool
+        ``p_value < alpha``.
+    motion_enu_m, motion_sigma_enu_m : (B, n, 3) ndarray
+        The motion relative to the similarity of the other stable stations and its
+        standard deviations (m), as :attr:`StationRecord.motion_enu_m`.
+    axes : tuple of {"enu", "xyz"}
+        The reporting axes of each epoch (:func:`geodesy.frames.local_axes`).
+    options : AnalysisOptions
+    """
+
+    ids: tuple[str, ...]
+    stable: BoolArray
+    decided: BoolArray
+    history: tuple[tuple[str, ...], ...]
+    errors: tuple[str | None, ...]
+    similarity: SimilarityBatch
+    global_test: GlobalTests
+    displacement_enu_m: FloatArray
+    sigma_enu_m: FloatArray
+    statistic: FloatArray
+    p_value: FloatArray
+    significant: BoolArray
+    motion_enu_m: FloatArray
+    motion_sigma_enu_m: FloatArray
+    axes: tuple[LocalAxes, ...]
+    options: AnalysisOptions
+    # the inputs (source, target, source_cov, target_cov), for result()
+    _inputs: tuple[FloatArray, ...] = field(repr=False, compare=False, default=())
+
+    def __len__(self) -> int:
+        return self.stable.shape[0]
+
+    @property
+    def ok(self) -> BoolArray:
+        """(B,) bool: the epochs with an analysis."""
+        return np.array([e is None for e in self.errors])
+
+    @property
+    def moved(self) -> BoolArray:
+        """(B, n) bool: the stations the detection took out of each epoch's stable set."""
+        return ~self.stable
+
+    def result(self, b: int) -> DeformationResult:
+        """The :class:`DeformationResult` of epoch ``b``: the single analysis's final step
+        (the fit of the stable set found, its tests and records) on that epoch, with this
+        batch's decisions. An epoch in ``errors`` is analysed alone, which raises the
+        library's error for it."""
+        src, tgt, cs, ct = (a[b] for a in self._inputs)
+        if self.errors[b] is not None:
+            return analyze_deformation(src, tgt, cs, ct, ids=self.ids, options=self.options)
+        ctx = prepare(src, tgt, cs, ct, None, self.options, self.ids)
+        return ctx.result(self.stable[b].copy(), list(self.history[b]), bool(self.decided[b]))
+
+
+def analyze_deformation_batch(
+    sources: ArrayLike,
+    targets: ArrayLike,
+    source_covs: ArrayLike,
+    target_covs: ArrayLike,
+    *,
+    ids: Sequence[str] | None = None,
+    options: AnalysisOptions | None = None,
+) -> DeformationBatch:
+    """:func:`geodesy.analyze_deformation` of ``B`` epoch pairs of the same stations.
+
+    Parameters
+    ----------
+    sources, targets : (B, n, 3) array_like
+        ECEF coordinates of epoch 1 ("from", e.g. the reference or its expected positions
+        at each epoch) and epoch 2 ("to") of each pair (m), stations in the same order.
+    source_covs, target_covs : (B, n, 3, 3) array_like
+        Per-station covariances (m^2).
+    ids : sequence of str, optional
+        The ``n`` station ids (default ``"0"``, ``"1"``, ...).
+    options : AnalysisOptions, optional
+        As for :func:`geodesy.analyze_deformation`, with a detection of
+        :data:`BATCH_DETECTIONS` and an estimation :func:`estimate_similarity_batch` runs
+        other than ``"isotropic"`` (:func:`batch_analysis_runs`).
+
+    Returns
+    -------
+    DeformationBatch
+        Equal to looping :func:`geodesy.analyze_deformation` over the epochs (the same
+        stable sets and histories, the figures to 1e-9 relative, tested); an epoch that
+        would raise has an error message.
+
+    Raises
+    ------
+    InputShapeError
+        Shapes that do not stack, or ids not unique or not one per station.
+    OptionError
+        Options the batch does not run.
+    """
+    opts = options or AnalysisOptions()
+    if not batch_analysis_runs(opts):
+        raise OptionError(
+            f"analyze_deformation_batch: runs the detections {BATCH_DETECTIONS} with the "
+            "estimation of estimate_similarity_batch (not 'isotropic'); got detection "
+            f"{opts.detection!r}, method {opts.method!r}, conditioning {opts.conditioning}, "
+            f"centre {opts.centre}."
+        )
+    src = np.asarray(sources, dtype=float)
+    tgt = np.asarray(targets, dtype=float)
+    cs = np.asarray(source_covs, dtype=float)
+    ct = np.asarray(target_covs, dtype=float)
+    if src.ndim != 3 or src.shape[2] != 3 or tgt.shape != src.shape:
+        raise InputShapeError(
+            "analyze_deformation_batch: expected sources and targets (B, n, 3) alike, got "
+            f"{src.shape} and {tgt.shape}."
+        )
+    B, n = src.shape[:2]
+    if cs.shape != (B, n, 3, 3) or ct.shape != (B, n, 3, 3):
+        raise InputShapeError(
+            f"analyze_deformation_batch: expected covariances ({B}, {n}, 3, 3), got "
+            f"{cs.shape} and {ct.shape}."
+        )
+    names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
+    if len(names) != n or len(set(names)) != n:
+        raise InputShapeError("analyze_deformation_batch: ids must be unique, one per station.")
+    chunk = max(1, CHUNK_STATIONS // max(n, 1))
+    parts = [
+        _Search(
+            src[k : k + chunk],
+            tgt[k : k + chunk],
+            cs[k : k + chunk],
+            ct[k : k + chunk],
+            names,
+            opts,
+        )
+        for k in range(0, B, chunk)
+    ]
+    for part in parts:
+        part.run()
+    return _collect(parts, names, opts, (src, tgt, cs, ct))
+
+
+_VECTORS = ("displacement_enu_m", "sigma_enu_m", "motion_enu_m", "motion_sigma_enu_m")
+_SCALARS = ("statistic", "p_value")
+_TESTS = ("statistic", "dof", "critical_value", "p_value", "passed", "variance_factor")
+
+
+class _Search:
+    """The stable-point search of a chunk of epochs, round by round: every epoch still
+    searching is fitted and tested in one pass; those whose global test passes, or that
+    cannot lose a station, keep that round's figures."""
+
+    def __init__(self, src, tgt, cs, ct, names: tuple[str, ...], opts: AnalysisOptions) -> None:
+        B, n = src.shape[:2]
+        self.src, self.tgt, self.cs, self.ct = src, tgt, cs, ct
+        self.names, self.opts = names, opts
+        self.enu, self.axes = local_axes_of_epochs(src)
+        self.mask = np.ones((B, n), dtype=bool)
+        self.decided = np.ones(B, dtype=bool)
+        self.history: list[list[str]] = [[] for _ in range(B)]
+        self.errors: list[str | None] = [None] * B
+        self.stations = {f: np.full((B, n, 3), np.nan) for f in _VECTORS}
+        self.stations.update({f: np.full((B, n), np.nan) for f in _SCALARS})
+        self.tests: dict[str, Any] = {f: np.full(B, np.nan) for f in _TESTS}
+        self.tests["dof"] = np.zeros(B, dtype=np.int64)
+        self.tests["passed"] = np.zeros(B, dtype=bool)
+        self.fits: list[tuple[Any, SimilarityBatch]] = []  # (epochs, their final fits)
+        huge = np.abs(np.concatenate([src, tgt], axis=1)).max(axis=(1, 2)) > MAX_COORDINATE
+        for b in np.flatnonzero(huge).tolist():  # what validate_points refuses (NaN: fit_batch)
+            self.errors[b] = f"a coordinate exceeds {MAX_COORDINATE:g} in magnitude"
+
+    def run(self) -> None:
+        """Search until every epoch has its stable set (or an error)."""
+        o = self.opts
+        active = np.array([e is None for e in self.errors])
+        while active.any():
+            check_budget()
+            idx = np.flatnonzero(active)
+            fit = fit_batch(
+                self.src[idx],
+                self.tgt[idx],
+                self.cs[idx],
+                self.ct[idx],
+                self.mask[idx],
+                o.estimation,
+            )
+            for k, why in enumerate(fit.estimate.errors):
+                if why is not None:
+                    self.errors[idx[k]] = why
+            ok = fit.estimate.ok
+            gt = global_tests(
+                2 * fit.estimate.cost,
+                fit.estimate.dof,
+                alpha=o.alpha,
+                variance_known=o.variance_known,
+                prior_variance=o.prior_variance,
+                prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
+            )
+            counts = self.mask[idx].sum(axis=1).tolist()
+            for k in np.flatnonzero(ok).tolist():
+                self.history[idx[k]].append(describe_test(gt.at(k), counts[k]))
+            figures = self._station_tests(idx, fit)
+            final = ~ok | gt.passed | (o.detection == "none")
+            final |= self._exclude(idx, ~final, figures["p_value"])
+            self._keep(idx, np.flatnonzero(final & ok), fit.estimate, gt, figures)
+            active[idx[final]] = False
+        for b in np.flatnonzero(self.decided & ~self.tests["passed"]).tolist():
+            if self.errors[b] is None:  # "none" keeps every station: the test may fail
+                self.decided[b] = False
+                self.history[b].append(
+                    "the global test fails on the final stable set: undecidable."
+                )
+
+    def _exclude(self, idx, failing: BoolArray, p_value: FloatArray) -> BoolArray:
+        """Take the worst station out of each failing epoch ``idx[failing]``: the smallest
+        p-value, the first of ties in input order (as the single analysis chooses; a NaN
+        first, as argmin gives). Returns the epochs (over ``idx``) that cannot lose one."""
+        rows = np.flatnonzero(failing)
+        mask = self.mask[idx[rows]]
+        p = np.where(mask, p_value[rows], np.inf)
+        smallest = np.argmin(p, axis=1)
+        order = np.arange(rows.size)
+        tied = p <= (p[order, smallest] * (1.0 + TIE_RTOL))[:, None]
+        worst = np.where(tied.any(axis=1), np.argmax(tied, axis=1), smallest)
+        mask[order, worst] = False
+        can = usable(self.src[idx[rows]], mask, self.opts.model)
+        for j, b in enumerate(idx[rows].tolist()):
+            station = self.names[worst[j]]
+            if can[j]:
+                self.history[b].append(
+                    f"exclude {station} (station test p = {p[j, worst[j]]:.3g}, the smallest)."
+                )
+            else:
+                self.history[b].append(
+                    f"cannot exclude {station}: fewer than {MIN_STATIONS} non-collinear "
+                    "stations would remain; the network cannot be decided."
+                )
+                self.decided[b] = False
+        self.mask[idx[rows[can]]] = mask[can]
+        stuck = np.zeros(idx.size, dtype=bool)
+        stuck[rows[~can]] = True
+        return stuck
+
+    def _station_tests(self, idx, fit: BatchFit) -> dict[str, FloatArray]:
+        """Every station of the epochs ``idx`` against their fits, as
+        :meth:`_Context.station_tests` (blocks) and :meth:`_Context.result` compute them."""
+        o = self.opts
+        src, tgt, mask = self.src[idx], self.tgt[idx], self.mask[idx]
+        est = fit.estimate
+        moved = src + src @ np.swapaxes(fit.s_minus_i, 1, 2) + est.parameters[:, None, :3]
+        d = np.where(mask[..., None], fit.residuals_m, tgt - moved)  # as SimilarityResult.transform
+        S = fit.s_minus_i + np.eye(3)
+        V_rows = packed.congruence(S, packed.pack(self.cs[idx])) + packed.pack(self.ct[idx])
+        V = packed.unpack(V_rows)
+        inside = mask[..., None, None]
+        Q = np.where(inside, V - fit.residual_spread(), V + fit.prediction_spread(src))
+        g, M, R = bias_information(mask, packed.unpack(packed.inverse(V_rows)[0]), Q, d)
+        B, n = mask.shape
+        tests = point_tests(
+            d.reshape(B * n, 3),
+            Q.reshape(B * n, 3, 3),
+            g.reshape(B * n, 3),
+            M.reshape(B * n, 3, 3),
+            R.reshape(B * n, 3, 3),
+            self.enu[idx].reshape(B * n, 3, 3),
+            fitted=mask.reshape(B * n),
+            two_j=np.repeat(2 * est.cost, n),
+            dof=np.repeat(est.dof, n),
+            alpha=o.alpha,
+            power=o.power,
+            variance_known=o.variance_known,
+        )
+        enough = mask.sum(axis=1) - 1 >= MIN_STATIONS
+        d_enu, q_enu, m_enu, mq_enu = in_reporting_axes(mask, enough, self.enu[idx], d, Q, M, g)
+        return {
+            "displacement_enu_m": d_enu,
+            "sigma_enu_m": _sigmas(q_enu),
+            "motion_enu_m": m_enu,
+            "motion_sigma_enu_m": _sigmas(mq_enu),
+            "statistic": tests.statistic.reshape(B, n),
+            "p_value": tests.p_value.reshape(B, n),
+        }
+
+    def _keep(self, idx, rows, estimate: SimilarityBatch, gt: GlobalTests, figures) -> None:
+        """Keep the figures of the epochs ``idx[rows]``, whose search ends this round."""
+        epochs = idx[rows]
+        for f, values in figures.items():
+            self.stations[f][epochs] = values[rows]
+        for f in _TESTS:
+            self.tests[f][epochs] = getattr(gt, f)[rows]
+        self.fits.append((epochs, estimate.take(rows)))
+
+    def similarity(self) -> SimilarityBatch:
+        """The final fit of every epoch, in order (an error row where it failed)."""
+        failed = [b for b, e in enumerate(self.errors) if e is not None]
+        errors = SimilarityBatch.of([self.errors[b] or "" for b in failed])
+        epochs = np.concatenate([e for e, _ in self.fits] + [np.array(failed, dtype=int)])
+        out = concatenate([f for _, f in self.fits] + [errors])
+        return out.take(np.argsort(epochs, kind="stable"))
+
+
+def _sigmas(cov: FloatArray) -> FloatArray:
+    return np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0, None))
+
+
+def _collect(
+    parts: list[_Search], names: tuple[str, ...], opts: AnalysisOptions, inputs
+) -> DeformationBatch:
+    """One batch of the chunks' searches, in order."""
+
+    def joined(values: list[NDArray[Any]]) -> NDArray[Any]:
+        return np.concatenate(values) if len(values) > 1 else values[0]
+
+    tests = {f: joined([p.tests[f] for p in parts]) for f in _TESTS}
+    stations = {f: joined([p.stations[f] for p in parts]) for f in (*_VECTORS, *_SCALARS)}
+    similarities = [p.similarity() for p in parts]
+    return DeformationBatch(
+        ids=names,
+        stable=joined([p.mask for p in parts]),
+        decided=joined([p.decided for p in parts]),
+        history=tuple(tuple(h) for p in parts for h in p.history),
+        errors=tuple(e for p in parts for e in p.errors),
+        similarity=similarities[0] if len(parts) == 1 else concatenate(similarities),
+        global_test=GlobalTests(**tests, alpha=opts.alpha, prior_dof=_prior_dof(opts)),
+        significant=stations["p_value"] < opts.alpha,
+        axes=tuple(a for p in parts for a in p.axes),
+        options=opts,
+        _inputs=inputs,
+        **stations,
+    )
+
+
+def _prior_dof(opts: AnalysisOptions) -> float | None:
+    """The F form's ``f0`` of the global tests, None for the chi^2 form."""
+    relative = not opts.variance_known and opts.prior_dof is not None
+    return float(opts.prior_dof) if relative and opts.prior_dof is not None else None
