@@ -22,10 +22,11 @@ global test still fails there, the result says the network is undecidable.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from itertools import combinations
 from math import comb
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -321,7 +322,7 @@ def prepare(
 
 
 @dataclass(frozen=True)
-class _Stations:
+class StationParts:
     """Every station against one fit (m, m^2; see :func:`point_tests` for g, M, R)."""
 
     d: FloatArray  # (n, 3) residual in the fit, displacement outside
@@ -376,7 +377,7 @@ class _Context:
             prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
         )
 
-    def station_tests(self, mask: BoolArray, fit: SimilarityResult) -> _Stations:
+    def station_tests(self, mask: BoolArray, fit: SimilarityResult) -> StationParts:
         """Every station w.r.t. ``fit`` of the stations in ``mask``, and its tests.
 
         Blocks: in the fit, the residual ``e_a`` with ``Q_a = V_a - A_a Sigma A_a^T``,
@@ -407,7 +408,7 @@ class _Context:
             power=self.options.power,
             variance_known=self.options.variance_known,
         )
-        return _Stations(d, Q, g, M, R, tests)
+        return StationParts(d, Q, g, M, R, tests)
 
     def _block_parts(
         self, mask: BoolArray, fit: SimilarityResult, d: FloatArray
@@ -478,53 +479,105 @@ class _Context:
         fit = self.fit(stable)
         gt = self.test(fit)
         st = self.station_tests(stable, fit)
-        d, Q, t = st.d, st.Q, st.tests
-        enu, _ = self.axes
         enough = np.asarray(stable.sum() - 1 >= MIN_STATIONS)
-        d_enu, q_enu, m_enu, mq_enu = in_reporting_axes(stable, enough, enu, d, Q, st.M, st.g)
-        ellipses = horizontal_ellipses(q_enu)
-        # every array once for all stations; the loop only hands out rows
-        sigma = np.sqrt(np.clip(np.diagonal(q_enu, axis1=1, axis2=2), 0, None))
-        motion_sigma = np.sqrt(np.clip(np.diagonal(mq_enu, axis1=1, axis2=2), 0, None))
-        statistic, dof, p_value = (a.tolist() for a in (t.statistic, t.dof, t.p_value))
-        significant = (t.p_value < self.options.alpha).tolist()
-        records = tuple(
-            StationRecord(
-                id=sid,
-                stable=bool(stable[a]),
-                moved=not stable[a],
-                displacement_ecef_m=d[a],
-                displacement_enu_m=d_enu[a],
-                covariance_enu_m2=q_enu[a],
-                sigma_enu_m=sigma[a],
-                ellipse=ellipses[a],
-                statistic=statistic[a],
-                dof=dof[a],
-                p_value=p_value[a],
-                significant=significant[a],
-                w_enu=t.w_enu[a],
-                redundancy_enu=t.redundancy_enu[a],
-                mdb_enu_m=t.mdb_enu_m[a],
-                motion_enu_m=m_enu[a],
-                motion_covariance_enu_m2=mq_enu[a],
-                motion_sigma_enu_m=motion_sigma[a],
-            )
-            for a, sid in enumerate(self.ids)
-        )
+        arrays = station_arrays(stable, enough, self.axes[0], st, self.options.alpha)
         if not gt.passed and decided:
             decided = False
-            history.append("the global test fails on the final stable set: undecidable.")
+            history.append(UNDECIDABLE)
         return DeformationResult(
             stable_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if m),
             moved_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if not m),
             similarity=fit,
             global_test=gt,
-            stations=records,
+            stations=arrays.records(self.ids, stable),
             decided=decided,
             history=tuple(history),
             options=self.options,
             axes=self.axes[1],
         )
+
+
+UNDECIDABLE = "the global test fails on the final stable set: undecidable."
+"""The last decision of an analysis whose final stable set fails the global test."""
+
+
+@dataclass(frozen=True)
+class StationArrays:
+    """The figures of :class:`StationRecord` for every station (..., n): the same names,
+    shapes and units, with the stations (and epochs, for a batch) on the leading axes."""
+
+    displacement_ecef_m: FloatArray
+    displacement_enu_m: FloatArray
+    covariance_enu_m2: FloatArray
+    sigma_enu_m: FloatArray
+    statistic: FloatArray
+    dof: FloatArray
+    p_value: FloatArray
+    significant: BoolArray
+    w_enu: FloatArray
+    redundancy_enu: FloatArray
+    mdb_enu_m: FloatArray
+    motion_enu_m: FloatArray
+    motion_covariance_enu_m2: FloatArray
+    motion_sigma_enu_m: FloatArray
+
+    def __getitem__(self, index: Any) -> StationArrays:
+        """The arrays at ``index`` of their leading axis (an epoch of a batch, or a
+        selection of epochs or stations)."""
+        return StationArrays(**{f: getattr(self, f)[index] for f in STATION_FIELDS})
+
+    def records(self, ids: Sequence[str], stable: BoolArray) -> tuple[StationRecord, ...]:
+        """The records of the stations ``ids`` (n,), whose arrays these are."""
+        ellipses = horizontal_ellipses(self.covariance_enu_m2)
+        # the scalars as Python floats, once for all stations; the loop only hands out rows
+        scalars = ("statistic", "dof", "p_value", "significant")
+        columns = {
+            f: getattr(self, f).tolist() if f in scalars else getattr(self, f)
+            for f in STATION_FIELDS
+        }
+        return tuple(
+            StationRecord(
+                id=sid,
+                stable=bool(stable[a]),
+                moved=not stable[a],
+                ellipse=ellipses[a],
+                **{f: v[a] for f, v in columns.items()},
+            )
+            for a, sid in enumerate(ids)
+        )
+
+
+STATION_FIELDS = tuple(f.name for f in fields(StationArrays))
+
+
+def station_arrays(
+    stable: BoolArray, enough: BoolArray, enu: FloatArray, st: StationParts, alpha: float
+) -> StationArrays:
+    """The records' arrays of the stations of ``st`` (any leading axes, as
+    :func:`in_reporting_axes` takes them; ``st.tests`` over the same axes)."""
+    d_enu, q_enu, m_enu, mq_enu = in_reporting_axes(stable, enough, enu, st.d, st.Q, st.M, st.g)
+    t = st.tests
+    return StationArrays(
+        displacement_ecef_m=st.d,
+        displacement_enu_m=d_enu,
+        covariance_enu_m2=q_enu,
+        sigma_enu_m=_sigmas(q_enu),
+        statistic=t.statistic,
+        dof=t.dof,
+        p_value=t.p_value,
+        significant=t.p_value < alpha,
+        w_enu=t.w_enu,
+        redundancy_enu=t.redundancy_enu,
+        mdb_enu_m=t.mdb_enu_m,
+        motion_enu_m=m_enu,
+        motion_covariance_enu_m2=mq_enu,
+        motion_sigma_enu_m=_sigmas(mq_enu),
+    )
+
+
+def _sigmas(cov: FloatArray) -> FloatArray:
+    """Standard deviations (..., 3) of covariances (..., 3, 3)."""
+    return np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0, None))
 
 
 def usable(src: FloatArray, mask: BoolArray, model: TransformModel) -> BoolArray:
@@ -593,6 +646,19 @@ def describe_test(gt: GlobalTest, n: int) -> str:
     )
 
 
+def excluded(station: str, p_value: float) -> str:
+    """The decision of an exclusion round that takes ``station`` out."""
+    return f"exclude {station} (station test p = {p_value:.3g}, the smallest)."
+
+
+def cannot_exclude(station: str) -> str:
+    """The decision of an exclusion round that would leave too few stations."""
+    return (
+        f"cannot exclude {station}: fewer than {MIN_STATIONS} non-collinear stations would "
+        "remain; the network cannot be decided."
+    )
+
+
 TIE_RTOL = 1e-9
 """Station-test p-values within this relative distance of each other count as tied."""
 
@@ -616,12 +682,9 @@ def _exclusion(ctx: _Context, fit: SimilarityResult) -> tuple[BoolArray, list[st
         trial = mask.copy()
         trial[worst] = False
         if not ctx.usable(trial):
-            history.append(
-                f"cannot exclude {ctx.ids[worst]}: fewer than {MIN_STATIONS} "
-                "non-collinear stations would remain; the network cannot be decided."
-            )
+            history.append(cannot_exclude(ctx.ids[worst]))
             return mask, history, False
-        history.append(f"exclude {ctx.ids[worst]} (station test p = {p[worst]:.3g}, the smallest).")
+        history.append(excluded(ctx.ids[worst], p[worst]))
         mask = trial
         fit = ctx.fit(mask)
 

@@ -25,13 +25,19 @@ from geodesy.budget import check_budget
 from geodesy.conditioning import MAX_COORDINATE
 from geodesy.deformation.analysis import (
     MIN_STATIONS,
+    STATION_FIELDS,
     TIE_RTOL,
+    UNDECIDABLE,
     DeformationResult,
+    StationArrays,
+    StationParts,
     analyze_deformation,
     bias_information,
+    cannot_exclude,
     describe_test,
-    in_reporting_axes,
+    excluded,
     prepare,
+    station_arrays,
     usable,
 )
 from geodesy.deformation.statistics import GlobalTests, global_tests, point_tests
@@ -46,6 +52,7 @@ from geodesy.similarity.batch import (
     concatenate,
     fit_batch,
 )
+from geodesy.similarity.estimate import result_at
 
 BATCH_DETECTIONS = ("exclusion", "none")
 """The stable-point searches :func:`analyze_deformation_batch` runs."""
@@ -62,8 +69,8 @@ def batch_analysis_runs(options: AnalysisOptions) -> bool:
 
 @dataclass(frozen=True)
 class DeformationBatch:
-    """The analyses of ``B`` epochs of the same stations (NaN rows, all stations stable,
-    where ``errors`` names an epoch).
+    """The analyses of ``B`` epochs of the same stations (NaN figures, all stations
+    stable, where ``errors`` names an epoch).
 
     Attributes
     ----------
@@ -81,16 +88,10 @@ class DeformationBatch:
         The similarity fitted to each stable set.
     global_test : GlobalTests
         Of those fits.
-    displacement_enu_m, sigma_enu_m : (B, n, 3) ndarray
-        Each station's residual in the fit, its displacement outside (m), and their
-        standard deviations (m), in the reporting axes (``axes``).
-    statistic, p_value : (B, n) ndarray
-        The station tests (:mod:`geodesy.deformation.statistics`).
-    significant : (B, n) ndarray of bool
-        ``p_value < alpha``.
-    motion_enu_m, motion_sigma_enu_m : (B, n, 3) ndarray
-        The motion relative to the similarity of the other stable stations and its
-        standard deviations (m), as :attr:`StationRecord.motion_enu_m`.
+    stations : StationArrays
+        Every figure of the station records (:class:`StationRecord`) as (B, n, ...)
+        arrays: displacements, motions and their covariances in the reporting axes (m,
+        m^2), the station tests, w-tests, redundancies and MDBs.
     axes : tuple of {"enu", "xyz"}
         The reporting axes of each epoch (:func:`geodesy.frames.local_axes`).
     options : AnalysisOptions
@@ -103,17 +104,13 @@ class DeformationBatch:
     errors: tuple[str | None, ...]
     similarity: SimilarityBatch
     global_test: GlobalTests
-    displacement_enu_m: FloatArray
-    sigma_enu_m: FloatArray
-    statistic: FloatArray
-    p_value: FloatArray
-    significant: BoolArray
-    motion_enu_m: FloatArray
-    motion_sigma_enu_m: FloatArray
+    stations: StationArrays
     axes: tuple[LocalAxes, ...]
     options: AnalysisOptions
-    # the inputs (source, target, source_cov, target_cov), for result()
+    # the inputs (source, target, source_cov, target_cov) and the final fits' internal
+    # state, for result()
     _inputs: tuple[FloatArray, ...] = field(repr=False, compare=False, default=())
+    _fits: _FitState | None = field(repr=False, compare=False, default=None)
 
     def __len__(self) -> int:
         return self.stable.shape[0]
@@ -129,15 +126,46 @@ class DeformationBatch:
         return ~self.stable
 
     def result(self, b: int) -> DeformationResult:
-        """The :class:`DeformationResult` of epoch ``b``: the single analysis's final step
-        (the fit of the stable set found, its tests and records) on that epoch, with this
-        batch's decisions. An epoch in ``errors`` is analysed alone, which raises the
-        library's error for it."""
+        """The :class:`DeformationResult` of epoch ``b``, as :func:`analyze_deformation`
+        gives it: its similarity built from the batch's estimate (the model evaluated
+        once at it, no iteration), its records from :attr:`stations`. An epoch in
+        ``errors`` is analysed alone, which raises the library's error for it."""
         src, tgt, cs, ct = (a[b] for a in self._inputs)
-        if self.errors[b] is not None:
+        if self.errors[b] is not None or self._fits is None:
             return analyze_deformation(src, tgt, cs, ct, ids=self.ids, options=self.options)
         ctx = prepare(src, tgt, cs, ct, None, self.options, self.ids)
-        return ctx.result(self.stable[b].copy(), list(self.history[b]), bool(self.decided[b]))
+        stable = self.stable[b]
+        fit = result_at(
+            ctx.src[stable],
+            ctx.tgt[stable],
+            ctx.covs.subset(stable),
+            ctx.estimation,
+            self._fits.theta[b],
+            self._fits.theta_covariance[b],
+            int(self.similarity.iterations[b]),
+            self._fits.cost_trace[b],
+            [i for i, m in zip(self.ids, stable, strict=True) if m],
+        )
+        return DeformationResult(
+            stable_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if m),
+            moved_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if not m),
+            similarity=fit,
+            global_test=self.global_test.at(b),
+            stations=self.stations[b].records(self.ids, stable),
+            decided=bool(self.decided[b]),
+            history=self.history[b],
+            options=self.options,
+            axes=self.axes[b],
+        )
+
+
+@dataclass(frozen=True)
+class _FitState:
+    """The internal state of each epoch's final fit (:class:`BatchFit`'s units)."""
+
+    theta: FloatArray  # (B, 7)
+    theta_covariance: FloatArray  # (B, 7, 7)
+    cost_trace: tuple[tuple[float, ...], ...]
 
 
 def analyze_deformation_batch(
@@ -222,8 +250,11 @@ def analyze_deformation_batch(
     return _collect(parts, names, opts, (src, tgt, cs, ct))
 
 
-_VECTORS = ("displacement_enu_m", "sigma_enu_m", "motion_enu_m", "motion_sigma_enu_m")
-_SCALARS = ("statistic", "p_value")
+_STATION_SHAPES = {  # per station; "significant" is bool
+    f: (3, 3) if "covariance" in f else () if f in ("statistic", "dof", "p_value") else (3,)
+    for f in STATION_FIELDS
+    if f != "significant"
+}
 _TESTS = ("statistic", "dof", "critical_value", "p_value", "passed", "variance_factor")
 
 
@@ -241,11 +272,16 @@ class _Search:
         self.decided = np.ones(B, dtype=bool)
         self.history: list[list[str]] = [[] for _ in range(B)]
         self.errors: list[str | None] = [None] * B
-        self.stations = {f: np.full((B, n, 3), np.nan) for f in _VECTORS}
-        self.stations.update({f: np.full((B, n), np.nan) for f in _SCALARS})
-        self.tests: dict[str, Any] = {f: np.full(B, np.nan) for f in _TESTS}
+        self.stations: dict[str, NDArray[Any]] = {  # StationArrays fields, (B, n, ...)
+            f: np.full((B, n, *shape), np.nan) for f, shape in _STATION_SHAPES.items()
+        }
+        self.stations["significant"] = np.zeros((B, n), dtype=bool)
+        self.tests: dict[str, NDArray[Any]] = {f: np.full(B, np.nan) for f in _TESTS}
         self.tests["dof"] = np.zeros(B, dtype=np.int64)
         self.tests["passed"] = np.zeros(B, dtype=bool)
+        self.theta = np.full((B, 7), np.nan)
+        self.theta_covariance = np.full((B, 7, 7), np.nan)
+        self.cost_trace: list[tuple[float, ...]] = [()] * B
         self.fits: list[tuple[Any, SimilarityBatch]] = []  # (epochs, their final fits)
         huge = np.abs(np.concatenate([src, tgt], axis=1)).max(axis=(1, 2)) > MAX_COORDINATE
         for b in np.flatnonzero(huge).tolist():  # what validate_points refuses (NaN: fit_batch)
@@ -281,17 +317,15 @@ class _Search:
             counts = self.mask[idx].sum(axis=1).tolist()
             for k in np.flatnonzero(ok).tolist():
                 self.history[idx[k]].append(describe_test(gt.at(k), counts[k]))
-            figures = self._station_tests(idx, fit)
+            stations = self._station_arrays(idx, fit)
             final = ~ok | gt.passed | (o.detection == "none")
-            final |= self._exclude(idx, ~final, figures["p_value"])
-            self._keep(idx, np.flatnonzero(final & ok), fit.estimate, gt, figures)
+            final |= self._exclude(idx, ~final, stations.p_value)
+            self._keep(idx, np.flatnonzero(final & ok), fit, gt, stations)
             active[idx[final]] = False
         for b in np.flatnonzero(self.decided & ~self.tests["passed"]).tolist():
             if self.errors[b] is None:  # "none" keeps every station: the test may fail
                 self.decided[b] = False
-                self.history[b].append(
-                    "the global test fails on the final stable set: undecidable."
-                )
+                self.history[b].append(UNDECIDABLE)
 
     def _exclude(self, idx, failing: BoolArray, p_value: FloatArray) -> BoolArray:
         """Take the worst station out of each failing epoch ``idx[failing]``: the smallest
@@ -309,21 +343,16 @@ class _Search:
         for j, b in enumerate(idx[rows].tolist()):
             station = self.names[worst[j]]
             if can[j]:
-                self.history[b].append(
-                    f"exclude {station} (station test p = {p[j, worst[j]]:.3g}, the smallest)."
-                )
+                self.history[b].append(excluded(station, p[j, worst[j]]))
             else:
-                self.history[b].append(
-                    f"cannot exclude {station}: fewer than {MIN_STATIONS} non-collinear "
-                    "stations would remain; the network cannot be decided."
-                )
+                self.history[b].append(cannot_exclude(station))
                 self.decided[b] = False
         self.mask[idx[rows[can]]] = mask[can]
         stuck = np.zeros(idx.size, dtype=bool)
         stuck[rows[~can]] = True
         return stuck
 
-    def _station_tests(self, idx, fit: BatchFit) -> dict[str, FloatArray]:
+    def _station_arrays(self, idx, fit: BatchFit) -> StationArrays:
         """Every station of the epochs ``idx`` against their fits, as
         :meth:`_Context.station_tests` (blocks) and :meth:`_Context.result` compute them."""
         o = self.opts
@@ -338,7 +367,7 @@ class _Search:
         Q = np.where(inside, V - fit.residual_spread(), V + fit.prediction_spread(src))
         g, M, R = bias_information(mask, packed.unpack(packed.inverse(V_rows)[0]), Q, d)
         B, n = mask.shape
-        tests = point_tests(
+        flat = point_tests(
             d.reshape(B * n, 3),
             Q.reshape(B * n, 3, 3),
             g.reshape(B * n, 3),
@@ -352,25 +381,24 @@ class _Search:
             power=o.power,
             variance_known=o.variance_known,
         )
+        tests = flat.reshaped(B, n)
         enough = mask.sum(axis=1) - 1 >= MIN_STATIONS
-        d_enu, q_enu, m_enu, mq_enu = in_reporting_axes(mask, enough, self.enu[idx], d, Q, M, g)
-        return {
-            "displacement_enu_m": d_enu,
-            "sigma_enu_m": _sigmas(q_enu),
-            "motion_enu_m": m_enu,
-            "motion_sigma_enu_m": _sigmas(mq_enu),
-            "statistic": tests.statistic.reshape(B, n),
-            "p_value": tests.p_value.reshape(B, n),
-        }
+        return station_arrays(
+            mask, enough, self.enu[idx], StationParts(d, Q, g, M, R, tests), o.alpha
+        )
 
-    def _keep(self, idx, rows, estimate: SimilarityBatch, gt: GlobalTests, figures) -> None:
+    def _keep(self, idx, rows, fit: BatchFit, gt: GlobalTests, stations: StationArrays) -> None:
         """Keep the figures of the epochs ``idx[rows]``, whose search ends this round."""
         epochs = idx[rows]
-        for f, values in figures.items():
-            self.stations[f][epochs] = values[rows]
+        for f in STATION_FIELDS:
+            self.stations[f][epochs] = getattr(stations, f)[rows]
         for f in _TESTS:
             self.tests[f][epochs] = getattr(gt, f)[rows]
-        self.fits.append((epochs, estimate.take(rows)))
+        self.theta[epochs] = fit.theta[rows]
+        self.theta_covariance[epochs] = fit.theta_covariance[rows]
+        for b, k in zip(epochs.tolist(), rows.tolist(), strict=True):
+            self.cost_trace[b] = tuple(fit.cost_trace[k, : fit.estimate.iterations[k] + 1].tolist())
+        self.fits.append((epochs, fit.estimate.take(rows)))
 
     def similarity(self) -> SimilarityBatch:
         """The final fit of every epoch, in order (an error row where it failed)."""
@@ -379,10 +407,6 @@ class _Search:
         epochs = np.concatenate([e for e, _ in self.fits] + [np.array(failed, dtype=int)])
         out = concatenate([f for _, f in self.fits] + [errors])
         return out.take(np.argsort(epochs, kind="stable"))
-
-
-def _sigmas(cov: FloatArray) -> FloatArray:
-    return np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0, None))
 
 
 def _collect(
@@ -394,7 +418,7 @@ def _collect(
         return np.concatenate(values) if len(values) > 1 else values[0]
 
     tests = {f: joined([p.tests[f] for p in parts]) for f in _TESTS}
-    stations = {f: joined([p.stations[f] for p in parts]) for f in (*_VECTORS, *_SCALARS)}
+    stations = {f: joined([p.stations[f] for p in parts]) for f in STATION_FIELDS}
     similarities = [p.similarity() for p in parts]
     return DeformationBatch(
         ids=names,
@@ -404,11 +428,15 @@ def _collect(
         errors=tuple(e for p in parts for e in p.errors),
         similarity=similarities[0] if len(parts) == 1 else concatenate(similarities),
         global_test=GlobalTests(**tests, alpha=opts.alpha, prior_dof=_prior_dof(opts)),
-        significant=stations["p_value"] < opts.alpha,
+        stations=StationArrays(**stations),
         axes=tuple(a for p in parts for a in p.axes),
         options=opts,
         _inputs=inputs,
-        **stations,
+        _fits=_FitState(
+            joined([p.theta for p in parts]),
+            joined([p.theta_covariance for p in parts]),
+            tuple(t for p in parts for t in p.cost_trace),
+        ),
     )
 
 

@@ -31,7 +31,7 @@ Conventions (one place for all of them):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cache
 from typing import Any
 
@@ -230,6 +230,15 @@ class PointTest:
     w_enu: FloatArray  # (n, 3)
     redundancy_enu: FloatArray  # (n, 3); nan for stations outside the fit
     mdb_enu_m: FloatArray  # (n, 3)
+
+    def reshaped(self, *shape: int) -> PointTest:
+        """The same tests with the station axis as ``shape`` (e.g. epochs, stations)."""
+        return PointTest(
+            *(
+                getattr(self, f.name).reshape(*shape, *getattr(self, f.name).shape[1:])
+                for f in fields(self)
+            )
+        )
 
 
 def point_tests(

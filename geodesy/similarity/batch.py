@@ -354,6 +354,11 @@ class BatchFit:
     Attributes
     ----------
     estimate : SimilarityBatch
+    theta : (B, 7) ndarray
+        The internal parameters ``(dq, tau)`` of the estimate (conditioned units).
+    cost_trace : (B, k + 1) ndarray
+        ``J`` at the start and after each of the ``k`` iterations run; problem ``b``'s
+        trace is its first ``iterations[b] + 1`` values.
     s_minus_i : (B, 3, 3) ndarray
         ``S - I`` with ``S = s R`` (dimensionless).
     residuals_m : (B, n, 3) ndarray
@@ -369,6 +374,8 @@ class BatchFit:
     """
 
     estimate: SimilarityBatch
+    theta: FloatArray
+    cost_trace: FloatArray
     s_minus_i: FloatArray
     residuals_m: FloatArray
     theta_covariance: FloatArray
@@ -423,6 +430,8 @@ def fit_batch(
         n, nan = src.shape[1], np.nan
         return BatchFit(
             _empty(B, errors, opts.uncertainty),
+            theta=np.full((B, 7), nan),
+            cost_trace=np.full((B, 1), nan),
             s_minus_i=np.full((B, 3, 3), nan),
             residuals_m=np.full((B, n, 3), nan),
             theta_covariance=np.full((B, 7, 7), nan),
@@ -451,6 +460,7 @@ def fit_batch(
     fail(state.singular & alive, _COMBINED)
     r0 = problem.x.copy()
     trace_prev = state.cost.copy()
+    trace = [state.cost.copy()]  # J after each iteration (a stopped problem's repeats)
     iterations = np.zeros(B, dtype=np.int64)
     converged = np.zeros(B, dtype=bool)
     running = alive & ~state.singular
@@ -489,12 +499,15 @@ def fit_batch(
         converged |= done
         running &= ~done & np.isfinite(state.cost)
         trace_prev = np.where(running, state.cost, trace_prev)
+        trace.append(state.cost.copy())
     fail(running, f"did not converge in {opts.max_iter} iterations")
     out, cov_theta = _results(
         problem, state, opts.method, model, errors, iterations, converged, present
     )
     return BatchFit(
         replace(out, uncertainty=opts.uncertainty),
+        state.theta,
+        np.stack(trace, axis=1),
         state.s_minus_i,
         problem.length[:, None, None] * state.e * problem.w[..., None],
         cov_theta,

@@ -284,6 +284,30 @@ def estimate_validated(
     return result
 
 
+def result_at(
+    src: FloatArray,
+    tgt: FloatArray,
+    covs: EpochCovariances,
+    opts: EstimationOptions,
+    theta: FloatArray,
+    cov_theta: FloatArray,
+    iterations: int,
+    cost_trace: tuple[float, ...],
+    ids: Sequence[str] | None = None,
+) -> SimilarityResult:
+    """The :class:`SimilarityResult` of a converged estimate computed elsewhere (one problem
+    of :func:`geodesy.similarity.batch.fit_batch`, on the same validated inputs as
+    :func:`estimate_validated` takes): the model at its ``theta`` (7,) and the covariance
+    ``cov_theta`` (7, 7), both in the conditioned units of the default conditioning."""
+    problem = condition(src, tgt, *covs.packed_rows(), model=opts.model)
+    state = evaluate(problem, theta, ids=ids)
+    outcome = IterationOutcome(state, iterations, True, cost_trace, 0.0)
+    information = information_matrix(problem, state)
+    return _build_result(
+        opts, problem, src, tgt, outcome, cov_theta, normal_matrix_condition(information)
+    )
+
+
 def _last_relative_change(outcome: IterationOutcome) -> float:
     a, b = outcome.cost_trace[-2:]
     return abs(a - b) / a if a else float("inf")

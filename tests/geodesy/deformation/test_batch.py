@@ -21,7 +21,12 @@ def _monitoring_stack(count: int, stations: int = 12):
     pairs = [pair_epochs(epochs[0], e) for e in epochs[1 :: 360 // count][:count]]
     arrays = [
         np.stack([getattr(getattr(p, side), name) for p in pairs])
-        for side, name in (("source", "xyz"), ("target", "xyz"), ("source", "cov"), ("target", "cov"))
+        for side, name in (
+            ("source", "xyz"),
+            ("target", "xyz"),
+            ("source", "cov"),
+            ("target", "cov"),
+        )
     ]
     return arrays, pairs[0].source.ids
 
@@ -58,11 +63,55 @@ def _assert_equal_to_the_loop(batch: DeformationBatch, args, ids, options) -> No
             ("motion_sigma_enu_m", 1e-12),
         ):
             expected = np.array([getattr(r, name) for r in rec])
-            np.testing.assert_allclose(getattr(batch, name)[b], expected, rtol=1e-9, atol=atol)
+            got = getattr(batch.stations, name)[b]
+            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=atol)
         for name in ("statistic", "p_value"):
             expected = np.array([getattr(r, name) for r in rec])
-            np.testing.assert_allclose(getattr(batch, name)[b], expected, rtol=1e-8, atol=1e-300)
-        assert batch.significant[b].tolist() == [r.significant for r in rec]
+            got = getattr(batch.stations, name)[b]
+            np.testing.assert_allclose(got, expected, rtol=1e-8, atol=1e-300)
+        assert batch.stations.significant[b].tolist() == [r.significant for r in rec]
+        _assert_same_result(batch.result(b), ref)
+
+
+def _assert_same_result(got, ref) -> None:
+    """Every field of a DeformationResult, its similarity's and its records' alike."""
+    assert (got.stable_ids, got.moved_ids, got.decided, got.history, got.axes) == (
+        ref.stable_ids,
+        ref.moved_ids,
+        ref.decided,
+        ref.history,
+        ref.axes,
+    )
+    assert got.options == ref.options
+    assert got.global_test.passed == ref.global_test.passed
+    assert got.global_test.p_value == pytest.approx(ref.global_test.p_value, rel=1e-9)
+    a, b = got.similarity, ref.similarity
+    for name in ("iterations", "converged", "dof", "model", "method", "uncertainty"):
+        assert getattr(a, name) == getattr(b, name), name
+    np.testing.assert_allclose(a.cost_trace, b.cost_trace, rtol=1e-10)
+    assert a.normal_matrix_condition == pytest.approx(b.normal_matrix_condition, rel=1e-8)
+    for name in ("parameters", "covariance", "centroid_form_covariance", "rotation_matrix"):
+        scale = np.abs(getattr(b, name)).max()
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-10 * scale)
+    for name in ("residuals", "source_adjusted", "target_adjusted", "centroid_displacement"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9)
+    for name in ("combined_covariance", "residual_covariance"):
+        scale = np.abs(getattr(b, name)).max()
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-10 * scale)
+    for r, s in zip(got.stations, ref.stations, strict=True):
+        assert (r.id, r.stable, r.moved, r.significant, r.dof) == (
+            s.id,
+            s.stable,
+            s.moved,
+            s.significant,
+            s.dof,
+        )
+        for name in ("displacement_ecef_m", "motion_enu_m", "w_enu", "mdb_enu_m"):
+            np.testing.assert_allclose(getattr(r, name), getattr(s, name), rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(r.redundancy_enu, s.redundancy_enu, rtol=1e-8, atol=1e-12)
+        for name in ("covariance_enu_m2", "motion_covariance_enu_m2"):
+            np.testing.assert_allclose(getattr(r, name), getattr(s, name), rtol=1e-8, atol=1e-16)
+        assert r.ellipse.semi_major_m == pytest.approx(s.ellipse.semi_major_m, rel=1e-8)
 
 
 @pytest.mark.parametrize("detection", ["exclusion", "none"])
@@ -136,21 +185,10 @@ def test_chunks_do_not_change_the_result(monkeypatch: pytest.MonkeyPatch) -> Non
     parts = analyze_deformation_batch(*args, ids=ids, options=options)
     assert parts.history == whole.history
     np.testing.assert_array_equal(parts.stable, whole.stable)
-    np.testing.assert_allclose(parts.motion_enu_m, whole.motion_enu_m, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        parts.stations.motion_enu_m, whole.stations.motion_enu_m, rtol=1e-12, atol=1e-15
+    )
     np.testing.assert_allclose(parts.global_test.p_value, whole.global_test.p_value, rtol=1e-12)
-
-
-def test_result_is_the_single_analysis() -> None:
-    args, ids = _monitoring_stack(6)
-    options = AnalysisOptions(alpha=0.001)
-    batch = analyze_deformation_batch(*args, ids=ids, options=options)
-    for b in (0, 5):
-        got = batch.result(b)
-        ref = analyze_deformation(*(a[b] for a in args), ids=ids, options=options)
-        assert got.history == ref.history and got.moved_ids == ref.moved_ids
-        np.testing.assert_array_equal(got.similarity.parameters, ref.similarity.parameters)
-        for r, s in zip(got.stations, ref.stations, strict=True):
-            np.testing.assert_array_equal(r.motion_enu_m, s.motion_enu_m)
 
 
 def test_what_the_batch_refuses() -> None:
