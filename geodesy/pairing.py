@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy._words import counted
 from geodesy.covariance import has_correlations
-from geodesy.deformation import DeformationResult, analyze_deformation
+from geodesy.deformation import DeformationResult, analyze_deformation, analyze_deformation_batch
+from geodesy.deformation.batch import batch_analysis_runs
 from geodesy.exceptions import DegenerateGeometryError, GeodesyError
 from geodesy.frames import normalize_frame
 from geodesy.options import AnalysisOptions, EstimationOptions
@@ -169,3 +171,51 @@ def _stacked_estimate(pairs: Sequence[EpochPair], opts: EstimationOptions) -> Si
         cs[b, cols], ct[b, cols] = p.source.cov, p.target.cov
         mask[b, cols] = True
     return estimate_similarity_batch(src, tgt, cs, ct, mask=mask, options=opts)
+
+
+def analyze_pairs(
+    pairs: Sequence[EpochPair], options: AnalysisOptions | None = None
+) -> list[DeformationResult | GeodesyError]:
+    """:meth:`EpochPair.analyze` of every pair, in order: one
+    :func:`~geodesy.deformation.analyze_deformation_batch` over each group of pairs of the
+    same stations with block covariances, when the options run as a batch
+    (:func:`~geodesy.deformation.batch.batch_analysis_runs`); each other pair alone. A
+    pair that fails has the library's error in place of its result; the others are
+    unaffected.
+    """
+    opts = options or AnalysisOptions()
+    out: list[DeformationResult | GeodesyError | None] = [None] * len(pairs)
+    groups: dict[tuple[str, ...], list[int]] = {}
+    runs = batch_analysis_runs(opts)
+    for b, p in enumerate(pairs):
+        if runs and all(c.ndim == 3 for c in p.covariances):
+            groups.setdefault(p.source.ids, []).append(b)
+    for ids, members in groups.items():
+        if len(members) < 2:
+            continue
+        batch = analyze_deformation_batch(
+            *(np.stack([a(pairs[b]) for b in members]) for a in _STACKED),
+            ids=ids,
+            options=opts,
+        )
+        for k, b in enumerate(members):
+            out[b] = _outcome(partial(batch.result, k))
+    for b, p in enumerate(pairs):
+        if out[b] is None:
+            out[b] = _outcome(partial(p.analyze, opts))
+    return [r for r in out if r is not None]
+
+
+_STACKED: tuple[Callable[[EpochPair], FloatArray], ...] = (
+    lambda p: p.source.xyz,
+    lambda p: p.target.xyz,
+    lambda p: p.source.cov,
+    lambda p: p.target.cov,
+)
+
+
+def _outcome(analyze: Callable[[], DeformationResult]) -> DeformationResult | GeodesyError:
+    try:
+        return analyze()
+    except GeodesyError as err:
+        return err

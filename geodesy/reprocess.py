@@ -23,7 +23,7 @@ from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError, InputShapeError
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.pairing import EpochPair, estimate_pairs, pair_epochs
+from geodesy.pairing import EpochPair, analyze_pairs, estimate_pairs, pair_epochs
 from geodesy.parallel import map_chunks
 from geodesy.stations import StationSet
 
@@ -180,16 +180,22 @@ def analyze_chunk(
         except (GeodesyError, OSError) as err:
             out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
     expected = _expected(reference, read_sets, out)
+    pairs: dict[str, EpochPair] = {}
     for key, stations in read_sets.items():
         if key in out:
             continue
         try:
             pair = pair_epochs(expected[key], stations)
-            pair = pair if select is None else select(pair)
-            result = pair.analyze(options)
-            out[key] = EpochAnalysis(key, result, n_stations=len(stations), epoch=stations.epoch)
+            pairs[key] = pair if select is None else select(pair)
         except (GeodesyError, OSError) as err:
             out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+    # the chunk's epochs of the same stations as one batch
+    for key, result in zip(pairs, analyze_pairs(list(pairs.values()), options), strict=True):
+        if isinstance(result, GeodesyError):
+            out[key] = EpochAnalysis(key, None, str(result), type(result).__name__)
+        else:
+            sset = read_sets[key]
+            out[key] = EpochAnalysis(key, result, n_stations=len(sset), epoch=sset.epoch)
     return [out[key] for key in keys]
 
 

@@ -1,6 +1,11 @@
 """Deformation analysis: global and per-station tests, stable-point detection."""
 
-from geodesy.deformation.analysis import DeformationResult, StationRecord, analyze_deformation
+from geodesy.deformation.analysis import (
+    DeformationResult,
+    StationArrays,
+    StationRecord,
+    analyze_deformation,
+)
 from geodesy.deformation.batch import DeformationBatch, analyze_deformation_batch
 from geodesy.deformation.statistics import Ellipse, GlobalTest, GlobalTests, global_test
 from geodesy.options import DETECTIONS
@@ -12,6 +17,7 @@ __all__ = [
     "Ellipse",
     "GlobalTest",
     "GlobalTests",
+    "StationArrays",
     "StationRecord",
     "analyze_deformation",
     "analyze_deformation_batch",

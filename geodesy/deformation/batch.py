@@ -23,6 +23,7 @@ from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
 from geodesy.conditioning import MAX_COORDINATE
+from geodesy.covariance import EpochCovariances
 from geodesy.deformation.analysis import (
     MIN_STATIONS,
     STATION_FIELDS,
@@ -36,7 +37,6 @@ from geodesy.deformation.analysis import (
     cannot_exclude,
     describe_test,
     excluded,
-    prepare,
     station_arrays,
     usable,
 )
@@ -130,16 +130,17 @@ class DeformationBatch:
         gives it: its similarity built from the batch's estimate (the model evaluated
         once at it, no iteration), its records from :attr:`stations`. An epoch in
         ``errors`` is analysed alone, which raises the library's error for it."""
-        src, tgt, cs, ct = (a[b] for a in self._inputs)
         if self.errors[b] is not None or self._fits is None:
+            src, tgt, cs, ct = (a[b] for a in self._inputs)
             return analyze_deformation(src, tgt, cs, ct, ids=self.ids, options=self.options)
-        ctx = prepare(src, tgt, cs, ct, None, self.options, self.ids)
         stable = self.stable[b]
+        # the inputs as the batch validated them (the checks of analyze_deformation)
+        src, tgt, cs, ct = (a[b][stable] for a in self._inputs)
         fit = result_at(
-            ctx.src[stable],
-            ctx.tgt[stable],
-            ctx.covs.subset(stable),
-            ctx.estimation,
+            src,
+            tgt,
+            EpochCovariances(cs, ct),
+            self.options.estimation,
             self._fits.theta[b],
             self._fits.theta_covariance[b],
             int(self.similarity.iterations[b]),
