@@ -43,7 +43,7 @@ from geodesy.deformation.analysis import (
 from geodesy.deformation.statistics import GlobalTests, global_tests, point_tests
 from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.frames import LocalAxes, local_axes_of_epochs
-from geodesy.options import AnalysisOptions
+from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.similarity.batch import (
     CHUNK_STATIONS,
     BatchFit,
@@ -140,7 +140,7 @@ class DeformationBatch:
             src,
             tgt,
             EpochCovariances(cs, ct),
-            self.options.estimation,
+            self._fits.estimation,
             self._fits.theta[b],
             self._fits.theta_covariance[b],
             int(self.similarity.iterations[b]),
@@ -167,6 +167,7 @@ class _FitState:
     theta: FloatArray  # (B, 7)
     theta_covariance: FloatArray  # (B, 7, 7)
     cost_trace: tuple[tuple[float, ...], ...]
+    estimation: EstimationOptions  # the analysis options' (built once)
 
 
 def analyze_deformation_batch(
@@ -437,6 +438,7 @@ def _collect(
             joined([p.theta for p in parts]),
             joined([p.theta_covariance for p in parts]),
             tuple(t for p in parts for t in p.cost_trace),
+            opts.estimation,
         ),
     )
 

@@ -205,12 +205,13 @@ class Ellipse:
 def horizontal_ellipses(cov_enu: FloatArray) -> list[Ellipse]:
     """Ellipses of the East/North blocks of (n, 3, 3) ENU covariances (m^2)."""
     ev, vec = np.linalg.eigh(cov_enu[:, :2, :2])
-    out = []
-    for (lo, hi), v in zip(np.sqrt(np.clip(ev, 0, None)), vec, strict=True):
-        east, north = v[0, 1], v[1, 1]  # eigenvector of the larger eigenvalue
-        az = float(np.degrees(np.arctan2(east, north)) % 180.0)
-        out.append(Ellipse(float(hi), float(lo), az, ELLIPSE_95_SCALE * hi, ELLIPSE_95_SCALE * lo))
-    return out
+    axes = np.sqrt(np.clip(ev, 0, None))
+    # the eigenvector of the larger eigenvalue: its east and north components
+    azimuth = np.degrees(np.arctan2(vec[:, 0, 1], vec[:, 1, 1])) % 180.0
+    return [
+        Ellipse(hi, lo, az, ELLIPSE_95_SCALE * hi, ELLIPSE_95_SCALE * lo)
+        for (lo, hi), az in zip(axes.tolist(), azimuth.tolist(), strict=True)
+    ]
 
 
 @cache
