@@ -32,7 +32,7 @@ from geodesy import (
     estimate_similarity,
     estimate_similarity_batch,
 )
-from geodesy.pairing import pair_epochs
+from geodesy.pairing import pair_epochs, stack_pairs
 from geodesy.samples import synthetic_monitoring_epochs
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -76,15 +76,7 @@ def main() -> None:
 def deformation_backfill(days: int = 1000, stations: int = 50) -> None:
     epochs = synthetic_monitoring_epochs(days + 1, stations)
     pairs = [pair_epochs(epochs[0], e) for e in epochs[1:]]
-    args = [
-        np.stack([getattr(getattr(p, side), name) for p in pairs])
-        for side, name in (
-            ("source", "xyz"),
-            ("target", "xyz"),
-            ("source", "cov"),
-            ("target", "cov"),
-        )
-    ]
+    args = stack_pairs(pairs)
     ids, options = pairs[0].source.ids, AnalysisOptions(alpha=0.001)
     t0 = time.perf_counter()
     loop = [

@@ -194,9 +194,7 @@ def analyze_pairs(
         if len(members) < 2:
             continue
         batch = analyze_deformation_batch(
-            *(np.stack([a(pairs[b]) for b in members]) for a in _STACKED),
-            ids=ids,
-            options=opts,
+            *stack_pairs([pairs[b] for b in members]), ids=ids, options=opts
         )
         for k, b in enumerate(members):
             out[b] = _outcome(partial(batch.result, k))
@@ -206,12 +204,18 @@ def analyze_pairs(
     return [r for r in out if r is not None]
 
 
-_STACKED: tuple[Callable[[EpochPair], FloatArray], ...] = (
-    lambda p: p.source.xyz,
-    lambda p: p.target.xyz,
-    lambda p: p.source.cov,
-    lambda p: p.target.cov,
-)
+def stack_pairs(
+    pairs: Sequence[EpochPair],
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The stacks ``(B, n, 3)`` (m) and ``(B, n, 3, 3)`` (m^2, per-station blocks) of the
+    source and target of pairs of the same stations, in the order of
+    :func:`~geodesy.deformation.analyze_deformation_batch`'s arguments."""
+    return (
+        np.stack([p.source.xyz for p in pairs]),
+        np.stack([p.target.xyz for p in pairs]),
+        np.stack([p.source.cov for p in pairs]),
+        np.stack([p.target.cov for p in pairs]),
+    )
 
 
 def _outcome(analyze: Callable[[], DeformationResult]) -> DeformationResult | GeodesyError:

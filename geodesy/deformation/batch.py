@@ -51,6 +51,7 @@ from geodesy.similarity.batch import (
     batch_runs,
     concatenate,
     fit_batch,
+    stacked_inputs,
 )
 from geodesy.similarity.estimate import result_at
 
@@ -217,21 +218,10 @@ def analyze_deformation_batch(
             f"{opts.detection!r}, method {opts.method!r}, conditioning {opts.conditioning}, "
             f"centre {opts.centre}."
         )
-    src = np.asarray(sources, dtype=float)
-    tgt = np.asarray(targets, dtype=float)
-    cs = np.asarray(source_covs, dtype=float)
-    ct = np.asarray(target_covs, dtype=float)
-    if src.ndim != 3 or src.shape[2] != 3 or tgt.shape != src.shape:
-        raise InputShapeError(
-            "analyze_deformation_batch: expected sources and targets (B, n, 3) alike, got "
-            f"{src.shape} and {tgt.shape}."
-        )
+    src, tgt, cs, ct = stacked_inputs(
+        sources, targets, source_covs, target_covs, "analyze_deformation_batch"
+    )
     B, n = src.shape[:2]
-    if cs.shape != (B, n, 3, 3) or ct.shape != (B, n, 3, 3):
-        raise InputShapeError(
-            f"analyze_deformation_batch: expected covariances ({B}, {n}, 3, 3), got "
-            f"{cs.shape} and {ct.shape}."
-        )
     names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
     if len(names) != n or len(set(names)) != n:
         raise InputShapeError("analyze_deformation_batch: ids must be unique, one per station.")

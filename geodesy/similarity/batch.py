@@ -288,21 +288,10 @@ def estimate_similarity_batch(
             f"and the default centre; got method {opts.method!r}, conditioning "
             f"{opts.conditioning}, centre {opts.centre}."
         )
-    src = np.asarray(sources, dtype=float)
-    tgt = np.asarray(targets, dtype=float)
-    cs = np.asarray(source_covs, dtype=float)
-    ct = np.asarray(target_covs, dtype=float)
-    if src.ndim != 3 or src.shape[2] != 3 or tgt.shape != src.shape:
-        raise InputShapeError(
-            "estimate_similarity_batch: expected sources and targets (B, n, 3) alike, got "
-            f"{src.shape} and {tgt.shape}."
-        )
+    src, tgt, cs, ct = stacked_inputs(
+        sources, targets, source_covs, target_covs, "estimate_similarity_batch"
+    )
     B, n = src.shape[:2]
-    if cs.shape != (B, n, 3, 3) or ct.shape != (B, n, 3, 3):
-        raise InputShapeError(
-            f"estimate_similarity_batch: expected covariances ({B}, {n}, 3, 3), got "
-            f"{cs.shape} and {ct.shape}."
-        )
     present = np.ones((B, n), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     if present.shape != (B, n):
         raise InputShapeError(f"estimate_similarity_batch: expected mask ({B}, {n}).")
@@ -321,6 +310,32 @@ def estimate_similarity_batch(
         for k in range(0, B, chunk)
     ]
     return parts[0] if len(parts) == 1 else concatenate(parts)
+
+
+def stacked_inputs(
+    sources: ArrayLike,
+    targets: ArrayLike,
+    source_covs: ArrayLike,
+    target_covs: ArrayLike,
+    context: str,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The stacks of a batch as float arrays, (B, n, 3) twice and (B, n, 3, 3) twice
+    (``InputShapeError``, naming ``context``, when they do not stack)."""
+    src = np.asarray(sources, dtype=float)
+    tgt = np.asarray(targets, dtype=float)
+    cs = np.asarray(source_covs, dtype=float)
+    ct = np.asarray(target_covs, dtype=float)
+    if src.ndim != 3 or src.shape[2] != 3 or tgt.shape != src.shape:
+        raise InputShapeError(
+            f"{context}: expected sources and targets (B, n, 3) alike, got "
+            f"{src.shape} and {tgt.shape}."
+        )
+    B, n = src.shape[:2]
+    if cs.shape != (B, n, 3, 3) or ct.shape != (B, n, 3, 3):
+        raise InputShapeError(
+            f"{context}: expected covariances ({B}, {n}, 3, 3), got {cs.shape} and {ct.shape}."
+        )
+    return src, tgt, cs, ct
 
 
 def concatenate(parts: Sequence[SimilarityBatch]) -> SimilarityBatch:

@@ -9,7 +9,7 @@ from geodesy import AnalysisOptions, analyze_deformation, analyze_deformation_ba
 from geodesy.deformation import batch as deformation_batch
 from geodesy.deformation.batch import DeformationBatch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
-from geodesy.pairing import pair_epochs
+from geodesy.pairing import pair_epochs, stack_pairs
 from geodesy.samples import synthetic_monitoring_epochs
 from tests.networks import regional_batch
 
@@ -19,16 +19,7 @@ def _monitoring_stack(count: int, stations: int = 12):
     stepping station move out of the stable set as the days go by."""
     epochs = synthetic_monitoring_epochs(360, stations)
     pairs = [pair_epochs(epochs[0], e) for e in epochs[1 :: 360 // count][:count]]
-    arrays = [
-        np.stack([getattr(getattr(p, side), name) for p in pairs])
-        for side, name in (
-            ("source", "xyz"),
-            ("target", "xyz"),
-            ("source", "cov"),
-            ("target", "cov"),
-        )
-    ]
-    return arrays, pairs[0].source.ids
+    return stack_pairs(pairs), pairs[0].source.ids
 
 
 def _assert_equal_to_the_loop(batch: DeformationBatch, args, ids, options) -> None:
