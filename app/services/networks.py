@@ -27,7 +27,7 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
-from sqlalchemy import func, insert, select
+from sqlalchemy import func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -496,14 +496,7 @@ class NetworkService:
         persistence = _persistence(net)
         parameters = _parameters_of(result)
         ids = [st.id for st in states]
-        summaries = {
-            x.station: x
-            for x in s.scalars(
-                select(StationSummary).where(
-                    StationSummary.network_id == net.id, StationSummary.station.in_(ids)
-                )
-            )
-        }
+        summaries = _summaries(s, net.id, ids)
         backfill = any(x.latest_key > key for x in summaries.values())
         if new_row:
             s.add(
@@ -564,12 +557,13 @@ class NetworkService:
                     "p_value": st.p_value,
                 }
             )
-            x = _accumulate(summaries, s, net, st.id, key, held.state, epoch - origin, add)
+            x = _accumulate(summaries, net, st.id, key, held.state, epoch - origin, add)
             if not backfill:
                 x.window = window.after(epoch, raw, held.level, persistence).as_json()
-        # one executemany, outside the unit of work (50 ORM objects cost more to track
-        # than to write); a later query of this transaction sees them like flushed objects
+        # executemanys outside the unit of work (50 ORM objects cost more to track than to
+        # write); a later query of this transaction sees them like flushed objects
         s.execute(insert(StationEpoch), rows)
+        _store_summaries(s, summaries.values())
         s.add_all(alerts)
         if not backfill:
             return alerts, []
@@ -1371,7 +1365,7 @@ class _Window:
         return {"level": self.level, "raw": [[e, r] for e, r in self.raw]}
 
 
-def _window_of(x: StationSummary | None) -> _Window:
+def _window_of(x: StationSummary | _Summary | None) -> _Window:
     if x is None:
         return _Window("ok")
     if x.window:
@@ -1480,31 +1474,66 @@ def _weighted_sums(t: float, d: np.ndarray, sd: np.ndarray) -> np.ndarray:
     return np.concatenate([w, w * t, w * t * t, w * d, w * d * t, w * d * d], axis=1)
 
 
+@dataclass
+class _Summary:
+    """A :class:`StationSummary` row as an ingest reads and writes it: plain values, written
+    back by :func:`_store_summaries` (``new``: an insert, else an update)."""
+
+    network_id: str
+    station: str
+    latest_key: int
+    latest_state: str
+    count: int
+    t_min: float
+    t_max: float
+    sums: list[float]
+    window: dict[str, Any] | None
+    new: bool = False
+
+
+_SUMMARY_COLUMNS = tuple(c.name for c in StationSummary.__table__.columns)
+
+
+def _summaries(s: Session, network_id: str, stations: Sequence[str]) -> dict[str, _Summary]:
+    """The summaries of ``stations`` (those that have one), by station, as plain values."""
+    columns = [getattr(StationSummary, c) for c in _SUMMARY_COLUMNS]
+    query = select(*columns).where(
+        StationSummary.network_id == network_id, StationSummary.station.in_(stations)
+    )
+    return {row.station: _Summary(**row._mapping) for row in s.execute(query)}
+
+
+def _store_summaries(s: Session, summaries: Iterable[_Summary]) -> None:
+    """Write ``summaries`` back: one executemany of the new ones, one of the others (by
+    primary key)."""
+    rows: dict[bool, list[dict[str, Any]]] = {True: [], False: []}
+    for x in summaries:
+        rows[x.new].append({c: getattr(x, c) for c in _SUMMARY_COLUMNS})
+    if rows[True]:
+        s.execute(insert(StationSummary), rows[True])
+    if rows[False]:
+        s.execute(update(StationSummary), rows[False])
+    # a summary the session holds as an object (a re-decision earlier in this transaction)
+    # is read again from the rows
+    for obj in list(s.identity_map.values()):
+        if isinstance(obj, StationSummary):
+            s.expire(obj)
+
+
 def _accumulate(
-    summaries: dict[str, StationSummary],
-    s: Session,
+    summaries: dict[str, _Summary],
     net: Network,
     station: str,
     key: int,
     state: str,
     t: float,
     add: list[float],
-) -> StationSummary:
+) -> _Summary:
     """Add one epoch (``t`` yr from the reference, its :func:`_weighted_sums` ``add``, the
     station's ``state`` there) to a station's summary, and return the summary."""
     x = summaries.get(station)
     if x is None:
-        x = StationSummary(
-            network_id=net.id,
-            station=station,
-            latest_key=key,
-            latest_state=state,
-            count=0,
-            t_min=t,
-            t_max=t,
-            sums=[0.0] * 18,
-        )
-        s.add(x)
+        x = _Summary(net.id, station, key, state, 0, t, t, [0.0] * 18, None, new=True)
         summaries[station] = x
     x.sums = [a + b for a, b in zip(x.sums, add, strict=True)]
     x.count += 1
