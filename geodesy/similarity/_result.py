@@ -108,7 +108,9 @@ class SimilarityResult:
         Covariance of the fitted ``residuals`` (m^2),
         ``combined_covariance - A Sigma A^T`` (the adjustment's, not the input's).
     normal_matrix_condition : float
-        Condition number of the Jacobi-scaled 7x7 normal matrix at the solution.
+        Condition number of the Jacobi-scaled 7x7 normal matrix at the solution: the
+        information matrix ``sum A^T W A`` of the ML methods, the unit-weight ``sum A^T A``
+        that ``"isotropic"`` solves.
     conditioned : bool
         Whether the computation was centred, scaled and in displacement form.
     uncertainty : {"apriori", "aposteriori"}

@@ -40,8 +40,11 @@ def information_matrix(problem: ConditionedProblem, state: ModelState) -> FloatA
     return state.weights.normal(design(state, state.true_source))
 
 
-def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """Sandwich covariance of the unit-weight least-squares estimate (7, 7).
+def isotropic_covariance(
+    problem: ConditionedProblem, state: ModelState
+) -> tuple[FloatArray, FloatArray]:
+    """Sandwich covariance of the unit-weight least-squares estimate (7, 7), and the
+    unit-weight normal matrix ``H`` (7, 7) it inverts.
 
     The closed form of eq. (45) agrees with unit-weight least squares to first
     order, whose covariance under the true (anisotropic) errors is
@@ -49,15 +52,17 @@ def isotropic_covariance(problem: ConditionedProblem, state: ModelState) -> Floa
     stations, :func:`~geodesy.similarity._weights.block_normal`: no (n, 3, 7) stack).
     """
     A = design(state, problem.source)
-    H_inv = _unit_weight_inverse(A, problem, state)
-    return H_inv @ state.weights.covariance_normal(A) @ H_inv
+    H, H_inv = _unit_weight(A, problem, state)
+    return H_inv @ state.weights.covariance_normal(A) @ H_inv, H
 
 
-def _unit_weight_inverse(A: Design, problem: ConditionedProblem, state: ModelState) -> FloatArray:
-    """``H^-1`` (7, 7), ``H = sum A^T A`` on the estimated parameters."""
+def _unit_weight(
+    A: Design, problem: ConditionedProblem, state: ModelState
+) -> tuple[FloatArray, FloatArray]:
+    """``H = sum A^T A`` (7, 7) and its inverse on the estimated parameters."""
     identity = np.broadcast_to(packed.pack(np.eye(3))[:, None], (6, problem.n))
     H = block_normal(identity, A)
-    return solve_normal_equations(H, np.eye(7), parameter_basis(problem.model, state.q))
+    return H, solve_normal_equations(H, np.eye(7), parameter_basis(problem.model, state.q))
 
 
 def residual_covariance(
@@ -86,7 +91,7 @@ def residual_covariance(
     V = state.combined_cov
     A_source = design(state, problem.source)
     A_dense = A_source.dense()
-    H_inv = _unit_weight_inverse(A_source, problem, state)
+    H_inv = _unit_weight(A_source, problem, state)[1]
     K = A_dense @ H_inv @ np.swapaxes(state.weights.times(A_dense), 1, 2)  # A H^-1 A^T V
     return scale * (V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
 

@@ -249,8 +249,8 @@ def estimate_validated(
     if method == "isotropic":
         state = evaluate(problem, theta0, ids=ids)
         outcome = IterationOutcome(state, 0, True, (state.cost,), 0.0)
-        information = information_matrix(problem, state)
-        cov_theta = isotropic_covariance(problem, state)
+        # the condition of the normal matrix this estimate solves: the unit-weight one
+        cov_theta, information = isotropic_covariance(problem, state)
     else:
         memory: Any = problem.source if method in ("gauss_helmert", "gauss_helmert_full") else None
         outcome = iterate(
