@@ -8,7 +8,8 @@ results are identical, digit for digit. An epoch that cannot be read or estimate
 an error row; the others go on.
 
 :func:`analyze_epochs` runs the deformation analysis of each epoch the same way (a
-monitoring network's backfill).
+monitoring network's backfill): a chunk's epochs of the same stations as one
+:func:`~geodesy.deformation.analyze_deformation_batch` (:func:`geodesy.pairing.analyze_pairs`).
 
 The chunks run through :func:`geodesy.parallel.map_chunks`.
 """

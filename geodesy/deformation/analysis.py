@@ -521,6 +521,19 @@ class StationArrays:
     motion_covariance_enu_m2: FloatArray
     motion_sigma_enu_m: FloatArray
 
+    @classmethod
+    def empty(cls, *shape: int) -> StationArrays:
+        """NaN figures (and no significance) for stations on the leading axes ``shape``
+        (e.g. epochs, stations), to fill in."""
+        return cls(
+            **{
+                f: np.zeros(shape, dtype=bool)
+                if trailing is None
+                else np.full((*shape, *trailing), np.nan)
+                for f, trailing in _TRAILING.items()
+            }
+        )
+
     def __getitem__(self, index: Any) -> StationArrays:
         """The arrays at ``index`` of their leading axis (an epoch of a batch, or a
         selection of epochs or stations)."""
@@ -548,6 +561,24 @@ class StationArrays:
 
 
 STATION_FIELDS = tuple(f.name for f in fields(StationArrays))
+"""The names of :class:`StationArrays`' arrays (those of :class:`StationRecord`'s figures)."""
+_TRAILING: dict[str, tuple[int, ...] | None] = {
+    "displacement_ecef_m": (3,),
+    "displacement_enu_m": (3,),
+    "covariance_enu_m2": (3, 3),
+    "sigma_enu_m": (3,),
+    "statistic": (),
+    "dof": (),
+    "p_value": (),
+    "significant": None,  # bool
+    "w_enu": (3,),
+    "redundancy_enu": (3,),
+    "mdb_enu_m": (3,),
+    "motion_enu_m": (3,),
+    "motion_covariance_enu_m2": (3, 3),
+    "motion_sigma_enu_m": (3,),
+}
+"""Each array's shape after the stations' axes (None: a bool flag)."""
 
 
 def station_arrays(

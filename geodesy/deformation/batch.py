@@ -70,8 +70,8 @@ def batch_analysis_runs(options: AnalysisOptions) -> bool:
 
 @dataclass(frozen=True)
 class DeformationBatch:
-    """The analyses of ``B`` epochs of the same stations (NaN figures, all stations
-    stable, where ``errors`` names an epoch).
+    """The analyses of ``B`` epochs of the same stations (NaN figures where ``errors``
+    names an epoch).
 
     Attributes
     ----------
@@ -242,11 +242,6 @@ def analyze_deformation_batch(
     return _collect(parts, names, opts, (src, tgt, cs, ct))
 
 
-_STATION_SHAPES = {  # per station; "significant" is bool
-    f: (3, 3) if "covariance" in f else () if f in ("statistic", "dof", "p_value") else (3,)
-    for f in STATION_FIELDS
-    if f != "significant"
-}
 _TESTS = ("statistic", "dof", "critical_value", "p_value", "passed", "variance_factor")
 
 
@@ -264,10 +259,7 @@ class _Search:
         self.decided = np.ones(B, dtype=bool)
         self.history: list[list[str]] = [[] for _ in range(B)]
         self.errors: list[str | None] = [None] * B
-        self.stations: dict[str, NDArray[Any]] = {  # StationArrays fields, (B, n, ...)
-            f: np.full((B, n, *shape), np.nan) for f, shape in _STATION_SHAPES.items()
-        }
-        self.stations["significant"] = np.zeros((B, n), dtype=bool)
+        self.stations = StationArrays.empty(B, n)  # filled as each epoch's search ends
         self.tests: dict[str, NDArray[Any]] = {f: np.full(B, np.nan) for f in _TESTS}
         self.tests["dof"] = np.zeros(B, dtype=np.int64)
         self.tests["passed"] = np.zeros(B, dtype=bool)
@@ -383,7 +375,7 @@ class _Search:
         """Keep the figures of the epochs ``idx[rows]``, whose search ends this round."""
         epochs = idx[rows]
         for f in STATION_FIELDS:
-            self.stations[f][epochs] = getattr(stations, f)[rows]
+            getattr(self.stations, f)[epochs] = getattr(stations, f)[rows]
         for f in _TESTS:
             self.tests[f][epochs] = getattr(gt, f)[rows]
         self.theta[epochs] = fit.theta[rows]
@@ -410,7 +402,7 @@ def _collect(
         return np.concatenate(values) if len(values) > 1 else values[0]
 
     tests = {f: joined([p.tests[f] for p in parts]) for f in _TESTS}
-    stations = {f: joined([p.stations[f] for p in parts]) for f in STATION_FIELDS}
+    stations = {f: joined([getattr(p.stations, f) for p in parts]) for f in STATION_FIELDS}
     similarities = [p.similarity() for p in parts]
     return DeformationBatch(
         ids=names,
