@@ -290,6 +290,8 @@ class _Search:
                 if why is not None:
                     self.errors[idx[k]] = why
             ok = fit.estimate.ok
+            if not ok.any():  # every fit failed: nothing to test (the values are NaN)
+                break
             gt = global_tests(
                 2 * fit.estimate.cost,
                 fit.estimate.dof,

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from geodesy import AnalysisOptions, analyze_deformation, analyze_deformation_batch
+from geodesy.covariance import block_diagonal
+from geodesy.deformation import DeformationResult
 from geodesy.deformation import batch as deformation_batch
 from geodesy.deformation.batch import DeformationBatch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
-from geodesy.pairing import pair_epochs, stack_pairs
+from geodesy.pairing import analyze_pairs, pair_epochs, stack_pairs
 from geodesy.samples import synthetic_monitoring_epochs
 from tests.networks import regional_batch
 
@@ -196,3 +200,34 @@ def test_what_the_batch_refuses() -> None:
         analyze_deformation_batch(src, tgt, cs, ct, ids=("A", "A", "B", "C", "D"))
     with pytest.raises(InputShapeError, match=r"\(2, 5, 3, 3\)"):
         analyze_deformation_batch(src, tgt, cs[:, :4], ct)
+
+
+def test_analyze_pairs_groups_by_stations() -> None:
+    """A chunk of a backfill: pairs of two station sets go as two batches, a pair whose
+    covariance has correlations and a pair that fails go alone; each outcome is that of
+    the pair's own analysis."""
+    epochs = synthetic_monitoring_epochs(300, 10)
+    reference = epochs[0]
+    fewer = tuple(s for s in reference.ids if s != "S05")
+    pairs = [pair_epochs(reference, e) for e in epochs[150:154]]
+    pairs += [pair_epochs(reference.subset(fewer), e) for e in epochs[250:253]]
+    correlated = epochs[260]
+    full = block_diagonal(correlated.cov)
+    full[0, 3] = full[3, 0] = 0.3 * np.sqrt(full[0, 0] * full[3, 3])  # S00 x with S01 x
+    pairs.append(pair_epochs(reference, replace(correlated, full_cov=full)))
+    line = reference.subset(fewer[:3])  # three stations on a line: no rotation about it
+    line = replace(line, xyz=line.xyz[0] + np.outer([0.0, 1.0, 2.0], [100.0, 50.0, 20.0]))
+    pairs += [pair_epochs(line, line), pair_epochs(line, line)]
+    options = AnalysisOptions(alpha=0.001)
+    outcomes = analyze_pairs(pairs, options)
+    assert len(outcomes) == len(pairs)
+    for pair, got in zip(pairs, outcomes, strict=True):
+        try:
+            ref = pair.analyze(options)
+        except GeodesyError as err:
+            assert isinstance(got, type(err)) and str(got) == str(err)
+            continue
+        assert isinstance(got, DeformationResult)
+        _assert_same_result(got, ref)
+    assert outcomes[7].similarity.covariance_model == "full"
+    assert [isinstance(o, GeodesyError) for o in outcomes] == [False] * 8 + [True, True]
