@@ -113,7 +113,7 @@ def defects_and_rows(c: FloatArray) -> tuple[NDArray[np.int8], FloatArray]:
     codes = np.zeros(c.shape[:-2], dtype=np.int8)
     flat = c.reshape(*c.shape[:-2], 9)
     upper = packed.pack(c)
-    lower = np.moveaxis(flat[..., _LOWER], -1, 0)  # yx, zx, zy
+    lower = packed.moveaxis(flat[..., _LOWER], -1, 0)  # yx, zx, zy
     # finite and within bounds, without temporaries: NaN fails both comparisons
     clean = upper.size == 0 or all(
         bool(part.max() <= MAX_VARIANCE) and bool(part.min() >= -MAX_VARIANCE)

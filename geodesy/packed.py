@@ -27,17 +27,28 @@ _TINY = 64 * np.finfo(float).eps
 counts as zero (rounding level)."""
 
 
+def moveaxis(a: FloatArray, source: int, destination: int) -> FloatArray:
+    """``moveaxis(a, source, destination)`` of one axis (a view), without numpy's
+    argument normalisation, which costs ten times the move itself: a small estimate makes
+    two dozen of these."""
+    n = a.ndim
+    s = source % n
+    order = [i for i in range(n) if i != s]
+    order.insert(destination % n, s)
+    return a.transpose(order)
+
+
 def pack(blocks: FloatArray) -> FloatArray:
     """``(6, ...)`` contiguous rows of the symmetric blocks ``(..., 3, 3)``."""
     lead = blocks.shape[:-2]
-    return np.moveaxis(blocks.reshape(*lead, 9), -1, 0)[PACKED]
+    return moveaxis(blocks.reshape(*lead, 9), -1, 0)[PACKED]
 
 
 def unpack(rows: FloatArray) -> FloatArray:
     """The ``(..., 3, 3)`` blocks of packed ``rows`` (6, ...): a new array, laid out as the
     gather from the rows leaves it (the element index slowest in memory; making it
     C-contiguous would cost four times the gather)."""
-    return np.moveaxis(rows, 0, -1)[..., UNPACK].reshape(*rows.shape[1:], 3, 3)
+    return moveaxis(rows, 0, -1)[..., UNPACK].reshape(*rows.shape[1:], 3, 3)
 
 
 def congruence_matrix(S: FloatArray) -> FloatArray:
@@ -56,7 +67,7 @@ def congruence(S: FloatArray, rows: FloatArray) -> FloatArray:
     """Packed ``S X_a S^T`` (6, ..., n) of packed blocks ``rows`` (6, ..., n), one ``S``
     (..., 3, 3) per leading index: one (6, 6) x (6, n) product per ``S``."""
     # (6, ..., n) -> (..., 6, n) and back: views, and no move at all for one problem
-    return np.moveaxis(congruence_matrix(S) @ np.moveaxis(rows, 0, -2), -2, 0)
+    return moveaxis(congruence_matrix(S) @ moveaxis(rows, 0, -2), -2, 0)
 
 
 def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
@@ -73,7 +84,7 @@ def times_vectors(rows: FloatArray, x: FloatArray) -> FloatArray:
     np.multiply(xz, x0, out=out[2])
     out[2] += yz * x1
     out[2] += zz * x2
-    return np.moveaxis(out, 0, -1)
+    return moveaxis(out, 0, -1)
 
 
 def outer_products(x: FloatArray) -> FloatArray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from geodesy import packed
 from geodesy._typing import FloatArray
 
 N_PARAMETERS = {"similarity": 7, "rigid": 6, "translation": 3}
@@ -31,7 +32,7 @@ def parameter_basis(model: str, q: FloatArray) -> FloatArray | None:
     q = np.asarray(q, dtype=float)
     if model == "translation":
         return np.broadcast_to(np.vstack([np.zeros((4, 3)), np.eye(3)]), (*q.shape[:-1], 7, 3))
-    w, x, y, z = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
+    w, x, y, z = packed.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
     # q (x) (0, e_i), i = 1..3: orthonormal, orthogonal to q (rotations about the axes)
     rows = ([-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w])
     P = np.zeros((*q.shape[:-1], 7, 6))

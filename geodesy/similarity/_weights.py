@@ -60,9 +60,9 @@ def block_normal(rows: FloatArray, design: Design) -> FloatArray:
     p = design.points
     lead = p.shape[:-2]
     M = design.M.reshape(*lead, 9, 4)  # [(k, r), i]
-    X = np.moveaxis(rows, 0, -2)  # (..., 6, n)
+    X = packed.moveaxis(rows, 0, -2)  # (..., 6, n)
     # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m X_rs, reordered to [(k, r), (m, s)]
-    moment2 = np.moveaxis(packed.outer_products(p), 0, -2) @ np.swapaxes(X, -1, -2)
+    moment2 = packed.moveaxis(packed.outer_products(p), 0, -2) @ np.swapaxes(X, -1, -2)
     moment2 = packed.EXPAND @ moment2 @ packed.EXPAND.T
     moment2 = np.swapaxes(moment2.reshape(*lead, 3, 3, 3, 3), -3, -2).reshape(*lead, 9, 9)
     moment1 = np.swapaxes(X @ p, -1, -2) @ packed.EXPAND.T  # (3, 9) [k, (r, s)]
