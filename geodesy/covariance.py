@@ -204,7 +204,8 @@ def inverse_spd_rows(
 
 def propagate(jacobian: FloatArray, cov: FloatArray) -> FloatArray:
     """First-order propagation ``J C J^T`` (batched over leading axes)."""
-    return jacobian @ cov @ np.swapaxes(jacobian, -1, -2)
+    J = np.asarray(jacobian)
+    return J @ cov @ J.swapaxes(-1, -2)
 
 
 def cov_from_sigma_corr(sigma: FloatArray, corr: FloatArray) -> FloatArray:

@@ -173,7 +173,7 @@ def quaternion_jacobian(Q: FloatArray, x: FloatArray) -> FloatArray:
 def quaternion_jacobian_matrix(Q: FloatArray) -> FloatArray:
     """``M`` (..., 3, 12) with ``M[k, 4 r + i] = 2 Q_i[r, k]``: ``U(x) = (x @ M)`` laid out
     as (3, 4), linear in the point ``x`` (the factor 2 is exact)."""
-    return 2.0 * np.swapaxes(Q, -3, -1).reshape(*Q.shape[:-3], 3, 12)
+    return 2.0 * Q.swapaxes(-3, -1).reshape(*Q.shape[:-3], 3, 12)
 
 
 def quaternion_increment(scale_change: ArrayLike, rotvec: ArrayLike) -> FloatArray:

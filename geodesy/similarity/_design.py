@@ -52,6 +52,6 @@ class Design:
     def transpose_apply(self, u: FloatArray) -> FloatArray:
         """``A^T u = sum_a A_a^T u_a`` (..., 7) for ``u`` (..., n, 3): the right-hand side
         of eqs. (23), (37), (43) with ``u = W e``."""
-        moment = np.swapaxes(self.points, -1, -2) @ u  # (..., 3, 3) [k, r]
+        moment = self.points.swapaxes(-1, -2) @ u  # (..., 3, 3) [k, r]
         b_q = np.einsum("...kri,...kr->...i", self.M, moment)
         return np.concatenate([b_q, u.sum(axis=-2)], axis=-1)

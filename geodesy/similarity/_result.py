@@ -274,7 +274,7 @@ class SimilarityResult:
             ECEF coordinates (m) of epoch-1 points.
         """
         A = self._transform_jacobian(points)
-        return A @ self._theta_covariance @ np.swapaxes(A, 1, 2)
+        return A @ self._theta_covariance @ A.swapaxes(1, 2)
 
     def _transform_jacobian(self, points: ArrayLike) -> FloatArray:
         """``d(S x + t) / d theta`` (n, 3, 7), m per unit of the internal parameters

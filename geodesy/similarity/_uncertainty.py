@@ -87,13 +87,13 @@ def residual_covariance(
             rows *= scale
             return packed.unpack(rows)
         A_dense = A.dense()
-        return scale * (state.combined_cov - A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
+        return scale * (state.combined_cov - A_dense @ cov_theta @ A_dense.swapaxes(1, 2))
     V = state.combined_cov
     A_source = design(state, problem.source)
     A_dense = A_source.dense()
     H_inv = _unit_weight(A_source, problem, state)[1]
     K = A_dense @ H_inv @ np.swapaxes(state.weights.times(A_dense), 1, 2)  # A H^-1 A^T V
-    return scale * (V - K - np.swapaxes(K, 1, 2) + A_dense @ cov_theta @ np.swapaxes(A_dense, 1, 2))
+    return scale * (V - K - K.swapaxes(1, 2) + A_dense @ cov_theta @ A_dense.swapaxes(1, 2))
 
 
 def _fitted_rows(A: Design, cov_theta: FloatArray) -> FloatArray:
@@ -108,7 +108,7 @@ def _fitted_rows(A: Design, cov_theta: FloatArray) -> FloatArray:
     H = np.einsum("kri,is->krs", M, cov_theta[:4, 4:])
     # pack (k, m) by summing both orders (outer_products keeps one), (r, s) by picking
     G_rows = (packed.EXPAND.T @ G)[:, packed.PACKED]
-    H_rows = (H + np.swapaxes(H, 1, 2)).reshape(3, 9)[:, packed.PACKED]
+    H_rows = (H + H.swapaxes(1, 2)).reshape(3, 9)[:, packed.PACKED]
     out = G_rows.T @ packed.outer_products(A.points)
     out += H_rows.T @ A.points.T
     out += packed.pack(cov_theta[4:, 4:])[:, None]

@@ -62,17 +62,17 @@ def block_normal(rows: FloatArray, design: Design) -> FloatArray:
     M = design.M.reshape(*lead, 9, 4)  # [(k, r), i]
     X = packed.moveaxis(rows, 0, -2)  # (..., 6, n)
     # (9, 9) [(k, m), (r, s)]: sum_a p_k p_m X_rs, reordered to [(k, r), (m, s)]
-    moment2 = packed.moveaxis(packed.outer_products(p), 0, -2) @ np.swapaxes(X, -1, -2)
+    moment2 = packed.moveaxis(packed.outer_products(p), 0, -2) @ X.swapaxes(-1, -2)
     moment2 = packed.EXPAND @ moment2 @ packed.EXPAND.T
     moment2 = np.swapaxes(moment2.reshape(*lead, 3, 3, 3, 3), -3, -2).reshape(*lead, 9, 9)
     moment1 = np.swapaxes(X @ p, -1, -2) @ packed.EXPAND.T  # (3, 9) [k, (r, s)]
-    Mt = np.swapaxes(M, -1, -2)
+    Mt = M.swapaxes(-1, -2)
     N = np.empty((*lead, 7, 7))
     N[..., :4, :4] = Mt @ moment2 @ M
     N[..., :4, 4:] = Mt @ moment1.reshape(*lead, 9, 3)
     N[..., 4:, :4] = np.swapaxes(N[..., :4, 4:], -1, -2)
     N[..., 4:, 4:] = (X.sum(axis=-1) @ packed.EXPAND.T).reshape(*lead, 3, 3)
-    return 0.5 * (N + np.swapaxes(N, -1, -2))
+    return 0.5 * (N + N.swapaxes(-1, -2))
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,7 @@ class FullCovariance:
         b = S @ blocks_of(self.source) @ S.T + blocks_of(self.target)
         if self.cross is not None:
             SC = S @ blocks_of(self.cross)
-            b = b - SC - np.swapaxes(SC, 1, 2)
+            b = b - SC - SC.swapaxes(1, 2)
         return self.scale * b
 
     def matvec(self, S: FloatArray, x: FloatArray) -> FloatArray:

@@ -212,14 +212,14 @@ def _design(st: _State, points: FloatArray) -> Design:
 def _solve(N: FloatArray, b: FloatArray, P: FloatArray) -> tuple[FloatArray, BoolArray]:
     """``P (P^T N P)^-1 P^T b`` per problem (``b`` (B, 7) or (B, 7, k)), and the problems
     whose reduced normal matrix is singular or too ill-conditioned (CONDITION_LIMIT)."""
-    M = np.swapaxes(P, 1, 2) @ N @ P
+    M = P.swapaxes(1, 2) @ N @ P
     d = np.sqrt(np.clip(np.diagonal(M, axis1=1, axis2=2), 0.0, None))
     with np.errstate(divide="ignore", invalid="ignore"):
         eig = np.linalg.eigvalsh(M / (d[:, :, None] * d[:, None, :]))
         singular = ~(d > 0).all(axis=1) | ~(eig[:, -1] / eig[:, 0] < CONDITION_LIMIT)
         singular |= ~(eig[:, 0] > 0)
     M = np.where(singular[:, None, None], np.eye(M.shape[1]), M)
-    rhs = np.swapaxes(P, 1, 2) @ (b[..., None] if b.ndim == 2 else b)
+    rhs = P.swapaxes(1, 2) @ (b[..., None] if b.ndim == 2 else b)
     x = P @ np.linalg.solve(M, rhs)
     return (x[..., 0] if b.ndim == 2 else x), singular
 
@@ -414,7 +414,7 @@ class BatchFit:
     def _spread(self, x: FloatArray) -> FloatArray:
         A = Design.of(self.Q, x).dense()
         L2 = (self.length**2)[:, None, None, None]
-        return L2 * (A @ self.theta_covariance[:, None] @ np.swapaxes(A, -1, -2))
+        return L2 * (A @ self.theta_covariance[:, None] @ A.swapaxes(-1, -2))
 
 
 def fit_batch(
@@ -623,7 +623,7 @@ def _results(
     G[:, 0:3, 4:7] = L[:, None, None] * np.eye(3)
     G[:, 3:6, 0:4] = RAD2MAS * rotvec_jacobian(q)
     G[:, 6, 0:4] = PPB * 2.0 * q
-    cov = G @ cov_theta @ np.swapaxes(G, 1, 2)
+    cov = G @ cov_theta @ G.swapaxes(1, 2)
     fixed = list(FIXED_PARAMETERS[model])
     cov[:, fixed, :] = 0.0
     cov[:, :, fixed] = 0.0

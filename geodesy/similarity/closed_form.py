@@ -53,9 +53,9 @@ def closed_form_theta(
         xc = (x - mean_x[..., None, :]) * weights[..., None]
         dc = (d - mean_d[..., None, :]) * weights[..., None]
     # the 3x3 moments, one product each: sum x x^T, sum d x^T, sum d d^T
-    xx = np.swapaxes(xc, -1, -2) @ xc
-    dx = np.swapaxes(dc, -1, -2) @ xc
-    dd = np.swapaxes(dc, -1, -2) @ dc
+    xx = xc.swapaxes(-1, -2) @ xc
+    dx = dc.swapaxes(-1, -2) @ xc
+    dd = dc.swapaxes(-1, -2) @ dc
     sxx = np.trace(xx, axis1=-2, axis2=-1)
     # s^2 - 1 = (2 sum x.d + sum d.d) / sum x.x   (eq. 45 without forming s^2 then - 1)
     s2_minus_1 = (2.0 * np.trace(dx, axis1=-2, axis2=-1) + np.trace(dd, axis1=-2, axis2=-1)) / sxx
