@@ -75,3 +75,15 @@ def test_the_kernels_take_a_leading_batch_axis() -> None:
     for b in range(4):
         np.testing.assert_array_equal(sxs[:, b], packed.congruence(S[b], rows[:, b]))
         np.testing.assert_array_equal(Xx[b], packed.times_vectors(rows[:, b], x[b]))
+
+
+def test_moveaxis_is_numpys() -> None:
+    rng = np.random.default_rng(4)
+    for shape in [(3,), (3, 4), (2, 3, 4), (6, 5, 4, 3)]:
+        a = rng.normal(size=shape)
+        for source in range(-a.ndim, a.ndim):
+            for destination in range(-a.ndim, a.ndim):
+                moved = packed.moveaxis(a, source, destination)
+                expected = np.moveaxis(a, source, destination)
+                assert moved.shape == expected.shape and np.array_equal(moved, expected)
+                assert np.shares_memory(moved, a)  # a view, as numpy's
