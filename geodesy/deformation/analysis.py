@@ -323,14 +323,15 @@ def prepare(
 
 @dataclass(frozen=True)
 class StationParts:
-    """Every station against one fit (m, m^2; see :func:`point_tests` for g, M, R)."""
+    """Every station against its fit (m, m^2; see :func:`point_tests` for g, M, R): the
+    stations of one fit (n, ...), or of a batch's fits (B, n, ...)."""
 
-    d: FloatArray  # (n, 3) residual in the fit, displacement outside
-    Q: FloatArray  # (n, 3, 3) its covariance
-    g: FloatArray  # (n, 3)
-    M: FloatArray  # (n, 3, 3)
-    R: FloatArray  # (n, 3, 3)
-    tests: PointTest
+    d: FloatArray  # (..., n, 3) residual in the fit, displacement outside
+    Q: FloatArray  # (..., n, 3, 3) its covariance
+    g: FloatArray  # (..., n, 3)
+    M: FloatArray  # (..., n, 3, 3)
+    R: FloatArray  # (..., n, 3, 3)
+    tests: PointTest  # over the same leading axes
 
 
 @dataclass
