@@ -273,35 +273,6 @@ def analyze_deformation(
     # the keywords are this function's parameters: the options are built from them (and
     # validated) in one place, geodesy.options
     opts = resolve(options, AnalysisOptions.from_mapping(locals()), "analyze_deformation")
-    ctx = prepare(source, target, source_cov, target_cov, cross_cov, opts, ids)
-    n = len(ctx.ids)
-    fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
-    if opts.detection == "none":
-        stable, history, decided = (
-            np.ones(n, dtype=bool),
-            [describe_test(ctx.test(fit_all), n)],
-            True,
-        )
-    elif opts.detection == "exclusion":
-        stable, history, decided = _exclusion(ctx, fit_all)
-    elif opts.detection == "robust":
-        stable, history, decided = _robust(ctx)
-    else:
-        stable, history, decided = _combinatorial(ctx)
-    return ctx.result(stable, history, decided)
-
-
-def prepare(
-    source: ArrayLike,
-    target: ArrayLike,
-    source_cov: ArrayLike,
-    target_cov: ArrayLike,
-    cross_cov: ArrayLike | None,
-    opts: AnalysisOptions,
-    ids: Sequence[str] | None,
-) -> _Context:
-    """The validated inputs of :func:`analyze_deformation` (the same arguments), ready to
-    fit and test (raises as it documents)."""
     src = np.asarray(source, dtype=float)
     tgt = np.asarray(target, dtype=float)
     n = src.shape[0] if src.ndim == 2 else 0
@@ -318,7 +289,21 @@ def prepare(
         context="analyze_deformation: ",
     )
     src, tgt = validate_points(src, tgt, names)
-    return _Context(src, tgt, covs, names, opts, opts.estimation)
+    ctx = _Context(src, tgt, covs, names, opts, opts.estimation)
+    fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
+    if opts.detection == "none":
+        stable, history, decided = (
+            np.ones(n, dtype=bool),
+            [describe_test(ctx.test(fit_all), n)],
+            True,
+        )
+    elif opts.detection == "exclusion":
+        stable, history, decided = _exclusion(ctx, fit_all)
+    elif opts.detection == "robust":
+        stable, history, decided = _robust(ctx)
+    else:
+        stable, history, decided = _combinatorial(ctx)
+    return ctx.result(stable, history, decided)
 
 
 @dataclass(frozen=True)

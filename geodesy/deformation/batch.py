@@ -110,8 +110,8 @@ class DeformationBatch:
     options: AnalysisOptions
     # the inputs (source, target, source_cov, target_cov) and the final fits' internal
     # state, for result()
-    _inputs: tuple[FloatArray, ...] = field(repr=False, compare=False, default=())
-    _fits: _FitState | None = field(repr=False, compare=False, default=None)
+    _inputs: tuple[FloatArray, ...] = field(repr=False, compare=False)
+    _fits: _FitState = field(repr=False, compare=False)
 
     def __len__(self) -> int:
         return self.stable.shape[0]
@@ -131,7 +131,7 @@ class DeformationBatch:
         gives it: its similarity built from the batch's estimate (the model evaluated
         once at it, no iteration), its records from :attr:`stations`. An epoch in
         ``errors`` is analysed alone, which raises the library's error for it."""
-        if self.errors[b] is not None or self._fits is None:
+        if self.errors[b] is not None:
             src, tgt, cs, ct = (a[b] for a in self._inputs)
             return analyze_deformation(src, tgt, cs, ct, ids=self.ids, options=self.options)
         stable = self.stable[b]
@@ -253,6 +253,7 @@ class _Search:
     def __init__(self, src, tgt, cs, ct, names: tuple[str, ...], opts: AnalysisOptions) -> None:
         B, n = src.shape[:2]
         self.src, self.tgt, self.cs, self.ct = src, tgt, cs, ct
+        self.rows = packed.pack(cs), packed.pack(ct)  # (6, B, n) each, m^2: every round's V
         self.names, self.opts = names, opts
         self.enu, self.axes = local_axes_of_epochs(src)
         self.mask = np.ones((B, n), dtype=bool)
@@ -347,7 +348,7 @@ class _Search:
         moved = src + src @ np.swapaxes(fit.s_minus_i, 1, 2) + est.parameters[:, None, :3]
         d = np.where(mask[..., None], fit.residuals_m, tgt - moved)  # as SimilarityResult.transform
         S = fit.s_minus_i + np.eye(3)
-        V_rows = packed.congruence(S, packed.pack(self.cs[idx])) + packed.pack(self.ct[idx])
+        V_rows = packed.congruence(S, self.rows[0][:, idx]) + self.rows[1][:, idx]
         V = packed.unpack(V_rows)
         inside = mask[..., None, None]
         Q = np.where(inside, V - fit.residual_spread(), V + fit.prediction_spread(src))

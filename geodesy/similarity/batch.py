@@ -516,8 +516,9 @@ def fit_batch(
         trace_prev = np.where(running, state.cost, trace_prev)
         trace.append(state.cost.copy())
     fail(running, f"did not converge in {opts.max_iter} iterations")
+    true_source = _true_source(problem, state)
     out, cov_theta = _results(
-        problem, state, opts.method, model, errors, iterations, converged, present
+        problem, state, true_source, opts.method, model, errors, iterations, converged, present
     )
     return BatchFit(
         replace(out, uncertainty=opts.uncertainty),
@@ -527,7 +528,7 @@ def fit_batch(
         problem.length[:, None, None] * state.e * problem.w[..., None],
         cov_theta,
         quaternion_derivative_matrices(state.q),
-        _true_source(problem, state),
+        true_source,
         problem.centre,
         problem.length,
     )
@@ -588,7 +589,7 @@ def _condition(src, tgt, cs, ct, present) -> _Batch:
 
 
 def _results(
-    p, st, method, model, errors, iterations, converged, present
+    p, st, true_source, method, model, errors, iterations, converged, present
 ) -> tuple[SimilarityBatch, FloatArray]:
     """Parameters, covariance and centroid displacement of every problem: the KCR bound,
     or for ``"isotropic"`` the sandwich ``H^-1 (sum A^T V A) H^-1``, ``H = sum A^T A``
@@ -602,7 +603,7 @@ def _results(
         H_inv, singular = _solve(block_normal(unit, A), eye7, _basis(model, st.q))
         cov_theta = H_inv @ block_normal(V, A) @ H_inv
     else:
-        A = _design(st, _true_source(p, st))
+        A = _design(st, true_source)
         cov_theta, singular = _solve(block_normal(st.W, A), eye7, _basis(model, st.q))
     dead = np.array([e is not None for e in errors]) | singular
     for b in np.flatnonzero(singular):
