@@ -27,7 +27,6 @@ from pydantic import ValidationError
 
 from app.config import Settings
 from app.db import Database
-from app.errors import ProblemError
 from app.schemas import (
     LevelsIn,
     NetworkIn,
@@ -38,6 +37,16 @@ from app.schemas import (
     TrainingIn,
 )
 from app.services.datasets import DatasetStore
+from app.services.errors import (
+    BusyError,
+    ConflictError,
+    InvalidFileError,
+    InvalidRequestError,
+    LibraryError,
+    NotFoundError,
+    QueueFullError,
+    ServiceError,
+)
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
 from geodesy._words import counted
@@ -51,7 +60,7 @@ from geodesy.cli import (
     option_flags,
     progress,
 )
-from geodesy.exceptions import GeodesyError, OptionError
+from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError
 from geodesy.io import FORMATS, read_stations
 from geodesy.monitoring import (
     ALIGN_RULES,
@@ -268,7 +277,7 @@ def _add_file(
 def _cmd_init(args: argparse.Namespace) -> int:
     networks, store = _service(args)
     if any(n.name == args.name for n in networks.all()):
-        raise ProblemError(409, "Conflict", f"a network named {args.name!r} exists")
+        raise ConflictError(f"a network named {args.name!r} exists")
     options = AnalysisOptions.from_mapping(vars(args))
     (hw, vw), (ha, va) = args.warning_mm, args.alarm_mm
     model = args.reference_model
@@ -296,13 +305,13 @@ def _cmd_init(args: argparse.Namespace) -> int:
     except ValidationError as err:  # a flag out of its range
         first = err.errors()[0]
         where = ".".join(str(x) for x in first["loc"])
-        raise ProblemError(422, "Invalid request", f"{where}: {first['msg']}") from None
+        raise InvalidRequestError(f"{where}: {first['msg']}") from None
     given = args.velocities or args.reference
     if given:
         try:
             dataset = _add_file(store, given, None)
         except OSError as err:
-            raise ProblemError(422, "Invalid file", f"{given}: {err}") from None
+            raise InvalidFileError(f"{given}: {err}") from None
         request.reference = ReferenceIn(
             model=model, dataset=dataset, epoch=None if args.velocities else args.reference_epoch
         )
@@ -350,12 +359,12 @@ def _check_reference_flags(args: argparse.Namespace) -> None:
     elif model != "epoch" and args.reference:
         wrong = "takes no --reference"
     if wrong is not None:
-        raise ProblemError(422, "Invalid request", f"--reference-model {model} {wrong}")
+        raise InvalidRequestError(f"--reference-model {model} {wrong}")
 
 
 def _cmd_ingest(args: argparse.Namespace) -> int:
     if args.epoch and len(args.files) > 1:
-        raise ProblemError(422, "Invalid request", "--epoch needs exactly one FILE")
+        raise InvalidRequestError("--epoch needs exactly one FILE")
     networks, store = _service(args)
     net = networks.by_name(args.name)
     failed = skipped = 0
@@ -374,8 +383,8 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
         if isinstance(out, (OSError, GeodesyError)):
             failed += 1
             print(f"geodesy monitor: {error_text(out, path)}", file=sys.stderr)
-        elif isinstance(out, ProblemError):
-            if out.status == 409:  # a re-run over the same files skips what is there
+        elif isinstance(out, ServiceError):
+            if isinstance(out, ConflictError):  # a re-run over the same files skips what is there
                 skipped += 1
                 print(f"geodesy monitor: {path}: skipped: {out.detail}", file=sys.stderr)
             else:
@@ -407,7 +416,7 @@ def _cmd_import(args: argparse.Namespace) -> int:
         try:
             positions = read_stations(args.positions)
         except (GeodesyError, OSError) as err:
-            raise ProblemError(422, "Invalid file", f"{args.positions}: {err}") from None
+            raise InvalidFileError(f"{args.positions}: {err}") from None
     bar = None
 
     def expect(total: int) -> None:
@@ -523,8 +532,16 @@ def monitor(argv: Sequence[str]) -> int:
     args = parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except ProblemError as err:
+    except ServiceError as err:
         print(f"geodesy monitor: {err.detail}", file=sys.stderr)
-        if err.status == 422:
-            return EXIT_CONVERGENCE if err.title == "Did not converge" else EXIT_INPUT
+        return exit_code(err)
+
+
+def exit_code(err: ServiceError) -> int:
+    """The exit code of a service's refusal: the one place the command line maps them
+    (an iteration that did not converge, bad input, or a wrong name or state)."""
+    if isinstance(err, LibraryError) and err.error_type == ConvergenceError.__name__:
+        return EXIT_CONVERGENCE
+    if isinstance(err, NotFoundError | ConflictError | BusyError | QueueFullError):
         return EXIT_USAGE
+    return EXIT_INPUT

@@ -13,7 +13,17 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.observability import request_id_of
 from app.routes import allowed_methods
-from geodesy.exceptions import ConvergenceError, GeodesyError, TimeBudgetError
+from app.services.errors import (
+    BusyError,
+    ConflictError,
+    InternalError,
+    JobInterruptedError,
+    LibraryError,
+    NotFoundError,
+    QueueFullError,
+    ServiceError,
+)
+from geodesy.exceptions import GeodesyError
 
 log = logging.getLogger("geodesy.errors")
 
@@ -22,34 +32,35 @@ MEDIA_TYPE = "application/problem+json"
 
 
 class ProblemError(Exception):
-    """An error to answer with a problem document."""
+    """An HTTP-level error of the edge (routers, API keys, health) to answer with a
+    problem document; the services raise :class:`~app.services.errors.ServiceError`."""
 
     def __init__(self, status: int, title: str, detail: str, **extra: Any) -> None:
         super().__init__(detail)
         self.status, self.title, self.detail, self.extra = status, title, detail, extra
 
 
-def problem_fields(exc: ProblemError) -> dict[str, Any]:
-    """The members of the problem document of ``exc`` (also stored on a failed job)."""
-    return {"title": exc.title, "status": exc.status, "detail": exc.detail, **exc.extra}
+STATUS: dict[type[ServiceError], int] = {
+    NotFoundError: 404,
+    ConflictError: 409,
+    QueueFullError: 429,
+    BusyError: 503,
+    JobInterruptedError: 500,
+    InternalError: 500,
+}
+"""The HTTP status of each service refusal that is not 422 (the data or request cannot
+be used)."""
 
 
-def library_problem(exc: GeodesyError) -> dict[str, Any]:
-    """A library error as a 422 problem: the library's message names station, file, line
-    (and ``option`` the request field that resolves it, when one does)."""
-    problem = named_library_problem(type(exc).__name__, str(exc))
-    return problem if exc.option is None else {**problem, "option": exc.option}
-
-
-def named_library_problem(error_type: str, detail: str) -> dict[str, Any]:
-    """:func:`library_problem` of an error known by its class name and message (one that
-    came back from another process)."""
-    titles = {
-        ConvergenceError.__name__: "Did not converge",
-        TimeBudgetError.__name__: "Over the time budget",
-    }
-    title = titles.get(error_type, "Invalid data")
-    return {"title": title, "status": 422, "detail": detail, "error": error_type}
+def problem_of(exc: ServiceError | GeodesyError | ProblemError) -> dict[str, Any]:
+    """The members of the problem document of ``exc`` (also stored on a failed job): the
+    one place a service refusal or a library error gets its HTTP status."""
+    if isinstance(exc, ProblemError):
+        return {"title": exc.title, "status": exc.status, "detail": exc.detail, **exc.extra}
+    if isinstance(exc, GeodesyError):
+        exc = LibraryError.of(exc)
+    status = next((STATUS[c] for c in type(exc).__mro__ if c in STATUS), 422)
+    return {"title": exc.title, "status": status, "detail": exc.detail, **exc.extra}
 
 
 def problem_response(
@@ -72,18 +83,18 @@ KeyGuard = Callable[[Request, str | None], "ProblemError | None"]
 
 
 def install(app: FastAPI, *, guard: KeyGuard) -> None:
-    """Register the handlers: library errors -> 422, validation -> 422, HTTP errors as problems.
+    """Register the handlers: service refusals and library errors (:func:`problem_of`),
+    validation (422) and HTTP errors, all as problem documents.
 
     ``guard`` checks the API key of a /v1 request that matched no route.
     """
 
     @app.exception_handler(ProblemError)
-    async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
-        return problem_response(request, **problem_fields(exc))
-
+    @app.exception_handler(ServiceError)
     @app.exception_handler(GeodesyError)
-    async def _geodesy(request: Request, exc: GeodesyError) -> JSONResponse:
-        return problem_response(request, **library_problem(exc))
+    async def _problem(request: Request, exc: Exception) -> JSONResponse:
+        assert isinstance(exc, ProblemError | ServiceError | GeodesyError)
+        return problem_response(request, **problem_of(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -107,7 +118,7 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
             403: "Forbidden",
             404: "Not found",
             405: "Method not allowed",
-            409: "Conflict",
+            409: "ConflictError",
             413: "Content too large",
             429: "Too many requests",
         }
@@ -115,7 +126,7 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
             # no route ran, so no key was checked: unknown /v1 paths are guarded too
             problem = guard(request, request.headers.get("x-api-key"))
             if problem is not None:
-                return problem_response(request, **problem_fields(problem))
+                return problem_response(request, **problem_of(problem))
         response = problem_response(
             request, exc.status_code, titles.get(exc.status_code, "Error"), str(exc.detail)
         )

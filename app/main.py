@@ -19,7 +19,6 @@ from fastapi.staticfiles import StaticFiles
 from app import errors
 from app.config import Settings
 from app.db import Database
-from app.errors import ProblemError
 from app.limits import BodySizeLimit, PrintableTarget
 from app.observability import Metrics, RequestLog, configure_logging
 from app.routers import (
@@ -38,6 +37,7 @@ from app.routers.dashboard import STATIC
 from app.schemas import COMMON_ERRORS, LevelsIn, NetworkIn, ThresholdsIn
 from app.security import BrowserGuard, api_key_problem, known_query_only, require_api_key
 from app.services.datasets import DatasetStore
+from app.services.errors import ServiceError
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
 from geodesy.allocator import keep_freed_memory
@@ -146,7 +146,7 @@ def _load_samples(store: DatasetStore) -> None:
             with resource.open("rb") as fh:
                 try:
                     store.add([(resource.name, cast(BinaryIO, fh))], name=rel, format=None)
-                except ProblemError as err:  # e.g. over GEODESY_MAX_STATIONS
+                except ServiceError as err:  # e.g. over GEODESY_MAX_STATIONS
                     log.warning("sample %s not loaded: %s", rel, err.detail)
 
 

@@ -67,6 +67,20 @@ class ConvergenceError(GeodesyError, RuntimeError):
         self.result = result
 
 
+class StationIdError(GeodesyError, ValueError):
+    """Station ids that cannot be used where they go: duplicated, or not valid SINEX site
+    codes (at most 4 characters, unique) for a file being written."""
+
+
+class UnknownStationError(GeodesyError, KeyError):
+    """No station of that id in a result (a ``KeyError``: the lookup of a mapping)."""
+
+
+class CameraError(GeodesyError, ValueError):
+    """A camera's parameters are not usable: a rotation that is not one, a focal length
+    that is not positive, a centre that is not finite."""
+
+
 class FrameError(GeodesyError, ValueError):
     """A reference frame is unknown, or a transformation between frames is not possible."""
 
@@ -77,6 +91,15 @@ class EpochError(GeodesyError, ValueError):
 
 class OptionError(GeodesyError, ValueError):
     """An option is outside its choices or bounds; the message names the option."""
+
+
+class SampleNotFoundError(GeodesyError, FileNotFoundError):
+    """No packaged sample of that name (:func:`geodesy.samples.sample`)."""
+
+
+class MissingDependencyError(GeodesyError, ImportError):
+    """An optional dependency that the call needs is not installed; the message names the
+    extra that brings it."""
 
 
 class TimeBudgetError(GeodesyError, RuntimeError):

@@ -12,6 +12,8 @@ import uuid
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
+from geodesy.exceptions import MissingDependencyError
+
 Row = TypeVar("Row")
 
 
@@ -54,7 +56,7 @@ def map_chunks(
     try:
         from distributed import Client, as_completed
     except ImportError as err:  # pragma: no cover - the extra is installed by make test
-        raise ImportError(
+        raise MissingDependencyError(
             "a Dask scheduler needs the dask extra: pip install 'geodesy[dask]'"
         ) from err
     with Client(scheduler) as client:

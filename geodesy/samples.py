@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from geodesy.epochs import decimal_year
+from geodesy.exceptions import OptionError, SampleNotFoundError
 from geodesy.stations import StationSet
 
 SAMPLE_DATASETS = (
@@ -44,12 +45,12 @@ def sample(name: str) -> Traversable:
 
     Raises
     ------
-    FileNotFoundError
-        No such sample.
+    SampleNotFoundError
+        No such sample (a ``FileNotFoundError``).
     """
     resource = files("geodesy").joinpath("_data", *name.split("/"))
     if not resource.is_file():
-        raise FileNotFoundError(f"no sample {name!r} in the geodesy package")
+        raise SampleNotFoundError(f"no sample {name!r} in the geodesy package")
     return resource
 
 
@@ -151,7 +152,7 @@ def synthetic_moving_network(
     from geodesy.timeseries.noise import NoiseSimulator
 
     if stations < 10:
-        raise ValueError(f"synthetic_moving_network: need 10 stations or more, got {stations}")
+        raise OptionError(f"synthetic_moving_network: need 10 stations or more, got {stations}")
     rng = np.random.default_rng(seed)
     n_days = round(years * 365.25)
     lon = 23.0 + rng.uniform(-0.15, 0.15, stations)

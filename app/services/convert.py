@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.errors import ProblemError
 from app.schemas import EpochIn, SimilarityResponse
+from app.services.errors import InvalidDataError, TooManyStationsError
 from geodesy.covariance import blocks_of, cov_from_sigma_corr
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
@@ -14,20 +14,17 @@ from geodesy.stations import StationSet
 
 
 def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationSet:
-    """A StationSet from an inline epoch; 422 naming the station for duplicates or bad values."""
+    """A StationSet from an inline epoch; InvalidDataError naming the station for duplicates
+    or bad values."""
     if len(epoch.stations) > max_stations:
-        raise ProblemError(
-            422,
-            "Too many stations",
+        raise TooManyStationsError(
             f"{label}: {len(epoch.stations)} stations, the limit is {max_stations}",
         )
     ids = [s.id for s in epoch.stations]
     seen: set[str] = set()
     for sid in ids:
         if sid in seen:
-            raise ProblemError(
-                422, "Invalid data", f"{label}: duplicate station id {sid!r}", station=sid
-            )
+            raise InvalidDataError(f"{label}: duplicate station id {sid!r}", station=sid)
         seen.add(sid)
     xyz = np.array([s.xyz for s in epoch.stations], dtype=float)
     full = None if epoch.full_cov is None else _full_covariance(epoch.full_cov, len(ids), label)
@@ -35,13 +32,11 @@ def epoch_to_stations(epoch: EpochIn, label: str, max_stations: int) -> StationS
     bad = ~np.isfinite(xyz).all(axis=1) | ~np.isfinite(cov).all(axis=(1, 2))
     if bad.any():
         sid = ids[int(np.argmax(bad))]
-        raise ProblemError(
-            422, "Invalid data", f"{label}: station {sid!r} holds NaN or inf", station=sid
-        )
+        raise InvalidDataError(f"{label}: station {sid!r} holds NaN or inf", station=sid)
     try:
         t = parse_epoch(epoch.epoch) if epoch.epoch is not None else np.nan
     except ValueError as err:
-        raise ProblemError(422, "Invalid data", f"{label}.epoch: {err}", field="epoch") from None
+        raise InvalidDataError(f"{label}.epoch: {err}", field="epoch") from None
     return StationSet(
         tuple(ids), xyz, cov, np.full(len(ids), t), full, frame=epoch.frame, source=label
     )
@@ -56,9 +51,7 @@ def _station_covariances(epoch: EpochIn, label: str) -> np.ndarray:
         else:
             sig, corr = np.array([s.sigma]), np.array([s.corr])
             if not (np.all(sig > 0) and np.all(np.abs(corr) <= 1)):
-                raise ProblemError(
-                    422,
-                    "Invalid data",
+                raise InvalidDataError(
                     f"{label}: station {s.id!r} needs sigma > 0 and |corr| <= 1",
                     station=s.id,
                 )
@@ -67,12 +60,10 @@ def _station_covariances(epoch: EpochIn, label: str) -> np.ndarray:
 
 
 def _full_covariance(rows: list[list[float]], n: int, label: str) -> np.ndarray:
-    """The inline (3n, 3n) matrix; 422 for a ragged or mis-sized one (the estimators check
-    symmetry and definiteness, naming the station)."""
+    """The inline (3n, 3n) matrix; InvalidDataError for a ragged or mis-sized one (the
+    estimators check symmetry and definiteness, naming the station)."""
     if len(rows) != 3 * n or any(len(r) != 3 * n for r in rows):
-        raise ProblemError(
-            422,
-            "Invalid data",
+        raise InvalidDataError(
             f"{label}.full_cov: expected {3 * n} rows of {3 * n} numbers for {n} stations",
             field="full_cov",
         )

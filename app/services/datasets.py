@@ -21,8 +21,15 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import select
 
 from app.db import Database, Dataset, Network, NetworkEpoch, now
-from app.errors import ProblemError, library_problem
 from app.schemas import DatasetOut
+from app.services.errors import (
+    InvalidRequestError,
+    LibraryError,
+    NotFoundError,
+    NotGeocentricError,
+    ServiceError,
+    TooManyStationsError,
+)
 from geodesy.epochs import EpochLike
 from geodesy.exceptions import GeodesyError, StationFileError
 from geodesy.frames import ecef2geodetic, local_axes
@@ -92,12 +99,10 @@ class DatasetFiles:
 
 
 def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet:
-    """The stations of ``ds`` (at ``epoch`` for a time series); 422 problems name the
+    """The stations of ``ds`` (at ``epoch`` for a time series); the errors name the
     uploaded files, never stored paths."""
     if is_time_series(ds.format) and epoch is None:
-        raise ProblemError(
-            422,
-            "Invalid request",
+        raise InvalidRequestError(
             f"dataset {ds.id} is a time series: give an epoch",
             field="epoch",
         )
@@ -107,9 +112,7 @@ def read_dataset(ds: DatasetFiles, epoch: EpochLike | None = None) -> StationSet
             [ds.folder / f for f in files], format=reading_format(ds.format), epoch=epoch
         )
     except GeodesyError as err:
-        problem = library_problem(err)
-        problem["detail"] = uploaded_names(str(err), ds.folder, files, original)
-        raise ProblemError(**problem) from None
+        raise LibraryError.of(err, uploaded_names(str(err), ds.folder, files, original)) from None
     notes = tuple(uploaded_names(n, ds.folder, files, original) for n in sset.notes)
     return replace(sset, source=f"dataset {ds.name!r}", notes=notes)
 
@@ -123,7 +126,7 @@ def read_stored_epoch(
     files, epoch = epochs[key]
     try:
         sset = read_dataset(files, epoch)
-    except ProblemError as err:
+    except ServiceError as err:
         raise StationFileError(err.detail) from None
     if len(sset) > max_stations:
         raise StationFileError(
@@ -201,28 +204,20 @@ class DatasetStore:
         ``parsed``: the stations the one file holds, when the caller wrote it (it is not
         read back)."""
         if not uploads:
-            raise ProblemError(
-                422, "Invalid request", "no file in the form field 'files'", field="files"
-            )
+            raise InvalidRequestError("no file in the form field 'files'", field="files")
         for original, _ in uploads:
             if not _printable(original) or len(original) > MAX_NAME:
-                raise ProblemError(
-                    422,
-                    "Invalid request",
+                raise InvalidRequestError(
                     f"a file name must be printable text of at most {MAX_NAME} characters",
                     field="files",
                 )
         if name is not None and (not _printable(name) or len(name) > MAX_NAME):
-            raise ProblemError(
-                422,
-                "Invalid request",
+            raise InvalidRequestError(
                 f"name must be printable text of at most {MAX_NAME} characters",
                 field="name",
             )
         if format is not None and format not in FORMATS:
-            raise ProblemError(
-                422,
-                "Invalid request",
+            raise InvalidRequestError(
                 f"unknown format {format!r}; expected one of {FORMATS}",
                 field="format",
             )
@@ -247,9 +242,7 @@ class DatasetStore:
             )
             n = len(summary["ids"])
             if self.max_stations and n > self.max_stations:
-                raise ProblemError(
-                    422,
-                    "Too many stations",
+                raise TooManyStationsError(
                     f"{n} stations, the limit is {self.max_stations}",
                     field="files",
                 )
@@ -257,9 +250,7 @@ class DatasetStore:
             tmp.replace(final)
         except GeodesyError as err:
             shutil.rmtree(tmp, ignore_errors=True)
-            problem = library_problem(err)
-            problem["detail"] = uploaded_names(str(err), tmp, stored, names)
-            raise ProblemError(**problem) from None
+            raise LibraryError.of(err, uploaded_names(str(err), tmp, stored, names)) from None
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -303,7 +294,7 @@ class DatasetStore:
         with self.db.session() as s:
             row = s.get(Dataset, ds_id) if re.fullmatch(r"[0-9a-f]{32}", ds_id) else None
         if row is None:
-            raise ProblemError(404, "Not found", f"no dataset {ds_id!r}")
+            raise NotFoundError(f"no dataset {ds_id!r}")
         return row
 
     def get(self, ds_id: str) -> DatasetOut:
@@ -323,7 +314,7 @@ class DatasetStore:
         return read_dataset(self.files(ds_id), epoch)
 
     def files(self, ds_id: str) -> DatasetFiles:
-        """Where a dataset's files are (404 for an unknown dataset)."""
+        """Where a dataset's files are (NotFoundError for an unknown dataset)."""
         row = self.get_row(ds_id)
         return DatasetFiles(
             ds_id,
@@ -411,7 +402,7 @@ NOT_GEOCENTRIC = (
 def stations_geojson(sset: StationSet) -> dict[str, Any]:
     """FeatureCollection of Points [lon, lat, h]; frame, epoch, ECEF and sigmas in properties."""
     if local_axes(sset.xyz)[1] == "xyz":
-        raise ProblemError(422, "Not geocentric", NOT_GEOCENTRIC)
+        raise NotGeocentricError(NOT_GEOCENTRIC)
     lon, lat, h = ecef2geodetic(sset.xyz)
     features = []
     for k, sid in enumerate(sset.ids):

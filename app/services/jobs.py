@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session
 
 from app.config import Settings
 from app.db import Alert, Analysis, Database, Job, Network
-from app.errors import ProblemError, library_problem, problem_fields
+from app.errors import problem_of
 from app.schemas import (
     AnalysisOut,
     AnalysisRequest,
@@ -36,6 +36,13 @@ from app.services.datasets import (
     DatasetFiles,
     DatasetStore,
     read_stored_epoch,
+)
+from app.services.errors import (
+    NotFoundError,
+    NotGeocentricError,
+    QueueFullError,
+    ServiceError,
+    TooManyStationsError,
 )
 from app.services.networks import alert_out
 from app.services.queue import JobFailedError, JobQueue, Progress, Workers
@@ -89,9 +96,7 @@ class JobRunner:
 
     def submit(self, kind: str, payload: dict[str, Any]) -> JobOut:
         if self.db.active_jobs(self.workers.kinds) >= self.settings.max_queued_jobs:
-            raise ProblemError(
-                429,
-                "Too many requests",
+            raise QueueFullError(
                 f"{self.settings.max_queued_jobs} jobs are queued or running; retry later",
             )
         job_id = self.queue.enqueue(kind, payload)
@@ -102,7 +107,7 @@ class JobRunner:
         with self.db.session() as s:
             job = s.get(Job, job_id)
         if job is None:
-            raise ProblemError(404, "Not found", f"no job {job_id!r}")
+            raise NotFoundError(f"no job {job_id!r}")
         url = None
         if job.result_id and job.kind in RESULT_ROUTES:
             url = f"/v1/{RESULT_ROUTES[job.kind]}/{job.result_id}"
@@ -172,7 +177,7 @@ class JobRunner:
         with self.db.session() as s:
             row = s.get(Analysis, result_id)
         if row is None or row.kind != kind:
-            raise ProblemError(404, "Not found", f"no {kind} {result_id!r}")
+            raise NotFoundError(f"no {kind} {result_id!r}")
         return row.result or "null"
 
     # --- series fits ----------------------------------------------------------------------
@@ -191,8 +196,8 @@ class JobRunner:
         req = SeriesFitRequest.from_payload(payload)
         try:
             result = fit_series(req)
-        except ProblemError as err:
-            raise JobFailedError(problem_fields(err)) from None
+        except ServiceError as err:
+            raise JobFailedError(problem_of(err)) from None
         progress(0.9)
         return self._store("series", _series_request(req), result.model_dump_json(), job_id)
 
@@ -221,12 +226,10 @@ class JobRunner:
         )
 
     def _stations(self, ref: DatasetRef) -> StationSet:
-        """A dataset's stations, within the station limit (422 otherwise)."""
+        """A dataset's stations, within the station limit (TooManyStationsError otherwise)."""
         sset = self.store.stations(ref.dataset, ref.epoch)
         if len(sset) > self.settings.max_stations:
-            raise ProblemError(
-                422,
-                "Too many stations",
+            raise TooManyStationsError(
                 f"dataset {ref.dataset}: {len(sset)} stations, the limit is "
                 f"{self.settings.max_stations}",
             )
@@ -240,10 +243,8 @@ class JobRunner:
         try:
             source, target = self._analysis_epochs(req)
             result = compute(source, target, AnalysisOptions.from_mapping(req.model_dump()))
-        except ProblemError as err:
-            raise JobFailedError(problem_fields(err)) from None
-        except GeodesyError as err:
-            raise JobFailedError(library_problem(err)) from None
+        except (ServiceError, GeodesyError) as err:
+            raise JobFailedError(problem_of(err)) from None
         progress(0.9)
         return self._store("analysis", payload, result.model_dump_json(), job_id)
 
@@ -259,24 +260,24 @@ class JobRunner:
     # --- batches --------------------------------------------------------------------------
 
     def batch(self, req: BatchRequest) -> JobOut:
-        self._stations(req.reference)  # 404/422 now rather than in the job
+        self._stations(req.reference)  # NotFound/TooManyStations now, not in the job
         for ref in req.epochs:
-            self.store.get_row(ref.dataset)  # 404 now rather than in the job
+            self.store.get_row(ref.dataset)  # NotFoundError now rather than in the job
         return self.submit("batch", req.model_dump(mode="json"))
 
     def _run_batch(self, job_id: str, payload: dict[str, Any], progress: Progress) -> str:
         req = BatchRequest.model_validate(payload)
         try:
             reference = self._stations(req.reference)
-        except ProblemError as err:
-            raise JobFailedError(problem_fields(err)) from None
+        except ServiceError as err:
+            raise JobFailedError(problem_of(err)) from None
         options = EstimationOptions.from_mapping(req.model_dump())
         epochs: dict[str, tuple[DatasetFiles, str | None]] = {}
         failed: dict[str, str] = {}
         for k, ref in enumerate(req.epochs):
             try:
                 epochs[str(k)] = (self.store.files(ref.dataset), ref.epoch)
-            except ProblemError as err:
+            except ServiceError as err:
                 failed[str(k)] = err.detail
         done = [0]
 
@@ -372,7 +373,7 @@ def displacement_features(result: SimilarityResponse, exaggeration: float) -> di
     the true values are in the properties.
     """
     if result.axes == "xyz":
-        raise ProblemError(422, "Not geocentric", NOT_GEOCENTRIC)
+        raise NotGeocentricError(NOT_GEOCENTRIC)
     xyz = np.array([s.xyz_m for s in result.stations])
     lon, lat, _ = ecef2geodetic(xyz)
     R = ecef2enu_matrix(lon, lat)

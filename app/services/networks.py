@@ -41,7 +41,6 @@ from app.db import (
     StationSummary,
     now,
 )
-from app.errors import ProblemError, library_problem, named_library_problem
 from app.schemas import (
     AlertOut,
     EpochIngestOut,
@@ -69,6 +68,16 @@ from app.services.datasets import (
     is_time_series,
     read_stored_epoch,
     uploaded_names,
+)
+from app.services.errors import (
+    BusyError,
+    ConflictError,
+    InvalidReferenceError,
+    InvalidRequestError,
+    InvalidWebhookError,
+    LibraryError,
+    NotFoundError,
+    TooManyStationsError,
 )
 from app.services.webhooks import IPNetwork, WebhookTargetError, check_target
 from geodesy._typing import FloatArray
@@ -174,7 +183,7 @@ class NetworkService:
             try:
                 check_target(req.webhook_url, self.webhook_allow)
             except WebhookTargetError as err:
-                raise ProblemError(422, "Invalid webhook", str(err), field="webhook_url") from None
+                raise InvalidWebhookError(str(err), field="webhook_url") from None
         ref = req.reference or ReferenceIn()
         ref_dataset = ref_epoch = None
         stored: dict[str, Any] | None = None
@@ -183,7 +192,7 @@ class NetworkService:
             ref_epoch = _epoch_of(sset.epoch, ref.epoch, "reference")
             ref_dataset = ref.dataset
         elif ref.model == "velocities" and ref.dataset is not None:
-            self._solution(ref.dataset)  # a SINEX with every site's velocities, or 422
+            self._solution(ref.dataset)  # a SINEX with every site's velocities, or an error
             stored = {"model": "velocities", "dataset": ref.dataset}
             ref_dataset = ref.dataset  # its positions draw the dashboard's plan
         elif ref.training is not None:
@@ -213,7 +222,7 @@ class NetworkService:
     def _row(self, s: Session, network_id: str) -> Network:
         net = s.get(Network, network_id) if len(network_id) <= 32 else None
         if net is None:
-            raise ProblemError(404, "Not found", f"no network {network_id!r}")
+            raise NotFoundError(f"no network {network_id!r}")
         return net
 
     def _out(self, s: Session, net: Network) -> NetworkOut:
@@ -243,18 +252,18 @@ class NetworkService:
 
         Raises
         ------
-        ProblemError
-            404 none, 409 several networks of that name (the service allows it).
+        NotFoundError
+            No network of that name.
+        ConflictError
+            Several networks of that name (the service allows it).
         """
         with self.db.session() as s:
             nets = s.scalars(select(Network).where(Network.name == name)).all()
             if len(nets) > 1:
                 ids = ", ".join(n.id for n in nets)
-                raise ProblemError(
-                    409, "Conflict", f"{len(nets)} networks are named {name!r} (ids {ids})"
-                )
+                raise ConflictError(f"{len(nets)} networks are named {name!r} (ids {ids})")
             if not nets:
-                raise ProblemError(404, "Not found", f"no network named {name!r}")
+                raise NotFoundError(f"no network named {name!r}")
             return self._out(s, nets[0])
 
     def all(self) -> list[NetworkOut]:
@@ -279,8 +288,13 @@ class NetworkService:
 
         Raises
         ------
-        ProblemError
-            404 no network, 409 an epoch already there, 422 bad data (nothing is kept).
+        NotFoundError
+            No such network.
+        ConflictError
+            The network already has the epoch.
+        ServiceError
+            Bad data (:class:`~app.services.errors.InvalidDataError`,
+            :class:`~app.services.errors.LibraryError`); nothing is kept.
         """
         with self.db.session() as s:
             net = self._row(s, network_id)
@@ -380,9 +394,7 @@ class NetworkService:
             sset = self.store.stations(dataset, epoch_text)
             count, data_epoch = len(sset), sset.epoch
         if count > self.max_stations:
-            raise ProblemError(
-                422, "Too many stations", f"{count} stations, the limit is {self.max_stations}"
-            )
+            raise TooManyStationsError(f"{count} stations, the limit is {self.max_stations}")
         epoch = _epoch_of(data_epoch, epoch_text, "epoch")
         for _ in range(STALE_RETRIES):
             try:
@@ -391,9 +403,7 @@ class NetworkService:
                 with self.db.session() as s:
                     net = self._row(s, net.id)
                 analysis = None
-        raise ProblemError(
-            503, "Busy", f"network {net.name!r} changed {STALE_RETRIES} times during the request"
-        )
+        raise BusyError(f"network {net.name!r} changed {STALE_RETRIES} times during the request")
 
     def _ingest_at(
         self,
@@ -411,9 +421,7 @@ class NetworkService:
         with self.db.session() as s:
             taken = s.get(NetworkEpoch, (net.id, key)) is not None
         if taken or (net.reference_epoch is not None and epoch_key(net.reference_epoch) == key):
-            raise ProblemError(
-                409, "Conflict", f"network {net.name!r} already has the epoch {epoch:.5f}"
-            )
+            raise ConflictError(f"network {net.name!r} already has the epoch {epoch:.5f}")
         window = _window(net)
         if window is None and net.reference_dataset is None:  # the first epoch: the reference
             self._write(
@@ -450,9 +458,7 @@ class NetworkService:
             sset = sset if sset is not None else self.store.stations(dataset, epoch_text)
             result = self._analyze(net, sset, epoch, refitted)
         elif analysis.result is None:
-            raise ProblemError(
-                **named_library_problem(analysis.error_type or "", analysis.error or "")
-            )
+            raise LibraryError(analysis.error_type or "", analysis.error or "")
         else:
             result = analysis.result
         training = window is not None and epoch <= window.end
@@ -590,9 +596,7 @@ class NetworkService:
                 return self._refit_once(net, window, trigger, scheduler)
             except _StaleError:
                 continue
-        raise ProblemError(
-            503, "Busy", f"network {net.name!r} changed {STALE_RETRIES} times during the refit"
-        )
+        raise BusyError(f"network {net.name!r} changed {STALE_RETRIES} times during the refit")
 
     def _refit_once(
         self, net: Network, window: TrainingWindow, trigger: int, scheduler: str | None
@@ -623,14 +627,14 @@ class NetworkService:
                 scheduler=scheduler,
             )
         except GeodesyError as err:
-            raise ProblemError(**library_problem(err)) from None
+            raise LibraryError.of(err) from None
         model, fitted_key = done.model, rows[done.fitted_index].epoch_key
         analyses = done.analyses
         by_dataset = {a.key: a for a in analyses}
         trigger_row = next(r for r in rows if r.epoch_key == trigger)
         mine = by_dataset[trigger_row.dataset_id]
         if mine.result is None:
-            raise ProblemError(**named_library_problem(mine.error_type or "", mine.error or ""))
+            raise LibraryError(mine.error_type or "", mine.error or "")
 
         def write(s: Session) -> tuple[list[Alert], list[Alert]]:
             for table in (StationEpoch, Alert, StationSummary):
@@ -690,7 +694,7 @@ class NetworkService:
                 noise=spec["noise"],
             )
         except GeodesyError as err:
-            raise ProblemError(**library_problem(err)) from None
+            raise LibraryError.of(err) from None
 
     def _write(
         self,
@@ -707,7 +711,7 @@ class NetworkService:
         The states, summaries and alerts are a read-modify-write of the station's
         history: without the lock two concurrent ingests lose each other's updates.
 
-        ``new_epoch`` (key, epoch): a 409 when the network has it already (a concurrent
+        ``new_epoch`` (key, epoch): a ConflictError when the network has it already (a concurrent
         request stored it first). ``model``: the model version the work was computed
         against; ``epochs``: how many epochs the network had then. When either changed,
         :class:`_StaleError`: the caller computes again.
@@ -716,9 +720,7 @@ class NetworkService:
         def locked(s: Session) -> T:
             s.execute(select(Network.id).where(Network.id == net.id).with_for_update())
             if new_epoch is not None and s.get(NetworkEpoch, (net.id, new_epoch[0])) is not None:
-                raise ProblemError(
-                    409,
-                    "Conflict",
+                raise ConflictError(
                     f"network {net.name!r} already has the epoch {new_epoch[1]:.5f}",
                 )
             if model is not _ANY_MODEL and _version(s, net.id) != model:
@@ -730,8 +732,8 @@ class NetworkService:
         try:
             return self.db.write(locked)
         except IntegrityError as err:  # a constraint the checks above did not foresee
-            raise ProblemError(
-                409, "Conflict", f"network {net.name!r} was changed by a concurrent request"
+            raise ConflictError(
+                f"network {net.name!r} was changed by a concurrent request"
             ) from err
 
     def _notify(self, net: Network, alerts: Sequence[Alert]) -> None:
@@ -786,9 +788,7 @@ class NetworkService:
         if cached is None:
             files = self.store.files(dataset)
             if files.format not in ("sinex", "csv"):
-                raise ProblemError(
-                    422,
-                    "Invalid reference",
+                raise InvalidReferenceError(
                     f"the velocities model needs a SINEX or a station velocity CSV, "
                     f"{files.name!r} is {files.format}",
                     field="reference.dataset",
@@ -804,7 +804,7 @@ class NetworkService:
                 detail = uploaded_names(
                     str(err), files.folder, list(files.files), list(files.original_names)
                 )
-                raise ProblemError(**named_library_problem(type(err).__name__, detail)) from None
+                raise LibraryError(type(err).__name__, detail) from None
             self._solutions[dataset] = cached
         return cached
 
@@ -829,7 +829,7 @@ class NetworkService:
             pair = pair_epochs(reference, sset)
             return pair.analyze(AnalysisOptions.from_mapping(net.options))
         except GeodesyError as err:
-            raise ProblemError(**library_problem(err)) from None
+            raise LibraryError.of(err) from None
 
     def import_series(
         self,
@@ -882,11 +882,11 @@ class NetworkService:
         ]
         outcomes = self.ingest_many(network_id, adds, None, scheduler=scheduler, progress=progress)
         done = [o for o in outcomes if isinstance(o, EpochIngestOut)]
-        skipped = [o for o in outcomes if isinstance(o, ProblemError) and o.status == 409]
+        skipped = [o for o in outcomes if isinstance(o, ConflictError)]
         failed = [
             f"{sset.source}: {getattr(o, 'detail', o)}"
             for sset, o in zip(epochs, outcomes, strict=True)
-            if isinstance(o, Exception) and not (isinstance(o, ProblemError) and o.status == 409)
+            if isinstance(o, Exception) and not (isinstance(o, ConflictError))
         ]
         by_name = {s.source: s for s in series}
         return SeriesImportOut(
@@ -1025,7 +1025,7 @@ class NetworkService:
                 )
             )
         if not rows and start is None and end is None:
-            raise ProblemError(404, "Not found", f"no station {station!r} in the network")
+            raise NotFoundError(f"no station {station!r} in the network")
         epochs = np.array([r[0] for r in rows])
         track = None
         where = self._expected(net) if len(rows) else None
@@ -1444,9 +1444,7 @@ def _epoch_of(data_epoch: float | None, given: str | None, label: str) -> float:
         return parse_epoch(given)
     epoch = data_epoch
     if epoch is None:
-        raise ProblemError(
-            422,
-            "Invalid request",
+        raise InvalidRequestError(
             f"{label}: the file gives no epoch; send the form field or JSON member 'epoch'",
             field="epoch",
         )

@@ -28,6 +28,8 @@ from sqlalchemy import and_, or_, select, update
 from sqlalchemy.orm import Session
 
 from app.db import Database, Job, now
+from app.errors import problem_of
+from app.services.errors import InternalError, JobInterruptedError
 
 log = logging.getLogger("geodesy.jobs")
 PROGRESS_EVERY_S = 0.5
@@ -108,7 +110,7 @@ class JobQueue:
             )
         if reason is not None:
             job.state, job.updated, job.worker = "failed", t, None
-            job.error = {"title": "Interrupted", "status": 500, "detail": reason}
+            job.error = problem_of(JobInterruptedError(reason))
             log.warning("job %s failed: %s", job.id, reason)
             return "retry"
         if job.state == "running":
@@ -225,11 +227,7 @@ class Workers:
             self.queue.fail(job.id, self.id, err.error)
         except Exception:
             log.exception("job %s raised", job.id)
-            self.queue.fail(
-                job.id,
-                self.id,
-                {"title": "Internal error", "status": 500, "detail": "internal error"},
-            )
+            self.queue.fail(job.id, self.id, problem_of(InternalError("internal error")))
         else:
             self.queue.succeed(job.id, self.id, result_id)
 

@@ -11,9 +11,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from app.errors import ProblemError
 from app.schemas import SeriesFitOut
 from app.services.datasets import MAX_NAME, uploaded_names
+from app.services.errors import (
+    InvalidDataError,
+    InvalidRequestError,
+)
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries import (
     NOISE_MODELS,
@@ -56,34 +59,24 @@ class SeriesFitRequest:
         screen: bool,
         find_steps: bool = False,
     ) -> SeriesFitRequest:
-        """Checked form fields (422 naming the field)."""
+        """Checked form fields (InvalidRequestError naming the field)."""
         if not filename.isprintable() or len(filename) > MAX_NAME:
-            raise ProblemError(
-                422, "Invalid request", "the file name must be printable text", field="file"
-            )
+            raise InvalidRequestError("the file name must be printable text", field="file")
         if format is not None and format not in SERIES_FORMATS:
-            raise ProblemError(
-                422,
-                "Invalid request",
+            raise InvalidRequestError(
                 f"unknown series format {format!r}; expected one of {SERIES_FORMATS}",
                 field="format",
             )
         if noise not in NOISE_MODELS:
-            raise ProblemError(
-                422, "Invalid request", f"noise: expected one of {NOISE_MODELS}", field="noise"
-            )
+            raise InvalidRequestError(f"noise: expected one of {NOISE_MODELS}", field="noise")
         try:
             period_values = tuple(float(p) for p in periods.split(",") if p.strip())
         except ValueError:
-            raise ProblemError(
-                422, "Invalid request", "periods: comma-separated years", field="periods"
-            ) from None
+            raise InvalidRequestError("periods: comma-separated years", field="periods") from None
         try:
             text = content.decode("utf-8")
         except UnicodeDecodeError:
-            raise ProblemError(
-                422, "Invalid data", f"{filename}: not UTF-8 text", field="file"
-            ) from None
+            raise InvalidDataError(f"{filename}: not UTF-8 text", field="file") from None
         return cls(
             filename=filename,
             text=text,
@@ -117,7 +110,7 @@ class SeriesFitRequest:
 
 
 def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
-    """Read and fit the series of ``req``; 422 problems name the uploaded file and line."""
+    """Read and fit the series of ``req``; the errors name the uploaded file and line."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / STORED_NAME
         path.write_text(req.text)
@@ -138,5 +131,5 @@ def fit_series(req: SeriesFitRequest) -> SeriesFitOut:
                 midas = None  # shorter than a year: the document says null
         except GeodesyError as err:
             detail = uploaded_names(str(err), Path(tmp), [STORED_NAME], [req.filename])
-            raise ProblemError(422, "Invalid data", detail, error=type(err).__name__) from None
+            raise InvalidDataError(detail, error=type(err).__name__) from None
     return SeriesFitOut.model_validate(trajectory_document(fit, midas, search))

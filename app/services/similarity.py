@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from app.config import Settings
-from app.errors import ProblemError, library_problem
 from app.schemas import SimilarityRequest, SimilarityResponse
 from app.services.convert import epoch_to_stations, response
+from app.services.errors import (
+    LibraryError,
+)
 from geodesy.budget import time_budget
 from geodesy.exceptions import TimeBudgetError
 from geodesy.options import AnalysisOptions, SimilarityOptions
@@ -40,9 +42,8 @@ def similarity(request: SimilarityRequest, settings: Settings) -> SimilarityResp
         with time_budget(settings.sync_budget_s):
             return compute(source, target, SimilarityOptions.from_mapping(request.model_dump()))
     except TimeBudgetError as err:
-        problem = library_problem(err)
-        problem["detail"] += (
-            " (GEODESY_SYNC_BUDGET_S); upload the two epochs (POST /v1/datasets) and "
+        detail = (
+            f"{err} (GEODESY_SYNC_BUDGET_S); upload the two epochs (POST /v1/datasets) and "
             "POST /v1/analyses, which goes on as a background job past the budget"
         )
-        raise ProblemError(**problem) from None
+        raise LibraryError.of(err, detail) from None

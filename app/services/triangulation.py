@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.errors import ProblemError
 from app.schemas import CameraIn, TriangulatedPoint, TriangulationRequest, TriangulationResponse
+from app.services.errors import (
+    InvalidDataError,
+)
 from geodesy.budget import time_budget
 from geodesy.photogrammetry import Camera, triangulate_points
 
@@ -14,7 +16,7 @@ def _camera(c: CameraIn) -> Camera:
     try:
         return Camera(np.array(c.rotation), np.array(c.centre), c.focal_px)
     except ValueError as err:
-        raise ProblemError(422, "Invalid data", str(err)) from None
+        raise InvalidDataError(str(err)) from None
 
 
 def triangulations(req: TriangulationRequest, budget_s: float) -> TriangulationResponse:

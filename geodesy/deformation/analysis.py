@@ -45,7 +45,12 @@ from geodesy.deformation.statistics import (
     horizontal_ellipses,
     point_tests,
 )
-from geodesy.exceptions import DegenerateGeometryError, InputShapeError, OptionError
+from geodesy.exceptions import (
+    DegenerateGeometryError,
+    InputShapeError,
+    OptionError,
+    UnknownStationError,
+)
 from geodesy.frames import AXES_LABELS, AxesLabels, LocalAxes, local_axes
 from geodesy.options import (
     AnalysisOptions,
@@ -193,11 +198,12 @@ class DeformationResult:
         return self.options.power
 
     def station(self, station_id: str) -> StationRecord:
-        """The record of one station (KeyError if absent)."""
+        """The record of one station (:class:`~geodesy.exceptions.UnknownStationError`, a
+        ``KeyError``, if absent)."""
         for rec in self.stations:
             if rec.id == station_id:
                 return rec
-        raise KeyError(station_id)
+        raise UnknownStationError(station_id)
 
 
 def analyze_deformation(

@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 from geodesy._typing import FloatArray
 from geodesy.covariance import blocks_of
 from geodesy.epochs import EpochLike, from_year_doy_seconds, parse_epoch, to_datetime
-from geodesy.exceptions import StationFileError
+from geodesy.exceptions import StationFileError, StationIdError
 from geodesy.io._common import checked_covariances, file_error, parse_float, read_text_lines
 from geodesy.stations import StationSet
 
@@ -99,6 +99,11 @@ def covariance_of_correlations(M: FloatArray) -> FloatArray:
     R = M.copy()
     np.fill_diagonal(R, 1.0)
     return d[:, None] * R * d[None, :]
+
+
+class _FastParseError(ValueError):
+    """The vectorised parse of a matrix met what it does not handle (numpy's own
+    conversions raise ValueError too): the line-by-line parse then names the bad field."""
 
 
 @dataclass(frozen=True)
@@ -157,7 +162,8 @@ class _Layout:
     def matrix_columns(
         self, data: list[str]
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], list[NDArray[Any]]]:
-        """PARA1, PARA2 and the three value cells of every line, vectorised; ValueError if odd."""
+        """PARA1, PARA2 and the three value cells of every line, vectorised;
+        :class:`_FastParseError` if odd."""
         if self.fixed_columns:
             width = 78
             raw = "".join([text[:width].ljust(width) for text in data]).encode("ascii")
@@ -171,7 +177,7 @@ class _Layout:
             return row, col, cells
         tokens = [text.split() for text in data]
         if any(not 3 <= len(t) <= 5 for t in tokens):
-            raise ValueError("a matrix line without 1-3 values")
+            raise _FastParseError("a matrix line without 1-3 values")
         table = np.array([t + [""] * (5 - len(t)) for t in tokens])
         return table[:, 0].astype(np.int64), table[:, 1].astype(np.int64), list(table[:, 2:].T)
 
@@ -653,12 +659,12 @@ def _matrix_fast(data: list[str], p: int, storage: str, layout: _Layout) -> Floa
         if r.size == 0:
             continue
         if r.min() < 1 or r.max() > p or c.min() < 1 or c.max() > p:
-            raise ValueError("index out of range")
+            raise _FastParseError("index out of range")
         if (storage == "L" and np.any(c > r)) or (storage == "U" and np.any(c < r)):
-            raise ValueError("wrong triangle")
+            raise _FastParseError("wrong triangle")
         values = cell[used].astype(float)
         if not np.all(np.isfinite(values)):
-            raise ValueError("non-finite value")
+            raise _FastParseError("non-finite value")
         M[r - 1, c - 1] = values
     return M
 
@@ -901,7 +907,7 @@ def write_sinex(
     n = len(stations)
     codes = [s.split(":")[0] for s in stations.ids]
     if any(len(c) > 4 for c in codes) or len(set(codes)) != n:
-        raise ValueError(
+        raise StationIdError(
             "write_sinex: SINEX site codes are at most 4 characters and unique; "
             f"got {list(stations.ids)[:5]}..."
         )

@@ -26,6 +26,7 @@ import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy.epochs import decimal_year, to_datetime
+from geodesy.exceptions import OptionError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.stations import StationSet
 from geodesy.timeseries.series import TimeSeries
@@ -78,7 +79,7 @@ def align_series(
         epoch, or a station another series already gave.
     """
     if rule not in ALIGN_RULES:
-        raise ValueError(f"align_series: rule must be one of {ALIGN_RULES}, got {rule!r}.")
+        raise OptionError(f"align_series: rule must be one of {ALIGN_RULES}, got {rule!r}.")
     known = {} if positions is None else dict(zip(positions.ids, positions.xyz, strict=True))
     failed: dict[str, str] = {}
     taken: dict[str, str] = {}

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.exceptions import DegenerateGeometryError
+from geodesy.exceptions import CameraError, DegenerateGeometryError
 
 F0 = 600.0
 """Scaling constant of image coordinates (pixels), as in the seed."""
@@ -48,13 +48,13 @@ class Camera:
             R.shape == (3, 3) and bool(np.isfinite(R).all()) and bool(np.abs(R).max() <= 1 + 1e-9)
         )
         if not valid or not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
-            raise ValueError("Camera: rotation must be a 3x3 rotation matrix.")
+            raise CameraError("Camera: rotation must be a 3x3 rotation matrix.")
         if not (self.focal_px > 0 and np.isfinite(self.focal_px)):
-            raise ValueError("Camera: focal_px must be positive.")
+            raise CameraError("Camera: focal_px must be positive.")
         object.__setattr__(self, "rotation", R)
         centre = np.asarray(self.centre, dtype=float).reshape(3)
         if not np.isfinite(centre).all():
-            raise ValueError("Camera: centre must be finite.")
+            raise CameraError("Camera: centre must be finite.")
         object.__setattr__(self, "centre", centre)
 
     @property

@@ -10,7 +10,12 @@ from numpy.typing import ArrayLike
 from geodesy._typing import FloatArray
 from geodesy.budget import check_budget
 from geodesy.conditioning import MAX_COORDINATE
-from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
+from geodesy.exceptions import (
+    ConvergenceError,
+    DegenerateGeometryError,
+    InputShapeError,
+    OptionError,
+)
 from geodesy.photogrammetry.cameras import F0, Camera
 from geodesy.photogrammetry.triangulation import (
     _check,
@@ -199,7 +204,7 @@ def estimate_homography(
     planar triangulation with FNS on the corrected ``xi*``, eqs. 23-29).
     """
     if method not in ("least_squares", "fns", "exact"):
-        raise ValueError(f"estimate_homography: unknown method {method!r}.")
+        raise OptionError(f"estimate_homography: unknown method {method!r}.")
     p = _check(p1, p2)
     if len(p) < 4:
         raise DegenerateGeometryError(f"estimate_homography: need 4 correspondences, got {len(p)}.")

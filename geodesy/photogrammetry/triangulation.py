@@ -67,9 +67,13 @@ class Triangulation:
 
     @property
     def points_covariance(self) -> FloatArray:
-        """``covariance``, which must have been requested (ValueError otherwise)."""
+        """``covariance``, which must have been requested (an
+        :class:`~geodesy.exceptions.OptionError` otherwise)."""
         if self.covariance is None:
-            raise ValueError("the triangulation was computed without covariance (sigma_px=None).")
+            raise OptionError(
+                "the triangulation was computed without covariance (sigma_px=None).",
+                option="sigma_px",
+            )
         return self.covariance
 
     @property

@@ -51,6 +51,7 @@ from scipy.special import gammaln
 from threadpoolctl import ThreadpoolController
 
 from geodesy._typing import FloatArray
+from geodesy.exceptions import CovarianceError
 
 DAY_YR = 1.0 / 365.25
 """The grid step, years (the sampling interval ``dT`` of the amplitude convention)."""
@@ -112,7 +113,7 @@ def durbin_levinson(c: FloatArray) -> tuple[FloatArray, float]:
 
     Raises
     ------
-    numpy.linalg.LinAlgError
+    geodesy.exceptions.CovarianceError
         ``T`` is not positive definite.
     """
     n = len(c)
@@ -123,7 +124,7 @@ def durbin_levinson(c: FloatArray) -> tuple[FloatArray, float]:
     v = float(c[0])
     for k in range(n):
         if not v > 0:
-            raise np.linalg.LinAlgError("Toeplitz matrix not positive definite")
+            raise CovarianceError("durbin_levinson: the Toeplitz matrix is not positive definite")
         variances[k] = v
         if k + 1 == n:
             break
