@@ -14,8 +14,8 @@ from pydantic import (
     model_validator,
 )
 
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
+from geodesy.limits import MAX_COORDINATE
 from geodesy.monitoring import (
     DEFAULT_NOISE,
     DEFAULT_PERSISTENCE,

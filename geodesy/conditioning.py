@@ -21,18 +21,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from geodesy._typing import FloatArray
-
-if TYPE_CHECKING:  # the estimators attach it; conditioning itself never builds one
-    from geodesy.similarity._weights import FullCovariance
-
-MAX_COORDINATE = 1e12
-"""Largest accepted coordinate magnitude (input units: 1e12 m is 150,000 Earth radii). Beyond
-it squares and products of coordinates lose the range the estimators need."""
+from geodesy.covariance import CombinedCovariance
 
 
 def centroid(points: FloatArray) -> FloatArray:
@@ -67,7 +60,7 @@ class ConditionedProblem:
     model : str
         Parameters estimated: ``"similarity"`` (7), ``"rigid"`` (6) or
         ``"translation"`` (3); see :mod:`geodesy.similarity._parameters`.
-    full : FullCovariance or None
+    full : CombinedCovariance or None
         The full (3n, 3n) covariances and cross covariance, when the estimate uses
         them (their scale is ``1 / L^2``); ``source_rows`` and ``target_rows`` are then
         their diagonal blocks.
@@ -82,7 +75,7 @@ class ConditionedProblem:
     length: float
     exact: bool
     model: str = "similarity"
-    full: FullCovariance | None = None
+    full: CombinedCovariance | None = None
 
     @property
     def n(self) -> int:

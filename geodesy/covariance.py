@@ -12,8 +12,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import CovarianceError, InputShapeError
+from geodesy.limits import MAX_COORDINATE
 
 SYMMETRY_RTOL = 1e-10
 """Allowed asymmetry ``|C - C^T|`` relative to the largest diagonal element."""
@@ -384,6 +384,112 @@ class EpochCovariances:
             None if self.target_full is None else self.target_full * outer,
             None if self.cross is None else self.cross * outer,
         )
+
+
+def per_station(M: FloatArray, x: FloatArray) -> FloatArray:
+    """``(I_n (x) M) x``: the (3, 3) ``M`` applied to each station's rows of ``x`` (n, 3)
+    or (n, 3, k)."""
+    return np.einsum("ij,nj...->ni...", M, x)
+
+
+@dataclass(frozen=True)
+class CombinedCovariance:
+    """``V(S) = S~ Sigma S~^T + Sigma' - S~ C - C^T S~^T``, ``S~ = I_n (x) S``: the
+    covariance of the residuals ``e = r' - S r - t`` of two epochs with full covariances
+    ``Sigma``, ``Sigma'`` and cross covariance ``C`` (the full form of seed 001 eq. 12), as
+    an operator on the matrices of ``epochs`` (never copied or scaled).
+
+    Attributes
+    ----------
+    epochs : EpochCovariances
+        With ``source_full`` and ``target_full`` (m^2); ``cross`` None when the epochs
+        are independent.
+    scale : float
+        Factor of every product: ``1 / L^2`` of the conditioning gives conditioned units,
+        1 gives m^2.
+    ids : sequence of str, optional
+        Station ids, to name the station where ``V`` is not positive definite.
+    """
+
+    epochs: EpochCovariances
+    scale: float = 1.0
+    ids: Sequence[str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.epochs.source_full is None or self.epochs.target_full is None:
+            raise InputShapeError("CombinedCovariance: both epochs need full covariances.")
+
+    @property
+    def source(self) -> FloatArray:
+        """``Sigma`` (3n, 3n), m^2."""
+        assert self.epochs.source_full is not None  # __post_init__
+        return self.epochs.source_full
+
+    @property
+    def target(self) -> FloatArray:
+        """``Sigma'`` (3n, 3n), m^2."""
+        assert self.epochs.target_full is not None  # __post_init__
+        return self.epochs.target_full
+
+    @property
+    def cross(self) -> FloatArray | None:
+        """``C = Cov(source noise, target noise)`` (3n, 3n), m^2, or None."""
+        return self.epochs.cross
+
+    @property
+    def n(self) -> int:
+        return self.source.shape[0] // 3
+
+    def blocks(self, S: FloatArray) -> FloatArray:
+        """The (n, 3, 3) diagonal blocks of ``V(S)``."""
+        b = S @ blocks_of(self.source) @ S.T + blocks_of(self.target)
+        if self.cross is not None:
+            SC = S @ blocks_of(self.cross)
+            b = b - SC - SC.swapaxes(1, 2)
+        return self.scale * b
+
+    def matvec(self, S: FloatArray, x: FloatArray) -> FloatArray:
+        """``V(S) x`` for ``x`` (3n, k) (two or four BLAS products)."""
+        n, k = self.n, x.shape[1]
+        y = per_station(S.T, x.reshape(n, 3, k)).reshape(3 * n, k)  # S~^T x
+        out = per_station(S, (self.source @ y).reshape(n, 3, k)).reshape(3 * n, k)
+        out += self.target @ x
+        if self.cross is not None:
+            out -= per_station(S, (self.cross @ x).reshape(n, 3, k)).reshape(3 * n, k)
+            out -= self.cross.T @ y
+        return self.scale * out
+
+    def dense(self, S: FloatArray) -> FloatArray:
+        """``V(S)`` formed (3n, 3n)."""
+        n = self.n
+        left = per_station(S, self.source.reshape(n, 3, 3 * n))  # S~ Sigma
+        V = (left.reshape(-1, 3) @ S.T).reshape(3 * n, 3 * n)  # ... S~^T
+        V += self.target
+        if self.cross is not None:
+            SC = per_station(S, self.cross.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
+            V -= SC
+            V -= SC.T
+        V *= self.scale
+        return V
+
+    def factor(self, S: FloatArray) -> FloatArray:
+        """The lower Cholesky factor (3n, 3n) of ``V(S)``.
+
+        Raises
+        ------
+        CovarianceError
+            ``V(S)`` is not positive definite; the message names the station.
+        """
+        try:
+            return scipy.linalg.cholesky(
+                self.dense(S), lower=True, overwrite_a=True, check_finite=False
+            )
+        except np.linalg.LinAlgError as err:
+            raise CovarianceError(
+                "estimate_similarity: the combined covariance "
+                "S Sigma S^T + Sigma' - S C - C^T S^T is not positive definite: "
+                f"{cholesky_failure(err, self.ids)}."
+            ) from None
 
 
 def epoch_covariances(

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import FrameError, InputShapeError
 from geodesy.frames import transform_frame
+from geodesy.limits import MAX_COORDINATE
 
 MAX_STATION_ID_LENGTH = 64
 """Longest station id (characters): what every store and report holds."""
@@ -101,7 +101,7 @@ class StationSet:
         self._check_coordinates()
 
     def _check_coordinates(self) -> None:
-        """Every coordinate finite and within :data:`~geodesy.conditioning.MAX_COORDINATE`
+        """Every coordinate finite and within :data:`~geodesy.limits.MAX_COORDINATE`
         (the rule of every entry path: an upload, an inline epoch, a file)."""
         xyz = self.xyz.reshape(len(self.ids), -1) if self.xyz.size else self.xyz
         good = np.isfinite(xyz).all(axis=-1) & (np.abs(xyz) <= MAX_COORDINATE).all(axis=-1)

@@ -36,3 +36,89 @@ def test_the_library_never_imports_the_app() -> None:
     for path in PACKAGE.rglob("*.py"):
         bad = {m for m in _imports(path) if m == "app" or m.startswith("app.")}
         assert not bad, f"{path} imports {bad}"
+
+
+def _module_graph(package: Path) -> dict[str, set[str]]:
+    """Module -> the modules of ``package`` it imports, every import counted: at module
+    level, inside functions and under ``TYPE_CHECKING`` (a cycle of types is a cycle of
+    design). ``from pkg import name`` is an edge to ``pkg.name`` when that is a module,
+    else to ``pkg``. The top-level ``__init__``, the public face that imports everything,
+    is left out."""
+    root = package.parent
+    modules = {
+        ".".join(p.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in package.rglob("*.py")
+    }
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        if name == package.name:
+            continue
+        here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:  # relative: from the package of this module
+                    parts = here[: len(here) - node.level + 1]
+                    base = ".".join([*parts, base] if base else parts)
+                for alias in node.names:
+                    full = f"{base}.{alias.name}"
+                    edges.add(full if full in modules else base)
+            elif isinstance(node, ast.Import):
+                edges.update(a.name for a in node.names)
+        graph[name] = {e for e in edges if e in modules and e not in (name, package.name)}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+@pytest.mark.parametrize("package", [PACKAGE, PACKAGE.parent / "app"], ids=lambda p: p.name)
+def test_no_import_cycle(package: Path) -> None:
+    graph = _module_graph(package)
+    assert len(graph) > 20
+    assert not _cycles(graph)
+
+
+def test_the_cycle_check_finds_a_cycle_through_type_checking(tmp_path: Path) -> None:
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("from pkg import a, b\n")
+    (pkg / "a.py").write_text("from pkg.sub import c\n")
+    (pkg / "b.py").write_text("import pkg.a\n")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "c.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from ..b import B\n"
+    )
+    graph = _module_graph(pkg)
+    assert graph["pkg.sub.c"] == {"pkg.b"}
+    assert _cycles(graph) == [["pkg.a", "pkg.b", "pkg.sub.c"]]

@@ -35,7 +35,13 @@ from scipy import stats
 
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
-from geodesy.covariance import EpochCovariances, blocks_of, epoch_covariances, inverse_spd
+from geodesy.covariance import (
+    CombinedCovariance,
+    EpochCovariances,
+    blocks_of,
+    epoch_covariances,
+    inverse_spd,
+)
 from geodesy.deformation.statistics import (
     Ellipse,
     GlobalTest,
@@ -65,7 +71,6 @@ from geodesy.options import (
 )
 from geodesy.similarity import SimilarityResult
 from geodesy.similarity._parameters import N_PARAMETERS
-from geodesy.similarity._weights import FullCovariance
 from geodesy.similarity.estimate import estimate_validated, validate_points
 
 _DEFAULT = AnalysisOptions()
@@ -416,9 +421,7 @@ class _Context:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         n = len(self.ids)
         S = fit.scale * fit.rotation_matrix
-        assert self.covs.source_full is not None and self.covs.target_full is not None
-        V = FullCovariance(self.covs.source_full, self.covs.target_full, self.covs.cross, 1.0)
-        V_all = V.dense(S)  # (3n, 3n), m^2
+        V_all = CombinedCovariance(self.covs).dense(S)  # (3n, 3n), m^2
         rows = np.repeat(mask, 3)
         f, o = np.flatnonzero(rows), np.flatnonzero(~rows)
         factor = scipy.linalg.cho_factor(V_all[np.ix_(f, f)], lower=True)

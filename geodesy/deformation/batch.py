@@ -22,7 +22,6 @@ from numpy.typing import ArrayLike, NDArray
 from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.covariance import EpochCovariances
 from geodesy.deformation.analysis import (
     MIN_STATIONS,
@@ -43,6 +42,7 @@ from geodesy.deformation.analysis import (
 from geodesy.deformation.statistics import GlobalTests, global_tests, point_tests
 from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.frames import LocalAxes, local_axes_of_epochs
+from geodesy.limits import MAX_COORDINATE
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.similarity.batch import (
     CHUNK_STATIONS,

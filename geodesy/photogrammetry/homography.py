@@ -9,13 +9,13 @@ from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
 from geodesy.budget import check_budget
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import (
     ConvergenceError,
     DegenerateGeometryError,
     InputShapeError,
     OptionError,
 )
+from geodesy.limits import MAX_COORDINATE
 from geodesy.photogrammetry.cameras import F0, Camera
 from geodesy.photogrammetry.triangulation import (
     _check,

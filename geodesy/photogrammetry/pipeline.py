@@ -8,8 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.conditioning import MAX_COORDINATE
 from geodesy.exceptions import OptionError
+from geodesy.limits import MAX_COORDINATE
 from geodesy.photogrammetry.cameras import Camera
 from geodesy.photogrammetry.homography import estimate_homography, homography_from_plane
 from geodesy.photogrammetry.triangulation import Triangulation, triangulate, triangulate_planar

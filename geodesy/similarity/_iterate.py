@@ -15,6 +15,7 @@ from geodesy.conditioning import ConditionedProblem
 from geodesy.exceptions import ConvergenceError, CovarianceError, DegenerateGeometryError
 from geodesy.similarity._model import ModelState, evaluate
 from geodesy.similarity._parameters import restrict
+from geodesy.similarity._weights import FactorCache
 
 StepFunction = Callable[[ConditionedProblem, ModelState, Any], tuple[FloatArray, Any]]
 """``step(problem, state, memory) -> (delta_theta, memory)``; ``memory`` carries
@@ -102,7 +103,8 @@ def iterate(
     step below ``STEP_RTOL * (1 + |theta|)``. ``cost_trace`` holds J for the
     initial value and after every iteration.
     """
-    state = evaluate(problem, theta0, ids=ids)
+    factors = FactorCache()  # one factorisation of a full V serves the whole iteration
+    state = evaluate(problem, theta0, ids=ids, factors=factors)
     trace = [state.cost]
     step_norm = float("inf")
     for k in range(1, max_iter + 1):
@@ -123,7 +125,7 @@ def iterate(
         previous = state.cost
         try:
             with np.errstate(over="ignore", invalid="ignore"):  # diagnosed just below
-                state = evaluate(problem, theta, ids=ids)
+                state = evaluate(problem, theta, ids=ids, factors=factors)
         except CovarianceError as err:
             raise ConvergenceError(
                 f"estimate_similarity: at iteration {k} ({err}) The iteration has diverged "

@@ -23,7 +23,7 @@ from geodesy.rotation import (
     scale_rotation_minus_identity,
 )
 from geodesy.similarity._design import Design
-from geodesy.similarity._weights import BlockWeights, FullWeights, Weights
+from geodesy.similarity._weights import BlockWeights, FactorCache, FullWeights, Weights
 
 _EYE3 = np.eye(3)
 
@@ -92,9 +92,14 @@ class ModelState:
 
 
 def evaluate(
-    problem: ConditionedProblem, theta: FloatArray, *, ids: Sequence[str] | None = None
+    problem: ConditionedProblem,
+    theta: FloatArray,
+    *,
+    ids: Sequence[str] | None = None,
+    factors: FactorCache | None = None,
 ) -> ModelState:
-    """Residuals, weights and cost at ``theta`` (eqs. 8, 9, 12)."""
+    """Residuals, weights and cost at ``theta`` (eqs. 8, 9, 12); ``factors`` keeps the
+    Cholesky factor of a full ``V`` from one evaluation to the next of an iteration."""
     dq, tau = theta[:4], theta[4:]
     q = IDENTITY_QUATERNION + dq
     if problem.exact:
@@ -116,7 +121,7 @@ def evaluate(
     if problem.full is None:
         W = BlockWeights.at(problem.source_rows, problem.target_rows, S, ids)
     else:
-        W = FullWeights.at(problem.full, S)
+        W = FullWeights.at(problem.full, S, FactorCache() if factors is None else factors)
     u = W.solve(e)
     cost = 0.5 * float(np.einsum("ni,ni->", e, u))
     return ModelState(theta, q, s_minus_i, e, W, u, cost, problem.source)

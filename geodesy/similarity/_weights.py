@@ -24,7 +24,7 @@ The ML estimates of the true positions (eqs. 6, 39) generalise to
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -32,8 +32,7 @@ import scipy.linalg
 
 from geodesy import packed
 from geodesy._typing import FloatArray
-from geodesy.covariance import blocks_of, cholesky_failure, inverse_spd_rows
-from geodesy.exceptions import CovarianceError
+from geodesy.covariance import CombinedCovariance, inverse_spd_rows, per_station
 from geodesy.similarity._design import Design
 
 REFINE_RTOL = 1e-15
@@ -41,11 +40,6 @@ REFINE_RTOL = 1e-15
 REFINE_MAX_STEPS = 12
 SLOW_CONTRACTION = 0.05
 """Refactor at the current ``S`` when a refinement step shrinks the correction by less."""
-
-
-def _per_station(M: FloatArray, x: FloatArray) -> FloatArray:
-    """``(I (x) M) x`` for ``x`` (n, 3) or (n, 3, k)."""
-    return np.einsum("ij,nj...->ni...", M, x)
 
 
 def block_normal(rows: FloatArray, design: Design) -> FloatArray:
@@ -146,87 +140,42 @@ class BlockWeights:
         return packed.times_vectors(self.target_rows, u)
 
 
-@dataclass(frozen=True)
-class FullCovariance:
-    """The (3n, 3n) covariances of both epochs (station order) and their cross covariance.
+class FactorCache:
+    """The lower Cholesky factor of the last ``V(S)`` factorised and the ``S0`` it is of.
 
-    ``source``, ``target`` and ``cross`` are as given (m^2); ``scale`` (1/L^2 of the
-    conditioning) turns every product into conditioned units, so that no scaled copy
-    of a large matrix is made. ``cross`` is None when the epochs are independent.
-    The Cholesky factor of the last ``V`` is kept here, for the next iterations.
+    One per iteration, passed from each state's weights to the next (a plain mutable
+    object: neither the problem nor the weights, which are frozen, hold a cache).
     """
 
-    source: FloatArray
-    target: FloatArray
-    cross: FloatArray | None
-    scale: float
-    ids: Sequence[str] | None = None
-    _factor: dict[str, FloatArray] = field(default_factory=dict, repr=False, compare=False)
+    __slots__ = ("L", "S0")
 
-    @property
-    def n(self) -> int:
-        return self.source.shape[0] // 3
+    def __init__(self) -> None:
+        self.L: FloatArray | None = None
+        self.S0: FloatArray | None = None
 
-    def blocks(self, S: FloatArray) -> FloatArray:
-        """The (n, 3, 3) diagonal blocks of ``V(S)``, conditioned units."""
-        b = S @ blocks_of(self.source) @ S.T + blocks_of(self.target)
-        if self.cross is not None:
-            SC = S @ blocks_of(self.cross)
-            b = b - SC - SC.swapaxes(1, 2)
-        return self.scale * b
-
-    def matvec(self, S: FloatArray, x: FloatArray) -> FloatArray:
-        """``V(S) x`` for ``x`` (3n, k), conditioned units (two or four BLAS products)."""
-        n, k = self.n, x.shape[1]
-        y = _per_station(S.T, x.reshape(n, 3, k)).reshape(3 * n, k)  # S~^T x
-        out = _per_station(S, (self.source @ y).reshape(n, 3, k)).reshape(3 * n, k)
-        out += self.target @ x
-        if self.cross is not None:
-            out -= _per_station(S, (self.cross @ x).reshape(n, 3, k)).reshape(3 * n, k)
-            out -= self.cross.T @ y
-        return self.scale * out
-
-    def dense(self, S: FloatArray) -> FloatArray:
-        """``V(S)`` formed (3n, 3n), conditioned units."""
-        n = self.n
-        left = _per_station(S, self.source.reshape(n, 3, 3 * n))  # S~ Sigma
-        V = (left.reshape(-1, 3) @ S.T).reshape(3 * n, 3 * n)  # ... S~^T
-        V += self.target
-        if self.cross is not None:
-            SC = _per_station(S, self.cross.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
-            V -= SC
-            V -= SC.T
-        V *= self.scale
-        return V
-
-    def factor(self, S: FloatArray, *, refresh: bool = False) -> tuple[FloatArray, FloatArray]:
-        """Lower Cholesky factor of ``V`` and the ``S0`` it was computed at (kept)."""
-        if refresh or "L" not in self._factor:
-            V = self.dense(S)
-            try:
-                L = scipy.linalg.cholesky(V, lower=True, overwrite_a=True, check_finite=False)
-            except np.linalg.LinAlgError as err:
-                raise CovarianceError(
-                    "estimate_similarity: the combined covariance "
-                    "S Sigma S^T + Sigma' - S C - C^T S^T is not positive definite: "
-                    f"{cholesky_failure(err, self.ids)}."
-                ) from None
-            self._factor.update(L=L, S0=S.copy())
-        return self._factor["L"], self._factor["S0"]
+    def factor(
+        self, V: CombinedCovariance, S: FloatArray, *, refresh: bool = False
+    ) -> tuple[FloatArray, FloatArray]:
+        """The factor and its ``S0``: the kept one, or ``V``'s at ``S`` when there is none
+        yet or ``refresh``."""
+        if refresh or self.L is None or self.S0 is None:
+            self.L, self.S0 = V.factor(S), S.copy()
+        return self.L, self.S0
 
 
 @dataclass(frozen=True)
 class FullWeights:
     """``V(S)`` with cross-station and cross-epoch correlations, as an operator."""
 
-    full_cov: FullCovariance
+    full_cov: CombinedCovariance
     S: FloatArray
+    cache: FactorCache
     full: bool = True
 
     @classmethod
-    def at(cls, full_cov: FullCovariance, S: FloatArray) -> FullWeights:
-        full_cov.factor(S)  # the first call factorises (and finds an indefinite V)
-        return cls(full_cov, S)
+    def at(cls, full_cov: CombinedCovariance, S: FloatArray, cache: FactorCache) -> FullWeights:
+        cache.factor(full_cov, S)  # the first call factorises (and finds an indefinite V)
+        return cls(full_cov, S, cache)
 
     @property
     def blocks(self) -> FloatArray:
@@ -246,7 +195,7 @@ class FullWeights:
         moved far from ``S0``: ``V`` is factorised again at ``S``.
         """
         for attempt in range(2):
-            L, S0 = self.full_cov.factor(self.S, refresh=attempt > 0)
+            L, S0 = self.cache.factor(self.full_cov, self.S, refresh=attempt > 0)
             x = scipy.linalg.cho_solve((L, True), b, check_finite=False)
             if np.array_equal(S0, self.S):
                 return x  # the factor is of this V: nothing to refine
@@ -288,7 +237,7 @@ class FullWeights:
     def source_gain(self, u: FloatArray) -> FloatArray:
         """``(Sigma S~^T - C) u`` (n, 3), conditioned units."""
         f, n = self.full_cov, u.shape[0]
-        y = f.source @ _per_station(self.S.T, u).reshape(-1)
+        y = f.source @ per_station(self.S.T, u).reshape(-1)
         if f.cross is not None:
             y -= f.cross @ u.reshape(-1)
         return f.scale * y.reshape(n, 3)
@@ -298,7 +247,7 @@ class FullWeights:
         f, n = self.full_cov, u.shape[0]
         y = f.target @ u.reshape(-1)
         if f.cross is not None:
-            y -= f.cross.T @ _per_station(self.S.T, u).reshape(-1)
+            y -= f.cross.T @ per_station(self.S.T, u).reshape(-1)
         return f.scale * y.reshape(n, 3)
 
 

@@ -11,9 +11,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.conditioning import MAX_COORDINATE, ConditionedProblem, centroid, condition
-from geodesy.covariance import EpochCovariances, epoch_covariances, propagate, station_label
+from geodesy.conditioning import ConditionedProblem, centroid, condition
+from geodesy.covariance import (
+    CombinedCovariance,
+    EpochCovariances,
+    epoch_covariances,
+    propagate,
+    station_label,
+)
 from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
+from geodesy.limits import MAX_COORDINATE
 from geodesy.options import (
     Covariance,
     EstimationOptions,
@@ -45,7 +52,6 @@ from geodesy.similarity._uncertainty import (
     parameter_jacobian,
     residual_covariance,
 )
-from geodesy.similarity._weights import FullCovariance
 from geodesy.similarity.closed_form import isotropic_theta
 from geodesy.similarity.gauss_helmert import (
     gauss_helmert_full_step,
@@ -239,9 +245,7 @@ def estimate_validated(
     if covs.source_full is not None and covs.target_full is not None:
         problem = replace(
             problem,
-            full=FullCovariance(
-                covs.source_full, covs.target_full, covs.cross, problem.length**-2, ids
-            ),
+            full=CombinedCovariance(covs, problem.length**-2, ids),
         )
 
     isotropic = opts.initial == "isotropic" or method == "isotropic"
