@@ -427,9 +427,9 @@ class _Context:
         factor = scipy.linalg.cho_factor(V_all[np.ix_(f, f)], lower=True)
         # the design at the ML true positions in the fit (as its covariance was), at the
         # data outside it (as a prediction of those points)
-        A_f = fit._transform_jacobian(fit.source_adjusted).reshape(-1, 7)
-        A_o = fit._transform_jacobian(self.src[~mask]).reshape(-1, 7)
-        C = fit._theta_covariance
+        A_f = fit.transform_jacobian(fit.source_adjusted).reshape(-1, 7)
+        A_o = fit.transform_jacobian(self.src[~mask]).reshape(-1, 7)
+        C = fit.theta_covariance
         PA = scipy.linalg.cho_solve(factor, A_f)  # V_ff^-1 A_f
         g = np.zeros((n, 3))
         g[mask] = scipy.linalg.cho_solve(factor, d[mask].reshape(-1)).reshape(-1, 3)

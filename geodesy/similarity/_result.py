@@ -273,12 +273,21 @@ class SimilarityResult:
         points : (n, 3) array_like
             ECEF coordinates (m) of epoch-1 points.
         """
-        A = self._transform_jacobian(points)
+        A = self.transform_jacobian(points)
         return A @ self._theta_covariance @ A.swapaxes(1, 2)
 
-    def _transform_jacobian(self, points: ArrayLike) -> FloatArray:
-        """``d(S x + t) / d theta`` (n, 3, 7), m per unit of the internal parameters
-        ``theta = (dq, tau)``, whose covariance is ``_theta_covariance``."""
+    @property
+    def theta_covariance(self) -> FloatArray:
+        """(7, 7) covariance of the internal parameters ``theta = (dq, tau)``: the
+        quaternion increment and the conditioned translation ``tau = ((S - I) c + t) / L``
+        (dimensionless; :mod:`geodesy.conditioning`). With :meth:`transform_jacobian` it
+        propagates to any quantity of the transformation without the singularities of
+        the reported (axis-angle) parameters."""
+        return self._theta_covariance
+
+    def transform_jacobian(self, points: ArrayLike) -> FloatArray:
+        """``d(S x + t) / d theta`` (n, 3, 7) at ``points`` (n, 3), m, in m per unit of
+        the internal parameters ``theta`` (:attr:`theta_covariance`)."""
         x = (np.atleast_2d(np.asarray(points, dtype=float)) - self._centre) / self._length
         Q = quaternion_derivative_matrices(self.quaternion)
         U = quaternion_jacobian(Q, x)

@@ -64,11 +64,11 @@ def test_station_statistics_equal_dense_linear_algebra() -> None:
     # the design of seed eq. 16 at the ML true positions in the fit, at the data outside
     points = src.copy()
     points[stable] = fit.source_adjusted
-    A = fit._transform_jacobian(points).reshape(3 * n, 7)
+    A = fit.transform_jacobian(points).reshape(3 * n, 7)
     P = np.linalg.inv(V[np.ix_(f, f)])
     Af = A[f]
     C = np.linalg.inv(Af.T @ P @ Af)
-    np.testing.assert_allclose(C, fit._theta_covariance, rtol=1e-6)
+    np.testing.assert_allclose(C, fit.theta_covariance, rtol=1e-6)
     e = (tgt - fit.transform(src)).reshape(-1)
     Qe = V[np.ix_(f, f)] - Af @ C @ Af.T
     enu = {r.id: r for r in res.stations}

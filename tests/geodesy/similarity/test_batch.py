@@ -67,9 +67,9 @@ def test_the_batch_equals_the_loop(method: str, model: str) -> None:
 def test_identity_start_equals_the_loop() -> None:
     args = regional_batch(np.random.default_rng(2), 10, 8)
     options = EstimationOptions(initial="identity")
-    _assert_equal_to_the_loop(
-        estimate_similarity_batch(*args, options=options), args, None, options
-    )
+    batch = estimate_similarity_batch(*args, options=options)
+    assert batch.ok.all()  # else both paths could agree on failing every problem
+    _assert_equal_to_the_loop(batch, args, None, options)
 
 
 def test_missing_stations_are_masked() -> None:
