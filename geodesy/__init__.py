@@ -29,6 +29,7 @@ from geodesy.options import (
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.similarity import (
     PARAMETER_NAMES,
+    Similarity,
     SimilarityBatch,
     SimilarityResult,
     estimate_similarity,
@@ -53,6 +54,7 @@ __all__ = [
     "GeodesyError",
     "InputShapeError",
     "OptionError",
+    "Similarity",
     "SimilarityBatch",
     "SimilarityOptions",
     "SimilarityResult",

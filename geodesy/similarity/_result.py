@@ -8,17 +8,15 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from geodesy._typing import FloatArray
 from geodesy.options import Covariance, Uncertainty
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
-    RAD2MAS,
     quaternion_derivative_matrices,
     quaternion_jacobian,
-    scale_rotation_minus_identity,
 )
+from geodesy.similarity.transform import Similarity
 
 PARAMETER_NAMES: tuple[str, ...] = (
     "tx_m",
@@ -32,8 +30,6 @@ PARAMETER_NAMES: tuple[str, ...] = (
 """Order and units of :attr:`SimilarityResult.covariance` and ``sigmas``: origin
 translation (m), rotation-vector components (mas), scale change ``(s - 1) 1e9`` (ppb),
 position-vector convention."""
-
-ARCSEC_PER_MAS = 1e-3
 
 
 @dataclass(frozen=True)
@@ -257,9 +253,13 @@ class SimilarityResult:
             ``scale * R @ p + translation`` (m), evaluated as
             ``p + (S - I) p + t`` to keep the small motion exact.
         """
-        p = np.asarray(points, dtype=float)
-        s_minus_i = scale_rotation_minus_identity(self.quaternion_increment)
-        return p + p @ s_minus_i.T + self.translation
+        return self.transformation(points)
+
+    @property
+    def transformation(self) -> Similarity:
+        """The fitted transformation as a value, to apply, invert (``inv``), compose
+        (``@``), print as a matrix or a PROJ pipeline."""
+        return Similarity(self.quaternion_increment, self.translation)
 
     def transform_covariance(self, points: ArrayLike) -> FloatArray:
         """Covariance (n, 3, 3), m^2, of :meth:`transform` of error-free points.
@@ -295,27 +295,8 @@ class SimilarityResult:
         return self._length * A
 
     def to_proj_pipeline(self) -> str:
-        """The similarity as a PROJ string for ``pyproj.Transformer.from_pipeline``.
-
-        ``+proj=helmert`` in the position-vector convention with ``+exact``:
-        PROJ builds ``R = R_x(rx) R_y(ry) R_z(rz)`` from three sequential angles,
-        so rx, ry, rz here are those angles (arcsec), *not* the rotation-vector
-        components of ``rotation_vector_mas``; translations in m, scale in ppm.
-        Digits are printed in full (``repr``) so that the pipeline reproduces
-        :meth:`transform` to well below a micrometre at ECEF scale.
-
-        Returns
-        -------
-        str
-        """
-        angles = Rotation.from_matrix(self.rotation_matrix).as_euler("XYZ")
-        rx, ry, rz = (float(a) * RAD2MAS * ARCSEC_PER_MAS for a in angles)
-        tx, ty, tz = (float(v) for v in self.translation)
-        s_ppm = float(self.scale_change_ppb) * 1e-3
-        return (
-            f"+proj=helmert +x={tx!r} +y={ty!r} +z={tz!r} +rx={rx!r} +ry={ry!r} +rz={rz!r} "
-            f"+s={s_ppm!r} +convention=position_vector +exact"
-        )
+        """:meth:`Similarity.to_proj_pipeline` of :attr:`transformation`."""
+        return self.transformation.to_proj_pipeline()
 
 
 def _read_only(a: FloatArray) -> FloatArray:
