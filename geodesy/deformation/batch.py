@@ -23,19 +23,14 @@ from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
 from geodesy.covariance import EpochCovariances
-from geodesy.deformation.analysis import (
+from geodesy.deformation.analysis import analyze_deformation
+from geodesy.deformation.decisions import UNDECIDABLE, cannot_exclude, describe_test, excluded
+from geodesy.deformation.detection import TIE_RTOL
+from geodesy.deformation.results import STATION_FIELDS, DeformationResult, StationArrays
+from geodesy.deformation.station_tests import (
     MIN_STATIONS,
-    STATION_FIELDS,
-    TIE_RTOL,
-    UNDECIDABLE,
-    DeformationResult,
-    StationArrays,
     StationParts,
-    analyze_deformation,
     bias_information,
-    cannot_exclude,
-    describe_test,
-    excluded,
     station_arrays,
     usable,
 )

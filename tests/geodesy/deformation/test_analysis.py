@@ -9,8 +9,8 @@ import pytest
 from scipy import stats
 
 from experiments.detection_rates import simulate
-from geodesy import OptionError, analyze_deformation, estimate_similarity
-from geodesy.deformation import analysis
+from geodesy import DETECTIONS, OptionError, analyze_deformation, estimate_similarity
+from geodesy.deformation import detection
 from tests.networks import make_network, perturb
 
 SHIFT_M = (0.025, -0.020, 0.050)  # E, N, U: about 4-6 sigma of a displacement
@@ -136,7 +136,7 @@ def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> Non
     assert res.decided and res.moved_ids == ("0",)
     # the whole set, then the 13 subsets of 12: fewer than the 286 triples, so no triple
     assert res.history[-1].endswith(f"({1 + 13} fits in all).")
-    monkeypatch.setattr(analysis, "COMBINATORIAL_MAX_FITS", 10)
+    monkeypatch.setattr(detection, "COMBINATORIAL_MAX_FITS", 10)
     with pytest.raises(OptionError, match=r"13 stations needs more than 10 fits here"):
         analyze_deformation(*args, detection="combinatorial")
     big = make_network(rng, n=17)
@@ -145,3 +145,7 @@ def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> Non
             big.source_true, big.target_true, big.source_cov, big.target_cov,
             detection="combinatorial",
         )  # fmt: skip
+
+
+def test_every_detection_has_its_search() -> None:
+    assert set(detection.STRATEGIES) == set(DETECTIONS)
