@@ -24,7 +24,7 @@ def _imports(path: Path) -> set[str]:
 
 @pytest.mark.parametrize(
     "path",
-    [PACKAGE / "stations.py", PACKAGE / "options.py", *sorted((PACKAGE / "io").glob("*.py"))],
+    [PACKAGE / "stations.py", PACKAGE / "options.py", *sorted((PACKAGE / "io").rglob("*.py"))],
     ids=lambda p: str(p.relative_to(PACKAGE)),
 )
 def test_readers_and_leaves_import_no_estimator(path: Path) -> None:
