@@ -14,7 +14,6 @@ an undecidable analysis. Messages go to stderr, results to stdout.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from collections.abc import Sequence
@@ -38,9 +37,8 @@ from geodesy.options import (
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import deformation_fields, similarity_fields
-from geodesy.reprocess import reprocess
+from geodesy.reprocess import reprocess, write_estimates_csv
 from geodesy.samples import sample_path
-from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4
@@ -391,7 +389,6 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     )
     reference = read(args.reference)
     options = _options(args, EstimationOptions)
-    names = list(PARAMETER_NAMES)
     bar = progress(len(args.files), "batch")
     try:
         estimates = reprocess(
@@ -405,43 +402,17 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    rows: list[list[object]] = []
     epochs, params, sigmas = [], [], []
     for e in estimates:
-        if e.error is not None or e.parameters is None or e.sigmas is None:
-            rows.append([e.key, "", 0, *[""] * 14, "", e.error])
+        if e.error is not None:
             print(f"geodesy: {e.key}: {e.error}", file=sys.stderr)
-            continue
-        rows.append(
-            [
-                e.key,
-                "" if e.epoch is None else e.epoch,
-                e.n_stations,
-                *e.parameters,
-                *e.sigmas,
-                e.variance_factor,
-                "",
-            ]
-        )
-        if e.epoch is not None:
+        elif e.epoch is not None and e.parameters is not None and e.sigmas is not None:
             epochs.append(e.epoch)
             params.append(e.parameters)
             sigmas.append(e.sigmas)
     with open(args.output, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            [
-                "file",
-                "epoch_year",
-                "n_stations",
-                *names,
-                *[f"sigma_{n}" for n in names],
-                "variance_factor",
-                "error",
-            ]
-        )
-        w.writerows(rows)
-    written = counted(len(rows), "epoch")
+        count = write_estimates_csv(fh, estimates)
+    written = counted(count, "epoch")
     print(f"geodesy: {written} written to {Path(args.output).resolve()}", file=sys.stderr)
     if args.plot and epochs:
         from geodesy.report import figures

@@ -16,9 +16,10 @@ The chunks run through :func:`geodesy.parallel.map_chunks`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import csv
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
@@ -26,6 +27,7 @@ from geodesy.exceptions import GeodesyError, InputShapeError
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, analyze_pairs, estimate_pairs, pair_epochs
 from geodesy.parallel import map_chunks
+from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
 if TYPE_CHECKING:  # the monitoring package builds on this module
@@ -68,6 +70,51 @@ class EpochEstimate:
     sigmas: FloatArray | None
     variance_factor: float | None
     error: str | None = None
+
+
+def write_estimates_csv(
+    out: TextIO, estimates: Iterable[EpochEstimate], *, key_column: str = "file"
+) -> int:
+    """Write ``estimates`` as the batch CSV (the command line's ``geodesy batch`` and the
+    service's ``GET /v1/batches/{id}.csv``): a row per epoch, with the columns
+    ``key_column``, ``epoch_year``, ``n_stations``, the seven parameters and their sigmas in
+    the units of :data:`~geodesy.similarity.PARAMETER_NAMES` (m, mas, ppb), the variance
+    factor and the error; an epoch without an estimate has blank figures and its reason.
+
+    Returns
+    -------
+    int
+        The number of rows written.
+    """
+    names = list(PARAMETER_NAMES)
+    w = csv.writer(out)
+    w.writerow(
+        [
+            key_column,
+            "epoch_year",
+            "n_stations",
+            *names,
+            *[f"sigma_{n}" for n in names],
+            "variance_factor",
+            "error",
+        ]
+    )
+    blank = [""] * len(names)
+    count = 0
+    for e in estimates:
+        w.writerow(
+            [
+                e.key,
+                "" if e.epoch is None else e.epoch,
+                e.n_stations,
+                *(blank if e.parameters is None else e.parameters),
+                *(blank if e.sigmas is None else e.sigmas),
+                "" if e.variance_factor is None else e.variance_factor,
+                e.error or "",
+            ]
+        )
+        count += 1
+    return count
 
 
 def estimate_chunk(

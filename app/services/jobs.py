@@ -3,7 +3,6 @@ the database."""
 
 from __future__ import annotations
 
-import csv
 import io
 import logging
 import time
@@ -53,7 +52,7 @@ from geodesy.budget import time_budget
 from geodesy.exceptions import GeodesyError, TimeBudgetError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.reprocess import reprocess
+from geodesy.reprocess import EpochEstimate, reprocess, write_estimates_csv
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
@@ -330,34 +329,22 @@ class JobRunner:
     def batch_csv(self, result_id: str) -> str:
         out = self.get_batch(result_id)
         buf = io.StringIO()
-        w = csv.writer(buf)
-        names = out.parameter_names
-        w.writerow(
-            [
-                "dataset",
-                "epoch_year",
-                "n_stations",
-                *names,
-                *[f"sigma_{n}" for n in names],
-                "variance_factor",
-                "error",
-            ]
-        )
-        for row in out.rows:
-            blank: list[float | None] = [None] * len(names)
-            p = row.parameters or blank
-            sg = row.sigmas or blank
-            w.writerow(
-                [
+        write_estimates_csv(
+            buf,
+            (
+                EpochEstimate(
                     row.dataset,
                     row.epoch,
                     row.n_stations,
-                    *p,
-                    *sg,
+                    None if row.parameters is None else np.array(row.parameters),
+                    None if row.sigmas is None else np.array(row.sigmas),
                     row.variance_factor,
-                    row.error or "",
-                ]
-            )
+                    row.error,
+                )
+                for row in out.rows
+            ),
+            key_column="dataset",
+        )
         return buf.getvalue()
 
 
