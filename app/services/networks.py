@@ -1049,8 +1049,8 @@ class NetworkService:
                     displacement_enu_mm=[r[1], r[2], r[3]],
                     sigma_enu_mm=[r[4], r[5], r[6]],
                     position_enu_mm=None if track is None else positions[k],
-                    state=r[7],
-                    raw_state=r[8] or r[7],
+                    state=cast(State, r[7]),  # written from the state rules
+                    raw_state=cast(State, r[8] or r[7]),
                 )
                 for k, r in enumerate(rows)
             ],
@@ -1146,7 +1146,7 @@ class NetworkService:
                         -1, 3
                     ),
                     sigma_mm=np.array([p.sigma_enu_mm for p in x.points]).reshape(-1, 3),
-                    states=tuple(cast(State, p.state) for p in x.points),
+                    states=tuple(p.state for p in x.points),
                 )
                 for x in series
             ],
@@ -1170,8 +1170,8 @@ class NetworkService:
                 AlertRecord(
                     station=a.station,
                     epoch_yr=a.epoch,
-                    previous_state=cast(State, a.previous_state),
-                    state=cast(State, a.state),
+                    previous_state=a.previous_state,
+                    state=a.state,
                     displacement_mm=np.array(a.displacement_enu_mm),
                 )
                 for a in self.alerts(network_id)
