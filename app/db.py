@@ -27,6 +27,7 @@ from sqlalchemy import (
     BigInteger,
     DateTime,
     Float,
+    ForeignKey,
     Integer,
     String,
     Text,
@@ -58,6 +59,11 @@ def now() -> dt.datetime:
     return dt.datetime.now(dt.UTC)
 
 
+def _network_key() -> ForeignKey:
+    """The network a row belongs to: it goes with the network (migration 0007)."""
+    return ForeignKey("networks.id", ondelete="CASCADE")
+
+
 class Dataset(Base):
     __tablename__ = "datasets"
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
@@ -67,7 +73,9 @@ class Dataset(Base):
     original_names: Mapped[list[str]] = mapped_column(JSON)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
     # the network whose ingest stored it (an orphan when no epoch of it came to hold it)
-    network_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
+    network_id: Mapped[str | None] = mapped_column(
+        String(32), ForeignKey("networks.id", ondelete="SET NULL"), nullable=True
+    )
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
@@ -126,7 +134,7 @@ class NetworkEpoch(Base):
     """One epoch of a network; ``epoch_key`` is the epoch in units of 1e-5 yr (5 min)."""
 
     __tablename__ = "network_epochs"
-    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    network_id: Mapped[str] = mapped_column(String(32), _network_key(), primary_key=True)
     epoch_key: Mapped[int] = mapped_column(BigInteger, primary_key=True)
     epoch: Mapped[float] = mapped_column(Float)
     dataset_id: Mapped[str] = mapped_column(String(32))
@@ -139,7 +147,7 @@ class StationEpoch(Base):
     """A station at an epoch: displacement from the reference epoch (mm, reporting axes)."""
 
     __tablename__ = "station_epochs"
-    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    network_id: Mapped[str] = mapped_column(String(32), _network_key(), primary_key=True)
     station: Mapped[str] = mapped_column(String(64), primary_key=True)
     epoch_key: Mapped[int] = mapped_column(BigInteger, primary_key=True)
     epoch: Mapped[float] = mapped_column(Float)
@@ -161,7 +169,7 @@ class StationSummary(Base):
     three components each; ``t`` in years from the network's reference epoch."""
 
     __tablename__ = "station_summaries"
-    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    network_id: Mapped[str] = mapped_column(String(32), _network_key(), primary_key=True)
     station: Mapped[str] = mapped_column(String(64), primary_key=True)
     latest_key: Mapped[int] = mapped_column(BigInteger)
     latest_state: Mapped[str] = mapped_column(String(16), server_default="ok")
@@ -177,7 +185,7 @@ class ReferenceModelRow(Base):
     """A network's fitted reference model (``geodesy.monitoring.ReferenceModel.as_dict``)."""
 
     __tablename__ = "reference_models"
-    network_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    network_id: Mapped[str] = mapped_column(String(32), _network_key(), primary_key=True)
     fitted_key: Mapped[int] = mapped_column(BigInteger)  # the epoch whose arrival fitted it
     model: Mapped[dict[str, Any]] = mapped_column(JSON)
     created: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=now)
@@ -188,7 +196,7 @@ class Alert(Base):
 
     __tablename__ = "alerts"
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
-    network_id: Mapped[str] = mapped_column(String(32), index=True)
+    network_id: Mapped[str] = mapped_column(String(32), _network_key(), index=True)
     station: Mapped[str] = mapped_column(String(64))
     epoch: Mapped[float] = mapped_column(Float)
     state: Mapped[str] = mapped_column(String(16))
@@ -231,14 +239,27 @@ class Database:
         raise AssertionError("unreachable")  # pragma: no cover
 
     def upgrade(self) -> None:
-        """Bring the schema to the newest migration (every process may call it at start)."""
+        """Bring the schema to the newest migration (every process may call it at start).
+
+        On SQLite the migration runs with ``PRAGMA foreign_keys`` off: its batch mode
+        rebuilds a table by copying, dropping and renaming it, and a drop with the keys on
+        would cascade to the rows of the tables that refer to it. The pragma applies
+        outside a transaction only, so it is set on the driver's connection before any.
+        """
         with self.exclusive() as conn:
-            _stamp_unversioned(conn)
-            cfg = Config()
-            cfg.set_main_option("script_location", str(MIGRATIONS))
-            cfg.attributes["connection"] = conn
-            command.upgrade(cfg, "head")
-            conn.commit()
+            if self.sqlite:
+                _foreign_keys(conn, on=False)
+            try:
+                _stamp_unversioned(conn)
+                cfg = Config()
+                cfg.set_main_option("script_location", str(MIGRATIONS))
+                cfg.attributes["connection"] = conn
+                command.upgrade(cfg, "head")
+                conn.commit()
+            finally:
+                if self.sqlite:
+                    conn.rollback()
+                    _foreign_keys(conn, on=True)
 
     def revision(self) -> str | None:
         """The schema's migration revision (``None`` for an empty database)."""
@@ -296,11 +317,19 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.execute("PRAGMA journal_mode=WAL")
     cursor.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
     cursor.execute("PRAGMA synchronous=NORMAL")
+    cursor.execute("PRAGMA foreign_keys=ON")  # SQLite checks foreign keys only when asked
     # a page cache of 16 MiB (default 2 MiB) per connection, filled as pages are read: a
     # decade of daily epochs of 50 stations is 50 MB, and the station rows of a series
     # are spread over it (3,650 rows: 10 -> 7 ms)
     cursor.execute(f"PRAGMA cache_size=-{SQLITE_CACHE_KIB}")
     cursor.close()
+
+
+def _foreign_keys(conn: Connection, *, on: bool) -> None:
+    """Set SQLite's ``PRAGMA foreign_keys`` of ``conn`` (outside a transaction)."""
+    raw = conn.connection.driver_connection
+    assert raw is not None
+    raw.execute(f"PRAGMA foreign_keys={'ON' if on else 'OFF'}")
 
 
 def _begin_immediate(conn: Connection) -> None:

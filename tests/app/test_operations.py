@@ -10,9 +10,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from alembic import command
 from alembic.config import Config
 from sqlalchemy import inspect, text
+from sqlalchemy.exc import IntegrityError
 
 from app.db import MIGRATIONS, Database, Job, now
 from app.services.datasets import DatasetStore
@@ -22,6 +24,9 @@ from geodesy.io import read_stations
 from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA
 from tests.app.server import ROOT
+
+HEAD = "0007"
+"""The newest migration."""
 
 
 def _url(tmp_path: Path, database_url: str | None) -> str:
@@ -61,7 +66,7 @@ def test_a_database_of_the_first_migration_upgrades_with_its_data(
             {"t": now()},
         )
     db.upgrade()
-    assert db.revision() == "0006"
+    assert db.revision() == HEAD
     columns = {c["name"] for c in inspect(db.engine).get_columns("jobs")}
     assert {"payload", "attempts", "worker", "lease_expires"} <= columns
     with db.session() as s:
@@ -79,6 +84,13 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
     db = Database(_url(tmp_path, database_url))
     _upgrade_to(db, "0003")
     with db.engine.begin() as conn:
+        conn.execute(
+            text(
+                "INSERT INTO networks (id, name, options, thresholds, created) "
+                "VALUES ('n', 'n', '{}', '{}', :c)"
+            ),
+            {"c": now()},
+        )
         for station, key, state in (("A", 1, "ok"), ("A", 2, "alarm"), ("B", 1, "warning")):
             conn.execute(
                 text(
@@ -97,7 +109,7 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
                 {"s": station, "k": key},
             )
     db.upgrade()
-    assert db.revision() == "0006"
+    assert db.revision() == HEAD
     with db.engine.connect() as conn:
         rows = conn.execute(
             text("SELECT station, latest_state FROM station_summaries ORDER BY station")
@@ -121,7 +133,7 @@ def test_a_0004_network_keeps_deciding_each_epoch_alone(tmp_path: Path, database
              '{"warning": 1, "alarm": 2}}', "c": now()},
         )  # fmt: skip
     db.upgrade()
-    assert db.revision() == "0006"
+    assert db.revision() == HEAD
     networks = NetworkService(db, DatasetStore(db, tmp_path / "var"), 100, notify=print)
     net = networks.get("n")
     assert net.reference.model == "epoch" and net.reference.training_start is None
@@ -148,7 +160,7 @@ def test_a_0005_network_with_a_webhook_gets_its_secret(tmp_path: Path, database_
                 {"i": network_id, "u": url, "c": now()},
             )
     db.upgrade()
-    assert db.revision() == "0006"
+    assert db.revision() == HEAD
     with db.engine.connect() as conn:
         rows = dict(conn.execute(text("SELECT id, webhook_secret FROM networks")).all())
     assert rows["b"] is None and rows["a"] != rows["c"]
@@ -182,7 +194,7 @@ def test_a_pre_migration_database_is_adopted(tmp_path: Path) -> None:
         )
         conn.execute(text("INSERT INTO analyses (id, kind, request) VALUES ('r', 'batch', '{}')"))
     db.upgrade()
-    assert db.revision() == "0006"
+    assert db.revision() == HEAD
     with db.engine.connect() as conn:
         assert conn.execute(text("SELECT id FROM analyses")).scalar() == "r"
     db.engine.dispose()
@@ -199,7 +211,7 @@ def test_migrating_from_the_command_line(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "database at revision 0006" in proc.stdout
+    assert f"database at revision {HEAD}" in proc.stdout
 
 
 def test_leases_are_exclusive_and_expire(tmp_path: Path, database_url) -> None:
@@ -312,3 +324,65 @@ def test_an_ingest_that_died_leaves_no_dataset_after_a_restart(app_client) -> No
         store.cleanup()  # what a process does at start
         assert {d["id"] for d in client.get("/v1/datasets").json()} == kept
         assert own.json()["id"] in kept and client.get(f"/v1/networks/{net}").json()["epochs"] == 2
+
+
+def _network(conn, network_id: str) -> None:
+    conn.execute(
+        text(
+            "INSERT INTO networks (id, name, options, thresholds, created) "
+            "VALUES (:i, :i, '{}', '{}', :c)"
+        ),
+        {"i": network_id, "c": now()},
+    )
+
+
+def _station_row(conn, network_id: str, station: str) -> None:
+    conn.execute(
+        text(
+            "INSERT INTO station_epochs (network_id, station, epoch_key, epoch, state, "
+            "d1_mm, d2_mm, d3_mm, s1_mm, s2_mm, s3_mm, p_value) "
+            "VALUES (:n, :s, 1, 2025.0, 'ok', 0, 0, 0, 1, 1, 1, 0.5)"
+        ),
+        {"n": network_id, "s": station},
+    )
+
+
+def test_0007_gives_every_network_row_its_network(tmp_path: Path, database_url) -> None:
+    """0007 adds the foreign keys: a 0006 database's rows of no network are removed (they
+    were unreachable), the others kept; then a network's rows go with it, a row of no
+    network is refused, and a dataset of a removed network stays, without it."""
+    db = Database(_url(tmp_path, database_url))
+    _upgrade_to(db, "0006")
+    with db.engine.begin() as conn:
+        _network(conn, "n")
+        _station_row(conn, "n", "A")
+        _station_row(conn, "gone", "B")  # a network that no longer exists
+        conn.execute(
+            text(
+                "INSERT INTO datasets (id, name, format, files, original_names, summary, "
+                "created, network_id) VALUES (:d, 'e', 'csv', '[]', '[]', '{}', :t, :n)"
+            ),
+            [{"d": "d1", "t": now(), "n": "n"}, {"d": "d2", "t": now(), "n": "gone"}],
+        )
+    db.upgrade()
+    assert db.revision() == HEAD
+    with db.engine.connect() as conn:
+        rows = conn.execute(text("SELECT network_id, station FROM station_epochs")).all()
+        owners = dict(conn.execute(text("SELECT id, network_id FROM datasets")).all())
+    assert [tuple(r) for r in rows] == [("n", "A")]
+    assert owners == {"d1": "n", "d2": None}
+    found = inspect(db.engine)
+    for table in ("network_epochs", "station_epochs", "station_summaries", "alerts"):
+        (fk,) = found.get_foreign_keys(table)
+        assert fk["referred_table"] == "networks" and fk["options"]["ondelete"] == "CASCADE"
+    with db.engine.begin() as conn, pytest.raises(IntegrityError):
+        _station_row(conn, "nobody", "C")
+    with db.engine.begin() as conn:
+        conn.execute(text("DELETE FROM networks WHERE id = 'n'"))
+    with db.engine.connect() as conn:
+        assert conn.execute(text("SELECT count(*) FROM station_epochs")).scalar() == 0
+        assert dict(conn.execute(text("SELECT id, network_id FROM datasets")).all()) == {
+            "d1": None,
+            "d2": None,
+        }
+    db.engine.dispose()
