@@ -119,10 +119,9 @@ def test_monitor_backfill_on_a_cluster_equals_the_in_process_run(
     on the workers; the stored states, series and alerts equal the in-process run."""
     import json
 
-    from tests.app.slope import DAYS, slope_epochs
-    from tests.app.test_monitor_cli import _write_files
+    from tests.app.slope import DAYS, slope_epochs, write_station_files
 
-    files = [str(p) for p in _write_files(slope_epochs(), tmp_path / "epochs")]
+    files = [str(p) for p in write_station_files(slope_epochs(), tmp_path / "epochs")]
     bad = tmp_path / "epochs" / "bad.csv"
     bad.write_text("station,x_m,y_m,z_m\nA,1,2\n")
     files.insert(30, str(bad))

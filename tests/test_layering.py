@@ -122,3 +122,16 @@ def test_the_cycle_check_finds_a_cycle_through_type_checking(tmp_path: Path) -> 
     graph = _module_graph(pkg)
     assert graph["pkg.sub.c"] == {"pkg.b"}
     assert _cycles(graph) == [["pkg.a", "pkg.b", "pkg.sub.c"]]
+
+
+def test_test_modules_share_helpers_only_through_support_modules() -> None:
+    """A test module imports no other test module: what tests share lives in conftest or
+    a support module (``tests/app/slope.py``, ``tests/networks.py``, ...)."""
+    tests = Path(__file__).resolve().parent
+    bad = [
+        f"{path.relative_to(tests)} imports {m}"
+        for path in sorted(tests.rglob("test_*.py"))
+        for m in _imports(path)
+        if m.startswith("tests.") and m.rsplit(".", 1)[-1].startswith("test_")
+    ]
+    assert not bad, "\n".join(bad)

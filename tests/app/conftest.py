@@ -112,3 +112,37 @@ def wait_job(client, job_id: str, timeout_s: float = 120.0) -> dict:
             return job
         time.sleep(0.05)
     raise AssertionError(f"job {job_id} did not finish")
+
+
+E1, E2 = DATA / "istanbul_1997-10.csv", DATA / "istanbul_1998-03.csv"
+"""The Istanbul epochs (the seed's sample pair)."""
+CAMERAS = {
+    "camera1": {
+        "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "centre": [0, 0, 0],
+        "focal_px": 600,
+    },
+    "camera2": {
+        "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "centre": [1, 0, 0],
+        "focal_px": 600,
+    },
+}
+"""Two cameras 1 m apart, both looking along z (a POST /v1/triangulations body's part)."""
+POINTS = [{"id": "a", "p1": [0, 0], "p2": [-60, 0]}, {"id": "b", "p1": [10, 0], "p2": [-50, 0]}]
+"""Two correspondences of those cameras (pixels)."""
+
+
+def upload_series(client) -> str:
+    """The id of an uploaded time series dataset (NGL's COVE.tenv3)."""
+    path = DATA / "ngl" / "COVE.tenv3"
+    r = client.post("/v1/datasets", files=[("files", (path.name, path.read_bytes()))])
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def post_similarity(client, mutate):
+    """POST /v1/similarity of the Istanbul pair after ``mutate(body)``."""
+    body = {"source": epoch_json(E1), "target": epoch_json(E2)}
+    mutate(body)
+    return client.post("/v1/similarity", json=body)

@@ -3,9 +3,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
+from geodesy.io import write_station_csv
+from geodesy.stations import StationSet
 
 DAYS, N = 60, 12
 CREEP, JUMP = "S03", "S07"
@@ -48,3 +52,21 @@ def slope_epochs() -> list[dict]:
         ]
         out.append({"stations": stations, "epoch": f"{T0 + day / 365.25:.8f}"})
     return out
+
+
+def write_station_files(epochs: list[dict], folder: Path) -> list[Path]:
+    """Each epoch of ``epochs`` (as :func:`slope_epochs` gives them) as a station CSV in
+    ``folder`` (made here): day000.csv, day001.csv, ..."""
+    folder.mkdir()
+    paths = []
+    for day, e in enumerate(epochs):
+        n = len(e["stations"])
+        sset = StationSet(
+            ids=tuple(s["id"] for s in e["stations"]),
+            xyz=np.array([s["xyz"] for s in e["stations"]]),
+            cov=np.array([s["cov"] for s in e["stations"]]),
+            epochs=np.full(n, float(e["epoch"])),
+        )
+        paths.append(folder / f"day{day:03d}.csv")
+        write_station_csv(sset, paths[-1])
+    return paths

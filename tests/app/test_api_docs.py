@@ -12,6 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from tests.app.conftest import (
+    assert_problem,
+)
+
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 from screenshot_dashboard import page_check, service  # noqa: E402
@@ -46,3 +50,28 @@ def test_the_api_reference_renders_offline(url: str, page: str) -> None:
     assert check.get("drawn") == operations, check
     foreign = [u for u in check["resources"] if not u.startswith(url)]
     assert foreign == [] and check["resources"], check
+
+
+# the contract: methods, keys, declared problem responses
+
+
+def test_405_has_allow_and_unknown_v1_paths_need_the_key(app_client) -> None:
+    with app_client(api_keys="k1") as c:
+        r = c.delete("/v1/similarity", headers={"X-API-Key": "k1"})
+        assert_problem(r, 405)
+        assert r.headers["allow"] == "POST"
+        assert_problem(c.get("/v1/no-such-thing"), 401)
+        assert_problem(c.get("/v1/no-such-thing", headers={"X-API-Key": "wrong"}), 403)
+        assert_problem(c.get("/v1/no-such-thing", headers={"X-API-Key": "k1"}), 404)
+        assert c.get("/healthz").status_code == 200  # health stays open
+
+
+def test_openapi_declares_the_problem_responses(client) -> None:
+    spec = client.get("/openapi.json").json()
+    for path, operations in spec["paths"].items():
+        for method, op in operations.items():
+            for status in ("404", "422", "500"):
+                content = op["responses"][status]["content"]
+                assert "application/problem+json" in content, (method, path, status)
+            if path.startswith("/v1"):
+                assert {"401", "403", "413", "429"} <= op["responses"].keys(), (method, path)

@@ -14,9 +14,8 @@ import pytest
 
 from app.services.similarity import compute
 from geodesy.options import AnalysisOptions
-from tests.app.conftest import assert_problem, wait_job
+from tests.app.conftest import CAMERAS, POINTS, assert_problem, wait_job
 from tests.app.server import Server
-from tests.app.test_findings import CAMERAS, POINTS
 
 
 def _epochs(n: int, moved: int, seed: int = 1) -> tuple[dict, dict]:

@@ -7,7 +7,12 @@ from pathlib import Path
 from app.db import Dataset
 from geodesy.io import read_stations
 from geodesy.samples import SAMPLE_DATASETS
-from tests.app.conftest import DATA, assert_problem
+from tests.app.conftest import (
+    DATA,
+    E1,
+    E2,
+    assert_problem,
+)
 
 
 def _upload(client, *paths: Path, **form):
@@ -113,3 +118,40 @@ def test_files_of_different_formats_are_read_each_in_its_own(client) -> None:
     assert [s["xyz_m"] for s in at.json()["stations"]] == expected.xyz.tolist()
     no_epoch = client.get(f"/v1/datasets/{r.json()['id']}/stations")
     assert_problem(no_epoch, 422, "give an epoch")
+
+
+# limits and pages
+
+
+def test_station_limit_applies_to_uploads_and_batches(app_client) -> None:
+    with app_client(max_stations=4, load_samples=False) as c:
+        r = c.post("/v1/datasets", files=[("files", (E1.name, E1.read_bytes()))])
+        assert_problem(r, 422, "5 stations, the limit is 4")
+        with c.app.state.db.session() as s:
+            assert s.query(Dataset).count() == 0
+    with app_client() as big:  # stored under a larger limit ...
+        ids = [
+            big.post("/v1/datasets", files=[("files", (p.name, p.read_bytes()))]).json()["id"]
+            for p in (E1, E2)
+        ]
+        big.app.state.jobs.settings = big.app.state.settings.model_copy(update={"max_stations": 4})
+        body = {"reference": {"dataset": ids[0]}, "epochs": [{"dataset": ids[1]}]}
+        assert_problem(big.post("/v1/batches", json=body), 422, "the limit is 4")  # ... refused
+
+
+def test_pages_of_datasets_and_stations(client) -> None:
+    first = client.get("/v1/datasets", params={"limit": 2})
+    assert len(first.json()) == 2 and first.headers["x-next-cursor"] == "2"
+    rest = client.get("/v1/datasets", params={"limit": 10, "cursor": "2"})
+    assert len(rest.json()) == len(SAMPLE_DATASETS) - 2 and "x-next-cursor" not in rest.headers
+    ids = [d["id"] for d in first.json() + rest.json()]
+    assert len(set(ids)) == len(SAMPLE_DATASETS)
+    sinex = next(d for d in first.json() + rest.json() if d["n_stations"] == 4)
+    page = client.get(f"/v1/datasets/{sinex['id']}/stations", params={"limit": 3}).json()
+    assert [s["id"] for s in page["stations"]] == ["ALIC", "BRDW", "CEDU"]
+    assert page["total"] == 4 and page["next_cursor"] == "3"
+    last = client.get(
+        f"/v1/datasets/{sinex['id']}/stations", params={"limit": 3, "cursor": page["next_cursor"]}
+    ).json()
+    assert [s["id"] for s in last["stations"]] == ["CNWD"] and last["next_cursor"] is None
+    assert_problem(client.get("/v1/datasets", params={"limit": 0}), 422, "query.limit")

@@ -8,12 +8,18 @@ import inspect
 from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 
 from app import cli
 from app.errors import problem_of
 from app.services import errors
 from app.services.errors import LibraryError, ServiceError
 from geodesy.exceptions import ConvergenceError, FrameError, OptionError, TimeBudgetError
+from tests.app.conftest import (
+    assert_problem,
+    post_similarity,
+    upload_series,
+)
 
 APP = Path(cli.__file__).parent
 HTTP_NAMES = {"ProblemError", "HTTPException", "JSONResponse", "status_code"}
@@ -112,3 +118,48 @@ def test_library_errors_keep_their_class_name_option_and_title() -> None:
     named = LibraryError("ConvergenceError", "epoch 3: no convergence")
     assert problem_of(named)["title"] == "Did not converge"
     assert cli.exit_code(named) == cli.EXIT_CONVERGENCE
+
+
+# what an error tells a client: no internal detail
+
+
+def test_an_internal_error_names_only_a_request_id(app_client, monkeypatch, geodesy_log) -> None:
+    import app.services.similarity as service
+
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("SELECT * FROM secrets WHERE path = '/srv/geodesy/var/x.db'")
+
+    monkeypatch.setattr(service, "compute", broken)
+    with app_client() as c:
+        raw = TestClient(c.app, raise_server_exceptions=False, base_url="http://127.0.0.1")
+        r = post_similarity(raw, lambda body: None)
+    body = assert_problem(r, 500, "internal error")
+    assert "SELECT" not in r.text and "/srv" not in r.text and "RuntimeError" not in r.text
+    assert r.headers["x-request-id"] == body["request_id"]
+    assert r.headers["connection"] == "close"  # the server drops it after a 500
+    logged = [rec for rec in geodesy_log if body["request_id"] in rec.getMessage()]
+    assert logged and "SELECT * FROM secrets" in (logged[0].exc_text or str(logged[0].exc_info))
+
+
+def test_messages_name_uploaded_files_not_stored_paths(client, datasets) -> None:
+    body = {
+        "source": {"dataset": datasets["istanbul_1997-10.csv"]},
+        "target": {"dataset": datasets["sinex/auspos_str1_excerpt.snx"]},
+    }
+    problem = assert_problem(client.post("/v1/analyses", json=body), 422, "common")
+    root = str(client.app.state.store.root)
+    assert root not in problem["detail"] and "/datasets/" not in problem["detail"]
+    assert "'istanbul_1997-10.csv'" in problem["detail"]
+    ts = upload_series(client)
+    r = client.get(f"/v1/datasets/{ts}/stations", params={"epoch": "1990.0"})
+    problem = assert_problem(r, 422, "COVE.tenv3")
+    assert "file0" not in problem["detail"] and root not in problem["detail"]
+
+
+def test_readiness_names_no_database_host(app_client, tmp_path: Path) -> None:
+    with app_client() as c:
+        c.app.state.db.engine.dispose()
+        c.app.state.db.ping = lambda: (_ for _ in ()).throw(OSError("10.1.2.3:5432 refused"))
+        r = c.get("/readyz")
+    problem = assert_problem(r, 503, "not reachable")
+    assert "10.1.2.3" not in r.text and "5432" not in r.text and problem["status"] == 503

@@ -3,12 +3,22 @@ problem document naming it, never turned into something else (both databases).""
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
 import pytest
 
-from tests.app.conftest import assert_problem
+from app.db import Dataset
+from geodesy.samples import SAMPLE_DATASETS
+from tests.app.conftest import (
+    CAMERAS,
+    E1,
+    POINTS,
+    assert_problem,
+    post_similarity,
+    upload_series,
+)
 
 LEVELS = {
     "horizontal_mm": {"warning": 10, "alarm": 20},
@@ -145,8 +155,6 @@ def test_text_that_postgresql_cannot_hold_is_refused(client) -> None:
 def test_degenerate_triangulations_are_4xx(client) -> None:
     """They gave 500: a plane seen edge-on (normal 1e308 x), a noise of 1e308 px, and six
     copies of one correspondence to estimate a homography from."""
-    from tests.app.test_findings import CAMERAS, POINTS
-
     body = {**CAMERAS, "points": POINTS}
     edge_on = {**body, "plane": {"normal": [1e308, 0, 1], "distance": 5}}
     assert_problem(client.post("/v1/triangulations", json=edge_on), 422, "rays of point 0")
@@ -155,3 +163,98 @@ def test_degenerate_triangulations_are_4xx(client) -> None:
     same = [{"id": f"p{k}", "p1": [1, 2], "p2": [-50, 2]} for k in range(6)]
     copies = {**body, "points": same, "estimate_plane": True}
     assert_problem(client.post("/v1/triangulations", json=copies), 422, "do not determine")
+
+
+# bad values are a 422 naming the field, not a 500
+
+
+def test_bad_epochs_are_422_naming_the_field(client) -> None:
+    ts = upload_series(client)
+    body = {"source": {"dataset": ts, "epoch": "xx"}, "target": {"dataset": ts, "epoch": "2019.5"}}
+    assert_problem(client.post("/v1/analyses", json=body), 422, "body.source.epoch", "'xx'")
+    for bad, words in (("", "at least 1"), ("garbage", "'garbage'"), ("nan", "1900 and 2200")):
+        r = client.get(f"/v1/datasets/{ts}/stations", params={"epoch": bad})
+        assert_problem(r, 422, words)
+    r = client.get(f"/v1/datasets/{ts}/stations", params={"epoch": "1e308"})
+    assert_problem(r, 422, "between 1900 and 2200")
+
+
+def test_a_batch_epoch_that_fails_is_an_error_row(client, datasets) -> None:
+    ts = upload_series(client)
+    reference = {"dataset": datasets["istanbul_1997-10.csv"]}
+    body = {"reference": reference, "epochs": [{"dataset": ts, "epoch": "xx"}]}
+    assert_problem(client.post("/v1/batches", json=body), 422, "body.epochs.0.epoch")
+    good, missing = datasets["istanbul_1998-03.csv"], {"dataset": ts, "epoch": "1990.0"}
+    body = {"reference": reference, "epochs": [{"dataset": good}, missing]}
+    r = client.post("/v1/batches", json=body)
+    assert r.status_code == 202, r.text
+    from tests.app.conftest import wait_job
+
+    job = wait_job(client, r.json()["id"])
+    assert job["state"] == "succeeded", job
+    rows = client.get(job["result_url"]).json()["rows"]
+    assert rows[0]["error"] is None and "no record within half a day" in rows[1]["error"]
+
+
+def test_overflowing_covariance_and_coordinates_are_422(client) -> None:
+    def huge_cov(body):
+        body["source"]["stations"][0]["cov"][0][0] = 1e308
+
+    assert_problem(post_similarity(client, huge_cov), 422, "station 0 ('IST1')")
+
+    def huge_xyz(body):
+        body["source"]["stations"][0]["xyz"] = [1e308, 1e308, 1e308]
+
+    body = assert_problem(post_similarity(client, huge_xyz), 422, "station 'IST1'", "at most 1e+12")
+    assert "collinear" not in body["detail"]
+
+
+@pytest.mark.parametrize(
+    ("plane", "words"),
+    [
+        ({"normal": [0, 0, 0], "distance": 10}, "normal must be 3 finite numbers"),
+        ({"normal": [0, 0, 1], "distance": 1e308}, "distance must be finite"),
+        ({"normal": [0, 0, 1], "distance": 0}, "passes through the centre of camera 1"),
+    ],
+)
+def test_degenerate_planes_are_422(client, plane: dict, words: str) -> None:
+    body = {**CAMERAS, "points": POINTS, "plane": plane}
+    assert_problem(client.post("/v1/triangulations", json=body), 422, words)
+
+
+def test_a_nul_in_a_file_name_is_422_and_stores_nothing(client) -> None:
+    content = E1.read_bytes()
+    body = (
+        b'--b\r\nContent-Disposition: form-data; name="files"; filename="a\x00b.csv"\r\n'
+        b"Content-Type: text/csv\r\n\r\n" + content + b"\r\n--b--\r\n"
+    )
+    r = client.post(
+        "/v1/datasets", content=body, headers={"content-type": "multipart/form-data; boundary=b"}
+    )
+    assert_problem(r, 422, "printable")
+    with client.app.state.db.session() as s:
+        assert s.query(Dataset).count() == len(SAMPLE_DATASETS)  # the samples only
+
+
+# strict types and bounded strings
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("alpha", "0.05"), ("tol", True), ("max_iter", "3"), ("max_iter", 2.5)]
+)
+def test_numbers_are_strict(client, field: str, value) -> None:
+    r = post_similarity(client, lambda body: body.update({field: value}))
+    assert_problem(r, 422, f"body.{field}")
+
+
+def test_strings_are_bounded_and_ids_unique(client) -> None:
+    def long_frame(body):
+        body["source"]["frame"] = "x" * 100_000
+
+    r = post_similarity(client, long_frame)
+    assert_problem(r, 422, "body.source.frame")
+    assert len(r.content) < 10_000  # the megabyte is not echoed back
+    dup = copy.deepcopy(POINTS)
+    dup[1]["id"] = "a"
+    r = client.post("/v1/triangulations", json={**CAMERAS, "points": dup})
+    assert_problem(r, 422, "duplicate point id 'a'")

@@ -17,28 +17,11 @@ from app.cli import parser
 from geodesy.cli import main
 from geodesy.io import read_stations, write_station_csv
 from geodesy.options import AnalysisOptions, option_fields
-from geodesy.stations import StationSet
 from tests.app.conftest import DATA, make_client
-from tests.app.slope import CREEP, DAYS, JUMP, T0
+from tests.app.slope import CREEP, DAYS, JUMP, T0, write_station_files
 from tests.sinex_text import sinex_text
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _write_files(epochs: list[dict], folder: Path) -> list[Path]:
-    folder.mkdir()
-    paths = []
-    for day, e in enumerate(epochs):
-        n = len(e["stations"])
-        sset = StationSet(
-            ids=tuple(s["id"] for s in e["stations"]),
-            xyz=np.array([s["xyz"] for s in e["stations"]]),
-            cov=np.array([s["cov"] for s in e["stations"]]),
-            epochs=np.full(n, float(e["epoch"])),
-        )
-        paths.append(folder / f"day{day:03d}.csv")
-        write_station_csv(sset, paths[-1])
-    return paths
 
 
 def test_monitor_commands_on_the_service_store(
@@ -54,7 +37,7 @@ def test_monitor_commands_on_the_service_store(
     assert main(init) == 2
     assert "a network named 'slope' exists" in capsys.readouterr().err
 
-    files = [str(p) for p in _write_files(epochs, tmp_path / "epochs")]
+    files = [str(p) for p in write_station_files(epochs, tmp_path / "epochs")]
     bad = tmp_path / "epochs" / "bad.csv"
     bad.write_text("station,x_m,y_m,z_m\nA,1,2\n")
     assert main(["monitor", "ingest", "slope", *files[:30], str(bad), *files[30:], *store]) == 3

@@ -12,7 +12,7 @@ import pytest
 from geodesy.cli import main
 from geodesy.io import read_stations
 from tests.app.conftest import assert_problem, make_client
-from tests.geodesy.photogrammetry.test_triangulation import DISTANCE, NORMAL, scene
+from tests.geodesy.photogrammetry.scenes import DISTANCE, NORMAL, scene
 
 
 def _cameras_json(cam1, cam2) -> dict:

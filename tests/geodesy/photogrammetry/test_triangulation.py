@@ -14,21 +14,12 @@ from geodesy.photogrammetry import (
     triangulate,
     triangulate_planar,
 )
-from geodesy.photogrammetry.cameras import F0, fundamental_matrix, look_at
+from geodesy.photogrammetry.cameras import F0, fundamental_matrix
 from geodesy.photogrammetry.homography import choose_by_depth
 from geodesy.photogrammetry.triangulation import epipolar_xi, homography_xi
+from tests.geodesy.photogrammetry.scenes import DISTANCE, NORMAL, scene
 
 SEED = 3
-NORMAL = np.array([-0.5, 0.0, 1.0]) / np.sqrt(1.25)  # the plane z = 0.5 x + 1
-DISTANCE = 1.0 / np.sqrt(1.25)
-
-
-def scene():
-    cam1 = look_at([-1.0, 0.0, -10.0], [0.0, 0.0, 0.0], 600.0)
-    cam2 = look_at([1.5, 0.3, -10.0], [0.0, 0.0, 0.0], 700.0)
-    g = np.stack(np.meshgrid(np.linspace(-2, 2, 11), np.linspace(-2, 2, 11)), -1).reshape(-1, 2)
-    X = np.column_stack([g, 0.5 * g[:, 0] + 1.0])  # 11 x 11 grid on the plane
-    return cam1, cam2, X
 
 
 def _numeric_T(fn, p, h=1e-4):

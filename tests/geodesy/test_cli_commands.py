@@ -21,7 +21,7 @@ from geodesy.io import read_stations, write_station_csv
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data"
 E1, E2 = str(DATA / "istanbul_1997-10.csv"), str(DATA / "istanbul_1998-03.csv")
 

@@ -14,7 +14,7 @@ from geodesy.epochs import decimal_year
 from geodesy.exceptions import StationFileError
 from geodesy.io import read_stations
 
-P156 = Path(__file__).resolve().parents[2] / "data" / "timeseries" / "P156.pbo.final_igs08.pos"
+P156 = Path(__file__).resolve().parents[3] / "data" / "timeseries" / "P156.pbo.final_igs08.pos"
 
 
 @pytest.mark.parametrize("day", ["2007-01-01", "2010-06-15", "2008-02-29"])

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from geodesy import GeodesyError
 from geodesy.io import read_stations
 
-DATA = Path(__file__).resolve().parents[2] / "data"
+DATA = Path(__file__).resolve().parents[3] / "data"
 SAMPLES = {
     "sinex/auspos_str1_excerpt.snx": None,
     "sinex/istanbul_1997-10.snx": None,

@@ -13,7 +13,7 @@ from geodesy.io.sinex import format_sinex_epoch, parse_sinex_epoch, read_sinex
 from geodesy.pairing import pair_epochs
 from tests.sinex_text import random_cov, sinex_text
 
-DATA = Path(__file__).resolve().parents[2] / "data"
+DATA = Path(__file__).resolve().parents[3] / "data"
 AUSPOS = DATA / "sinex" / "auspos_str1_excerpt.snx"
 BKG = DATA / "sinex" / "BKG08457.SNX"  # SINEX 0.05, GPS week 845 (1996-03)
 COE = DATA / "sinex" / "COE08827.SNX"  # SINEX 1.00, GPS week 882 (1996-12)

@@ -11,7 +11,7 @@ from geodesy import StationFileError
 from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io import detect_format, read_stations
 
-DATA = Path(__file__).resolve().parents[2] / "data"
+DATA = Path(__file__).resolve().parents[3] / "data"
 TENV3 = DATA / "ngl" / "COVE.tenv3"
 TXYZ2 = DATA / "ngl" / "AREQ.IGS08.txyz2"
 POS = DATA / "pbo" / "AB11.pos"

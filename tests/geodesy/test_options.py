@@ -205,7 +205,7 @@ def test_options_and_keywords_are_exclusive() -> None:
 
 
 def test_cli_rejects_an_option_out_of_bounds(capsys) -> None:
-    data = Path(__file__).resolve().parents[1] / "data"
+    data = Path(__file__).resolve().parents[2] / "data"
     files = [str(data / "istanbul_1997-10.csv"), str(data / "istanbul_1998-03.csv")]
     assert main(["analyze", *files, "--alpha", "1.5"]) == 2
     assert "`alpha` must be < 1, got 1.5" in capsys.readouterr().err
@@ -266,5 +266,5 @@ def test_openapi_has_every_option_with_its_default(client, model, cls: type) -> 
 
 
 def test_the_docs_show_the_options_table_of_the_code() -> None:
-    page = (Path(__file__).resolve().parents[1] / "docs" / "options.md").read_text()
+    page = (Path(__file__).resolve().parents[2] / "docs" / "options.md").read_text()
     assert options_table() in page  # regenerate with `geodesy options`

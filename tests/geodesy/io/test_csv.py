@@ -21,7 +21,7 @@ def _write(tmp_path: Path, *lines: str) -> Path:
 
 
 def test_sample_file(tmp_path: Path) -> None:
-    s = read_station_csv(Path(__file__).parents[2] / "data" / "istanbul_1997-10.csv")
+    s = read_station_csv(Path(__file__).parents[3] / "data" / "istanbul_1997-10.csv")
     assert s.ids == ("IST1", "IST2", "IST3", "IST4", "IST5")
     np.testing.assert_array_equal(s.xyz[0], [4233187.8344, 2308228.6785, 4161469.1229])
     np.testing.assert_allclose(
@@ -113,7 +113,7 @@ def test_write_read_is_bit_exact(tmp_path: Path) -> None:
     from geodesy.io import write_station_csv
 
     rng = np.random.default_rng(3)
-    original = read_station_csv(Path(__file__).parents[2] / "data" / "istanbul_1998-03.csv")
+    original = read_station_csv(Path(__file__).parents[3] / "data" / "istanbul_1998-03.csv")
     noisy = type(original)(
         original.ids,
         original.xyz + rng.normal(size=(5, 3)) * 1e-3 / 3,

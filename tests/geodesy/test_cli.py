@@ -10,7 +10,7 @@ import pytest
 
 from geodesy.cli import main
 
-DATA = Path(__file__).resolve().parents[1] / "data"
+DATA = Path(__file__).resolve().parents[2] / "data"
 E1, E2 = str(DATA / "istanbul_1997-10.csv"), str(DATA / "istanbul_1998-03.csv")
 
 
