@@ -9,6 +9,9 @@ Commands: ``estimate`` (the similarity), ``analyze`` (deformation analysis),
 
 Exit codes: 0 success, 2 usage error, 3 invalid input file, 4 failed convergence or
 an undecidable analysis. Messages go to stderr, results to stdout.
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
 """
 
 from __future__ import annotations

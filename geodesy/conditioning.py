@@ -15,6 +15,9 @@ first (the difference of two nearby doubles is exact). The model
 
 so the residual ``e = d - (S - I) x - tau`` is a sum of small terms. The cost J
 is dimensionless and unchanged by the scaling.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

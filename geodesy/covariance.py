@@ -1,5 +1,9 @@
 """Validation and propagation of covariances (m^2): stacked 3x3 station blocks, and full
-(3n, 3n) matrices in station order (x, y, z of station 0, then of station 1, ...)."""
+(3n, 3n) matrices in station order (x, y, z of station 0, then of station 1, ...).
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
+"""
 
 from __future__ import annotations
 

@@ -21,6 +21,9 @@ max_iter=100, conditioning=True, centre=None, uncertainty='apriori', covariance=
 Traceback (most recent call last):
 ...
 geodesy.exceptions.OptionError: AnalysisOptions: `alpha` must be < 1, got 2.0.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

@@ -80,6 +80,13 @@ def pair_epochs(source: StationSet, target: StationSet, *, frame: str | None = N
     DegenerateGeometryError
         Fewer than 3 common stations; the message lists the unmatched ids.
 
+    See Also
+    --------
+    geodesy.read_stations
+        Station files of any supported format.
+    geodesy.analyze_deformation
+        What the pair's ``analyze`` runs.
+
     Notes
     -----
     When the two sets are in different frames, ``target`` is moved into the

@@ -10,6 +10,9 @@ a positive angle turns counter-clockwise about the axis (right-handed).
 Near the identity ``S - I`` is a tiny matrix that must not be formed as
 ``S - 1``: :func:`scale_rotation_minus_identity` evaluates it directly from the
 quaternion *increment* ``dq = q - (1, 0, 0, 0)``.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

@@ -116,6 +116,15 @@ def analyze_deformation(
         Fewer than 3 usable stations.
     OptionError
         An option outside its choices or bounds, or both ``options`` and keywords.
+
+    See Also
+    --------
+    estimate_similarity
+        The similarity alone.
+    analyze_deformation_batch
+        Many epochs of the same stations at once.
+    geodesy.pair_epochs
+        Two station files matched by station id.
     """
     # the keywords are this function's parameters: the options are built from them (and
     # validated) in one place, geodesy.options

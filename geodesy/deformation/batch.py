@@ -204,6 +204,13 @@ def analyze_deformation_batch(
         Shapes that do not stack, or ids not unique or not one per station.
     OptionError
         Options the batch does not run.
+
+    See Also
+    --------
+    analyze_deformation
+        One epoch pair, every detection.
+    estimate_similarity_batch
+        The similarities alone.
     """
     opts = options or AnalysisOptions()
     if not batch_analysis_runs(opts):

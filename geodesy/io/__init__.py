@@ -150,6 +150,15 @@ def read_stations(
     ------
     StationFileError
         Anything wrong with a file; the message names file, line, block and field.
+
+    See Also
+    --------
+    geodesy.io.read_sinex
+        The whole SINEX solution (estimates, matrices, epochs).
+    geodesy.io.read_station_csv
+        The station CSV.
+    geodesy.timeseries.read_series
+        A station's time series.
     """
     paths = [path] if isinstance(path, str | Path) else list(path)
     if not paths:

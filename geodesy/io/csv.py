@@ -76,6 +76,13 @@ def read_station_csv(path: str | Path, *, frame: str | None = None) -> StationSe
         an invalid covariance, sigma, correlation or epoch; the message names
         file, line and field.
 
+    See Also
+    --------
+    write_station_csv
+        The inverse.
+    read_stations
+        Any supported format, detected.
+
     Examples
     --------
     >>> s = read_station_csv("data/istanbul_1997-10.csv")
@@ -201,7 +208,13 @@ def read_velocity_csv(
 
 def write_station_csv(stations: StationSet, path: str | Path) -> None:
     """Write the covariance variant, with every float in shortest round-trip form (bit-exact)
-    and the ids quoted (an id may hold a comma, a quote or a leading ``#``)."""
+    and the ids quoted (an id may hold a comma, a quote or a leading ``#``).
+
+    See Also
+    --------
+    read_station_csv
+        The inverse.
+    """
     with Path(path).open("w", newline="", encoding="utf-8") as fh:
         out = csv.writer(fh, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
         out.writerow([*CSV_COLUMNS, "epoch"])

@@ -1,4 +1,8 @@
-"""Two-view photogrammetry of seed 000: cameras, optimal (planar) triangulation, homographies."""
+"""Two-view photogrammetry of seed 000: cameras, optimal (planar) triangulation, homographies.
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
+"""
 
 from geodesy.photogrammetry.cameras import F0, Camera
 from geodesy.photogrammetry.homography import (

@@ -7,6 +7,9 @@ camera coordinates ``R^T (X - t)``. Image points ``(x, y)`` are pixels relative 
 the principal point, and ``(x/F0, y/F0, 1) ~ diag(1, 1, F0/f) R^T (X - t)``, so
 ``P = diag(1, 1, F0/f) [R^T, -R^T t]`` (the OCR'd eq. 10 prints ``-R t``; the
 derivation gives ``-R^T t``).
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
 """
 
 from __future__ import annotations

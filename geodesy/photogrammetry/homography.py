@@ -1,4 +1,8 @@
-"""Plane homography of two calibrated views and its decomposition (seed 000, secs. 2 and 5)."""
+"""Plane homography of two calibrated views and its decomposition (seed 000, secs. 2 and 5).
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""One entry for the service and the CLI: correspondences + cameras [+ plane] -> 3-D points."""
+"""One entry for the service and the CLI: correspondences + cameras [+ plane] -> 3-D points.
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
+"""
 
 from __future__ import annotations
 
@@ -46,6 +50,13 @@ def triangulate_points(
     the plane itself along its normal n; ``plane_sigma^2 n n^T`` is added to every
     planar point's covariance (n of the known plane, or of the least-squares plane
     through the points when the homography is estimated).
+
+    See Also
+    --------
+    geodesy.photogrammetry.triangulate
+        Two-view triangulation of one point set.
+    geodesy.photogrammetry.triangulate_planar
+        Points known to lie on a plane.
     """
     if plane is not None and estimate_plane:
         raise OptionError("triangulate_points: give a plane or ask to estimate it, not both.")

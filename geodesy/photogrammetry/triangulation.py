@@ -13,6 +13,9 @@ first iteration is the classical first approximation):
 The vectors ``xi`` and their Jacobians ``T = d xi / d p`` are derived from the
 constraints (the OCR'd eqs. 6, 12 and 26 carry typos); tests check them by finite
 differences. Everything is vectorised over the points.
+
+Seed 000: N. Yano, K. Kanatani, "Optimal planar scene triangulation", IPSJ SIG
+Technical Report (CVIM).
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""The report of two epochs: computed once, rendered as self-contained HTML or as Markdown."""
+"""The report of two epochs: computed once, rendered as self-contained HTML or as Markdown.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
+"""
 
 from __future__ import annotations
 

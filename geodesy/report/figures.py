@@ -3,6 +3,9 @@
 Figures are :class:`matplotlib.figure.Figure` objects drawn straight to memory
 (no pyplot, no global backend switch, nothing left open), so that importing the
 report never changes the matplotlib state of the caller.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

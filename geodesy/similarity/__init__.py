@@ -1,4 +1,8 @@
-"""3-D similarity (Helmert) estimators of seed 001."""
+"""3-D similarity (Helmert) estimators of seed 001.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
+"""
 
 from geodesy.options import METHODS, MODELS
 from geodesy.similarity._result import PARAMETER_NAMES, SimilarityResult

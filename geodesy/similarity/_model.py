@@ -4,6 +4,9 @@ The unknowns are ``theta = (dq, tau)``: the quaternion increment
 ``dq = q - (1, 0, 0, 0)`` (4) and the conditioned translation ``tau`` (3). The
 combined covariance of the residuals is per-station blocks or full
 (:mod:`geodesy.similarity._weights`); everything here is written for both.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

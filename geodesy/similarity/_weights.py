@@ -19,6 +19,9 @@ slowly). No inverse is formed.
 The ML estimates of the true positions (eqs. 6, 39) generalise to
 ``r0 = r + (Sigma S~^T - C) V^-1 e`` and ``r0' = r' - (Sigma' - C^T S~^T) V^-1 e``:
 :meth:`source_gain` and :meth:`target_gain` are those products.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

@@ -280,6 +280,13 @@ def estimate_similarity_batch(
         Shapes that do not stack.
     OptionError
         A method or option the batch does not run.
+
+    See Also
+    --------
+    estimate_similarity
+        One problem, with the full result.
+    analyze_deformation_batch
+        The deformation analysis of many epochs.
     """
     opts = options or EstimationOptions()
     if not batch_runs(opts):

@@ -5,6 +5,9 @@ the cross-covariance (Horn's quaternion: the rotation of the Kabsch/Umeyama SVD
 solution, :func:`geodesy.rotation.optimal_rotation_quaternion`), translation from
 the centroids. Used as the default initial value of the iterative methods and as
 the ``"isotropic"`` method that most tools report.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""``estimate_similarity``: the public entry point of the similarity estimators."""
+"""``estimate_similarity``: the public entry point of the similarity estimators.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
+"""
 
 from __future__ import annotations
 
@@ -177,6 +181,15 @@ def estimate_similarity(
         ``max_iter`` reached.
     OptionError
         An option outside its choices or bounds, or both ``options`` and keywords.
+
+    See Also
+    --------
+    estimate_similarity_batch
+        Many problems of the same size at once.
+    analyze_deformation
+        The stations that did not follow the similarity.
+    geodesy.Similarity
+        The fitted transformation as a value (``result.transformation``).
 
     Notes
     -----

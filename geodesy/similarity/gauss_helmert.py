@@ -5,6 +5,9 @@ update of the estimated true positions (eqs. 36, 38); ``gauss_helmert_full_step`
 solves the full (3n + 7) system of eq. (34) and must give the same iterates;
 ``modified_gauss_helmert_step`` recomputes the true positions from the current
 ``(q, t)`` every iteration (eqs. 42-44).
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""Gauss-Newton iteration for the ML similarity (seed 001 sec. 3, eq. 23)."""
+"""Gauss-Newton iteration for the ML similarity (seed 001 sec. 3, eq. 23).
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
+"""
 
 from __future__ import annotations
 

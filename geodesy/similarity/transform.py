@@ -1,12 +1,14 @@
 """The 3-D similarity as a value: apply it, invert it, compose it, print it for PROJ.
 
 ``x' = S x + t`` with ``S = s R = S(q)`` of the unnormalised quaternion ``q = (1, 0, 0, 0)
-+ dq`` (seed 001 eq. 3: Y. Ohkawa, K. Kanatani et al., maximum-likelihood 3-D similarity
-of points with anisotropic covariances), position-vector convention (EPSG 1033 / 9606): it
++ dq`` (seed 001 eq. 3), position-vector convention (EPSG 1033 / 9606): it
 moves the points of epoch 1 ("from") onto epoch 2 ("to"). The value keeps the increment
 ``dq`` and the translation ``t``, never ``S`` itself, so that applying a motion of
 millimetres to ECEF coordinates of 6,400 km (``x + (S - I) x + t``), inverting and
 composing keep the motion's full relative precision.
+
+Seed 001: T. Honda, H. Niitsuma, K. Kanatani, "Optimal computation of 3-D similarity:
+Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 """
 
 from __future__ import annotations

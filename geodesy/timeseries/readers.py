@@ -596,6 +596,13 @@ def read_series(path: str | Path, format: str | None = None) -> TimeSeries:
         sigma or a correlation outside [-1, 1], two records of one epoch, another
         station's record; the message names file, line and field. Nothing partial is
         returned.
+
+    See Also
+    --------
+    geodesy.timeseries.fit_trajectory
+        The trajectory model of a series.
+    geodesy.read_stations
+        One epoch of many stations.
     """
     fmt = format or detect_series_format(path)
     if fmt not in _READERS:

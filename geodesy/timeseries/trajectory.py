@@ -348,6 +348,13 @@ def fit_trajectory(
         Unknown noise model, a non-positive period or time constant.
     InputShapeError
         Fewer than 10 records, or more parameters than the records determine.
+
+    See Also
+    --------
+    geodesy.timeseries.read_series
+        A series from its file.
+    geodesy.timeseries.midas_velocity
+        A robust velocity without a noise model.
     """
     if noise not in NOISE_MODELS:
         raise OptionError(f"noise: expected one of {NOISE_MODELS}, got {noise!r}.")

@@ -113,6 +113,13 @@ def read_sinex(path: str | Path) -> SinexSolution:
         malformed field, matrix indices out of range, wrong storage triangle,
         duplicate parameters, units other than m and m/y. The message names
         file, line, block and field.
+
+    See Also
+    --------
+    geodesy.io.sinex_stations
+        The stations of the solution at an epoch.
+    geodesy.io.write_sinex
+        Writing a solution.
     """
     lines = read_text_lines(path)
     name = str(path)

@@ -37,6 +37,13 @@ def sinex_stations(
     StationFileError
         A site with only some of X/Y/Z, no segment valid at the epoch, zero or
         indefinite covariance blocks.
+
+    See Also
+    --------
+    geodesy.io.read_sinex
+        The solution read.
+    geodesy.read_stations
+        A station file of any format.
     """
     path = solution.path
     est = solution.estimates

@@ -20,6 +20,11 @@ def write_sinex(
     Values are written with 15 significant digits (Fortran E21.14), the covariance as
     ``MATRIX_ESTIMATE L COVA`` (the full matrix when the set has one, else its
     3x3 blocks), epochs as YY:DDD:SSSSS (1-second resolution).
+
+    See Also
+    --------
+    geodesy.io.read_sinex
+        The inverse.
     """
     n = len(stations)
     codes = [s.split(":")[0] for s in stations.ids]
