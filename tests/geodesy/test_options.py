@@ -26,7 +26,8 @@ from geodesy import (
     pair_epochs,
     read_stations,
 )
-from geodesy.cli import _parser, main
+from geodesy.cli import main
+from geodesy.cli.main import _parser
 from geodesy.io import write_station_csv
 from geodesy.options import option_fields, options_table
 from geodesy.report.serialize import similarity_fields
