@@ -10,10 +10,12 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from app import cli
+import app
+from app.cli import exit_code
 from app.errors import problem_of
 from app.services import errors
 from app.services.errors import LibraryError, ServiceError
+from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_USAGE
 from geodesy.exceptions import ConvergenceError, FrameError, OptionError, TimeBudgetError
 from tests.app.conftest import (
     assert_problem,
@@ -21,7 +23,7 @@ from tests.app.conftest import (
     upload_series,
 )
 
-APP = Path(cli.__file__).parent
+APP = Path(app.__file__).parent
 HTTP_NAMES = {"ProblemError", "HTTPException", "JSONResponse", "status_code"}
 
 
@@ -47,10 +49,10 @@ def _http_uses(path: Path, root: Path = APP.parent) -> list[str]:
     return sorted(found)
 
 
-SERVICES = [*sorted((APP / "services").glob("*.py")), APP / "cli.py"]
+SERVICES = [*sorted((APP / "services").rglob("*.py")), *sorted((APP / "cli").rglob("*.py"))]
 
 
-@pytest.mark.parametrize("path", SERVICES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", SERVICES, ids=lambda p: str(p.relative_to(APP)))
 def test_no_http_status_in_the_services_or_the_command_line(path: Path) -> None:
     assert not _http_uses(path)
 
@@ -97,7 +99,7 @@ def test_each_refusal_has_its_status_title_exit_code_and_fields(cls) -> None:
         "detail": "station 'A' is wrong",
         "station": "A",
     }
-    assert cli.exit_code(err) == (cli.EXIT_USAGE if cls.__name__ in USAGE else cli.EXIT_INPUT)
+    assert exit_code(err) == (EXIT_USAGE if cls.__name__ in USAGE else EXIT_INPUT)
 
 
 def test_library_errors_keep_their_class_name_option_and_title() -> None:
@@ -112,12 +114,12 @@ def test_library_errors_keep_their_class_name_option_and_title() -> None:
     converge = ConvergenceError("no convergence", iterations=3, last_step_norm=1.0)
     assert problem_of(converge)["title"] == "Did not converge"
     assert problem_of(TimeBudgetError("slow"))["title"] == "Over the time budget"
-    assert cli.exit_code(LibraryError.of(converge)) == cli.EXIT_CONVERGENCE
-    assert cli.exit_code(LibraryError.of(OptionError("alpha"))) == cli.EXIT_INPUT
+    assert exit_code(LibraryError.of(converge)) == EXIT_CONVERGENCE
+    assert exit_code(LibraryError.of(OptionError("alpha"))) == EXIT_INPUT
     # a failure that came back from another process, by name, rewritten for the user
     named = LibraryError("ConvergenceError", "epoch 3: no convergence")
     assert problem_of(named)["title"] == "Did not converge"
-    assert cli.exit_code(named) == cli.EXIT_CONVERGENCE
+    assert exit_code(named) == EXIT_CONVERGENCE
 
 
 # what an error tells a client: no internal detail
