@@ -43,7 +43,7 @@ from geodesy.monitoring.states import State, Thresholds, station_states
 from geodesy.options import AnalysisOptions
 from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.stations import StationSet
-from geodesy.timeseries.trajectory import NoiseModel
+from geodesy.timeseries.model import NoiseModel
 
 DAYS_PER_YEAR = 365.25
 """Days of a decimal year, to compare ``refit_every_days`` with epochs."""

@@ -40,14 +40,10 @@ from geodesy.frames import ecef2enu_matrix, ecef2geodetic
 from geodesy.io.csv import read_velocity_csv
 from geodesy.io.sinex import SinexSolution, sinex_stations
 from geodesy.stations import StationSet
+from geodesy.timeseries.model import NoiseModel, Trajectory
+from geodesy.timeseries.outliers import screen_outliers
 from geodesy.timeseries.series import TimeSeries, days_since_first, enu_from_ecef
-from geodesy.timeseries.trajectory import (
-    MIN_RECORDS,
-    NoiseModel,
-    Trajectory,
-    fit_trajectory,
-    screen_outliers,
-)
+from geodesy.timeseries.trajectory import MIN_RECORDS, fit_trajectory
 
 ReferenceModelName = Literal["epoch", "mean", "trajectory", "velocities"]
 REFERENCE_MODELS: tuple[ReferenceModelName, ...] = get_args(ReferenceModelName)

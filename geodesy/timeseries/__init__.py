@@ -2,27 +2,28 @@
 
 Library only (the service and the CLI call it): :func:`read_series` gives a
 :class:`TimeSeries` of ENU displacements with covariances; :mod:`.midas` the robust
-MIDAS velocity; :mod:`.trajectory` the trajectory model with its noise model
-(:mod:`.noise` the fast likelihood, :mod:`.prediction` where the station is expected);
+MIDAS velocity; :mod:`.model` the trajectory model and its results, :mod:`.trajectory` its
+fit with the noise model (:mod:`.noise` the fast likelihood, :mod:`.maximise` its search,
+:mod:`.outliers` the screening before it, :mod:`.prediction` where the station is expected);
 :mod:`.steps` step lists and :mod:`.stepsearch` the search for undocumented steps;
 :mod:`.velocities` files to trajectories and velocities, many at once.
 """
 
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
-from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
-from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
-from geodesy.timeseries.steps import StepEntry, read_steps, station_steps
-from geodesy.timeseries.stepsearch import FoundStep, StepSearch, find_steps
-from geodesy.timeseries.trajectory import (
+from geodesy.timeseries.model import (
     NOISE_MODELS,
     ComponentFit,
     NoiseEstimate,
     NoiseModel,
     Postseismic,
     Trajectory,
-    fit_trajectory,
-    screen_outliers,
 )
+from geodesy.timeseries.outliers import screen_outliers
+from geodesy.timeseries.readers import SERIES_FORMATS, detect_series_format, read_series
+from geodesy.timeseries.series import ENU, TimeSeries, enu_from_ecef, write_series
+from geodesy.timeseries.steps import StepEntry, read_steps, station_steps
+from geodesy.timeseries.stepsearch import FoundStep, StepSearch, find_steps
+from geodesy.timeseries.trajectory import fit_trajectory
 
 __all__ = [
     "ENU",

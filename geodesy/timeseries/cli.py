@@ -23,13 +23,10 @@ import numpy as np
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
+from geodesy.timeseries.model import NOISE_MODELS, Trajectory
 from geodesy.timeseries.readers import SERIES_FORMATS
 from geodesy.timeseries.stepsearch import StepSearch
-from geodesy.timeseries.trajectory import (
-    NOISE_MODELS,
-    Trajectory,
-    fit_trajectory,
-)
+from geodesy.timeseries.trajectory import fit_trajectory
 from geodesy.timeseries.velocities import SeriesOptions, fit_file, station_velocities
 
 VELOCITY_COLUMNS = (

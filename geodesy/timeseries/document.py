@@ -7,9 +7,9 @@ import math
 from typing import Any
 
 from geodesy.timeseries.midas import MidasVelocity
+from geodesy.timeseries.model import Trajectory
 from geodesy.timeseries.series import ENU
 from geodesy.timeseries.stepsearch import StepSearch
-from geodesy.timeseries.trajectory import Trajectory
 
 
 def trajectory_document(

@@ -28,15 +28,10 @@ import numpy as np
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, decimal_year, parse_epoch, to_datetime
 from geodesy.exceptions import OptionError
+from geodesy.timeseries.model import ComponentFit, NoiseModel, Postseismic, Trajectory
 from geodesy.timeseries.noise import RecordPrecision, one_blas_thread
 from geodesy.timeseries.series import TimeSeries, days_since_first
-from geodesy.timeseries.trajectory import (
-    ComponentFit,
-    NoiseModel,
-    Postseismic,
-    Trajectory,
-    fit_trajectory,
-)
+from geodesy.timeseries.trajectory import fit_trajectory
 
 MIN_RECORDS_EACH_SIDE = 10
 """A step is sought only where at least this many records lie between it and the ends

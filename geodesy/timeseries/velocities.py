@@ -22,11 +22,13 @@ from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.parallel import map_chunks
 from geodesy.timeseries.midas import midas_velocity
+from geodesy.timeseries.model import NoiseModel, Trajectory
+from geodesy.timeseries.outliers import screen_outliers
 from geodesy.timeseries.readers import read_series
 from geodesy.timeseries.series import TimeSeries
 from geodesy.timeseries.steps import read_steps, station_steps
 from geodesy.timeseries.stepsearch import StepSearch, find_steps
-from geodesy.timeseries.trajectory import NoiseModel, Trajectory, fit_trajectory, screen_outliers
+from geodesy.timeseries.trajectory import fit_trajectory
 
 CHUNK_FILES = 1
 """Series per chunk (per Dask task). A power-law fit takes seconds a station (a 20-year

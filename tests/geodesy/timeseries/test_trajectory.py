@@ -15,9 +15,9 @@ from geodesy.timeseries import (
     Postseismic,
     TimeSeries,
     fit_trajectory,
+    maximise,
     midas_velocity,
     screen_outliers,
-    trajectory,
 )
 from geodesy.timeseries.noise import DAY_YR, NoiseSimulator
 
@@ -159,11 +159,11 @@ def test_the_search_follows_a_ridge_and_ends_with_its_curvature() -> None:
     top = np.array([-0.7, -0.4])
     calls: list[np.ndarray] = []
     f = _quadratic(H, top, calls)
-    axes = (trajectory._INDEX, trajectory._SHARE)
-    x, fx, g = trajectory._maximise(f, np.array([-1.0, -1.0]), axes)
+    axes = (maximise.INDEX_AXIS, maximise.SHARE_AXIS)
+    x, fx, g = maximise.maximise(f, np.array([-1.0, -1.0]), axes)
     np.testing.assert_allclose(x, top, atol=2e-3)
     assert len(calls) <= 12
-    np.testing.assert_allclose(trajectory._curvature(f, x, fx, g, axes), H, rtol=1e-6)
+    np.testing.assert_allclose(maximise.curvature(f, x, fx, g, axes), H, rtol=1e-6)
 
 
 def test_the_search_stops_at_the_box() -> None:
@@ -171,14 +171,14 @@ def test_the_search_stops_at_the_box() -> None:
     stencil's step), not outside it."""
     calls: list[np.ndarray] = []
     H = np.array([[-50.0, 0.0], [0.0, -5.0]])
-    x, _, _ = trajectory._maximise(
+    x, _, _ = maximise.maximise(
         _quadratic(H, np.array([3.0, 0.5]), calls),
         np.array([-1.0, -1.0]),
-        (trajectory._INDEX, trajectory._SHARE),
+        (maximise.INDEX_AXIS, maximise.SHARE_AXIS),
     )
-    upper = trajectory._INDEX.upper - trajectory._INDEX.h
+    upper = maximise.INDEX_AXIS.upper - maximise.INDEX_AXIS.h
     assert x[0] == pytest.approx(upper) and x[1] == pytest.approx(0.5, abs=5e-3)
-    assert all(c[0] <= trajectory._INDEX.upper for c in calls)
+    assert all(c[0] <= maximise.INDEX_AXIS.upper for c in calls)
 
 
 def test_velocity_intervals_take_student_t() -> None:
