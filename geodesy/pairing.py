@@ -22,7 +22,8 @@ from geodesy.similarity import (
     estimate_similarity,
     estimate_similarity_batch,
 )
-from geodesy.similarity.batch import batch_runs, concatenate
+from geodesy.similarity.batch import batch_runs
+from geodesy.similarity.batch_result import concatenate
 from geodesy.stations import StationSet
 
 

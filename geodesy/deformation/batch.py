@@ -39,15 +39,9 @@ from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.frames import LocalAxes, local_axes_of_epochs
 from geodesy.limits import MAX_COORDINATE
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.similarity.batch import (
-    CHUNK_STATIONS,
-    BatchFit,
-    SimilarityBatch,
-    batch_runs,
-    concatenate,
-    fit_batch,
-    stacked_inputs,
-)
+from geodesy.similarity.batch import CHUNK_STATIONS, batch_runs, stacked_inputs
+from geodesy.similarity.batch_fit import BatchFit, fit_batch
+from geodesy.similarity.batch_result import SimilarityBatch, concatenate
 from geodesy.similarity.estimate import result_at
 
 BATCH_DETECTIONS = ("exclusion", "none")

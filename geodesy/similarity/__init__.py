@@ -6,7 +6,8 @@ Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 
 from geodesy.options import METHODS, MODELS
 from geodesy.similarity._result import PARAMETER_NAMES, SimilarityResult
-from geodesy.similarity.batch import SimilarityBatch, estimate_similarity_batch
+from geodesy.similarity.batch import estimate_similarity_batch
+from geodesy.similarity.batch_result import SimilarityBatch
 from geodesy.similarity.estimate import estimate_similarity
 from geodesy.similarity.transform import Similarity
 
