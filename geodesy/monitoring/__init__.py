@@ -36,18 +36,14 @@ from geodesy.monitoring.reference import (
     DEFAULT_NOISE,
     REFERENCE_MODELS,
     ExpectedPositions,
-    ExpectedTrack,
     MeanReference,
     ReferenceModel,
     ReferenceModelName,
-    SolutionReference,
     StationReference,
     TrainingWindow,
     TrajectoryReference,
-    VelocityTable,
-    expected_track,
-    fit_reference,
 )
+from geodesy.monitoring.solutions import SolutionReference, VelocityTable
 from geodesy.monitoring.states import (
     DEFAULT_THRESHOLDS,
     LEVELS,
@@ -62,6 +58,8 @@ from geodesy.monitoring.states import (
     station_states,
     trend_from_sums,
 )
+from geodesy.monitoring.track import ExpectedTrack, expected_track
+from geodesy.monitoring.training import fit_reference
 
 __all__ = [
     "ALIGN_RULES",

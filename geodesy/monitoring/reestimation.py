@@ -37,9 +37,9 @@ from geodesy.monitoring.reference import (
     ReferenceModel,
     ReferenceModelName,
     TrainingWindow,
-    fit_reference,
 )
 from geodesy.monitoring.states import State, Thresholds, station_states
+from geodesy.monitoring.training import fit_reference
 from geodesy.options import AnalysisOptions
 from geodesy.reprocess import EpochAnalysis, analyze_epochs
 from geodesy.stations import StationSet
