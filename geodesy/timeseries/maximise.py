@@ -9,9 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.timeseries.noise import (
-    KAPPA_BOUNDS,
-)
+from geodesy.timeseries.toeplitz import KAPPA_BOUNDS
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,10 @@ import scipy.stats
 
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, parse_epoch
-from geodesy.timeseries.noise import (
-    DAY_YR,
-    RecordPrecision,
-    one_blas_thread,
-)
+from geodesy.timeseries.noise import RecordPrecision, one_blas_thread
 from geodesy.timeseries.prediction import conditional_powerlaw
 from geodesy.timeseries.series import days_since_first
+from geodesy.timeseries.toeplitz import DAY_YR
 
 NoiseModel = Literal["white", "powerlaw+white", "flicker+white", "randomwalk+white"]
 

@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from geodesy._typing import FloatArray
-from geodesy.timeseries.noise import RecordPrecision, summed_increment_variance
+from geodesy.timeseries.noise import RecordPrecision
+from geodesy.timeseries.toeplitz import summed_increment_variance
 
 
 def conditional_powerlaw(

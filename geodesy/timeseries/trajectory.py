@@ -42,13 +42,13 @@ from geodesy.timeseries.model import (
     parameter_names,
 )
 from geodesy.timeseries.noise import (
-    DAY_YR,
     GlsFit,
     component_likelihood,
     one_blas_thread,
     structure_function_start,
 )
 from geodesy.timeseries.series import ENU, TimeSeries, days_since_first
+from geodesy.timeseries.toeplitz import DAY_YR
 
 MIN_RECORDS = 10
 

@@ -8,19 +8,21 @@ import scipy.linalg
 
 from geodesy.timeseries import noise, trajectory
 from geodesy.timeseries.noise import (
-    DAY_YR,
     DensePrecision,
     GappedPrecision,
     NoiseSimulator,
-    ToeplitzInverse,
     component_likelihood,
     dense_log_likelihood,
-    durbin_levinson,
-    increment_autocovariance,
-    increment_covariance_column,
     observed_precision,
 )
 from geodesy.timeseries.series import TimeSeries
+from geodesy.timeseries.toeplitz import (
+    DAY_YR,
+    ToeplitzInverse,
+    durbin_levinson,
+    increment_autocovariance,
+    increment_covariance_column,
+)
 
 KAPPAS = (-2.9, -2.0, -1.4, -1.0, -0.5, 0.0, 0.5)
 

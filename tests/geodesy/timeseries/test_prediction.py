@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from geodesy.timeseries import TimeSeries, fit_trajectory
-from geodesy.timeseries.noise import DAY_YR, NoiseSimulator, increment_autocovariance
+from geodesy.timeseries.noise import NoiseSimulator
 from geodesy.timeseries.prediction import conditional_powerlaw, summed_increment_variance
+from geodesy.timeseries.toeplitz import DAY_YR, increment_autocovariance
 
 
 def test_summed_increment_variance() -> None:

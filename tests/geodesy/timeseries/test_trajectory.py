@@ -19,7 +19,8 @@ from geodesy.timeseries import (
     midas_velocity,
     screen_outliers,
 )
-from geodesy.timeseries.noise import DAY_YR, NoiseSimulator
+from geodesy.timeseries.noise import NoiseSimulator
+from geodesy.timeseries.toeplitz import DAY_YR
 
 
 def _noon(start: str, days: np.ndarray) -> np.ndarray:
