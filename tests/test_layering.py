@@ -135,3 +135,32 @@ def test_test_modules_share_helpers_only_through_support_modules() -> None:
         if m.startswith("tests.") and m.rsplit(".", 1)[-1].startswith("test_")
     ]
     assert not bad, "\n".join(bad)
+
+
+MAX_LINES = 400
+LONGER = {
+    "geodesy/similarity/estimate.py": "the one estimate: validation, the start, the iteration "
+    "and the result's assembly read best as one path (about a quarter is its docstring)",
+    "geodesy/deformation/batch.py": "the batched analysis is one detection loop over epochs; "
+    "its station algebra is shared with the single analysis (station_tests)",
+    "geodesy/similarity/batch_fit.py": "the kernels of the batch are one vectorised iteration "
+    "and its result, each a few lines that read together",
+    "geodesy/timeseries/noise.py": "the precisions of a series with gaps and the likelihood "
+    "they serve are one algorithm (the Toeplitz algebra is apart, in toeplitz.py)",
+    "app/services/datasets.py": "the store of uploads: validation, atomic storage, reading "
+    "and cleaning up belong to one object",
+    "app/services/jobs.py": "the job runner: one method pair (submit, run) per job kind",
+}
+"""The source files longer than :data:`MAX_LINES`, each with its reason."""
+
+
+def test_no_source_file_is_long_without_a_stated_reason() -> None:
+    root = PACKAGE.parent
+    long = {
+        str(p.relative_to(root)): n
+        for top in ("geodesy", "app")
+        for p in sorted((root / top).rglob("*.py"))
+        if (n := len(p.read_text().splitlines())) > MAX_LINES
+    }
+    assert set(long) <= set(LONGER), {p: n for p, n in long.items() if p not in LONGER}
+    assert all(p in long for p in LONGER), [p for p in LONGER if p not in long]  # keep it true
