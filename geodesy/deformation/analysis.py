@@ -1,22 +1,10 @@
 """Deformation analysis of two epochs: which stations did not follow the network's similarity.
 
-Stable-point detection (congruence analysis), three ways (``"none"`` keeps every
-station and only tests):
-
-* ``"exclusion"`` (default): fit all stations; while the global test fails,
-  remove the station with the smallest per-station p-value and refit (one at a
-  time). The classical iterative data snooping of congruence analysis.
-* ``"robust"``: iteratively reweighted fit (IWST-style, Huber weights on each
-  station's Mahalanobis norm with threshold ``sqrt(chi^2_3(1 - alpha))``); stations
-  whose weight stays below 1 and whose displacement test, relative to a fit of
-  the fully weighted stations, is significant at ``alpha / n`` (Bonferroni: all n
-  stations are tested) are taken as moved; the stable set is refitted and tested.
-* ``"combinatorial"`` (n <= 16, at most 5000 fits): the largest subset of stations
-  that passes the global test, ties broken by the smallest J; exact, with subsets
-  that contain a failing triple skipped (:mod:`geodesy.deformation.detection`).
-
-The search never goes below 3 stations (and never to a collinear set); when the
-global test still fails there, the result says the network is undecidable.
+:func:`analyze_deformation` fits the similarity to all stations, then searches the stable
+set (congruence analysis) as ``detection`` says: ``"exclusion"`` (default), ``"robust"``,
+``"combinatorial"`` or ``"none"`` (every station kept and tested), each described in
+:mod:`geodesy.deformation.detection`; the station tests are those of
+:mod:`geodesy.deformation.statistics`, the result that of :mod:`.results`.
 """
 
 from __future__ import annotations
