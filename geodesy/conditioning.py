@@ -29,6 +29,7 @@ import numpy as np
 
 from geodesy._typing import FloatArray
 from geodesy.covariance import CombinedCovariance
+from geodesy.options import TransformModel
 
 
 def centroid(points: FloatArray) -> FloatArray:
@@ -77,7 +78,7 @@ class ConditionedProblem:
     centre: FloatArray
     length: float
     exact: bool
-    model: str = "similarity"
+    model: TransformModel = "similarity"
     full: CombinedCovariance | None = None
 
     @property
@@ -94,10 +95,6 @@ class ConditionedProblem:
         """Origin translation ``t = L tau - (S - I) c`` (m) from the conditioned one."""
         return self.length * tau - s_minus_i @ self.centre
 
-    def translation_from_origin(self, t: FloatArray, s_minus_i: FloatArray) -> FloatArray:
-        """Conditioned translation ``tau = ((S - I) c + t) / L`` from ``t`` (m)."""
-        return (s_minus_i @ self.centre + t) / self.length
-
 
 def condition(
     source: FloatArray,
@@ -107,7 +104,7 @@ def condition(
     *,
     centre: FloatArray | None = None,
     enabled: bool = True,
-    model: str = "similarity",
+    model: TransformModel = "similarity",
 ) -> ConditionedProblem:
     """Build the :class:`ConditionedProblem` of two epochs.
 

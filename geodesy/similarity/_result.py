@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
-from geodesy.options import Covariance, Uncertainty
+from geodesy.options import Covariance, Method, TransformModel, Uncertainty
 from geodesy.rotation import (
     IDENTITY_QUATERNION,
     quaternion_derivative_matrices,
@@ -119,7 +119,7 @@ class SimilarityResult:
         matrices for ``"full"``).
     """
 
-    method: str
+    method: Method
     translation: FloatArray
     scale: float
     scale_change_ppb: float
@@ -136,7 +136,7 @@ class SimilarityResult:
     centroid_form_covariance: FloatArray
     cost: float
     dof: int
-    model: str
+    model: TransformModel
     iterations: int
     converged: bool
     cost_trace: tuple[float, ...]

@@ -30,10 +30,10 @@ from app.services.errors import (
 )
 from app.services.networks.base import NetworkBase
 from app.services.networks.rows import (
-    _d,
+    _displacement_mm,
     _latest_rows,
     _reference_out,
-    _s,
+    _sigma_mm,
     _thresholds,
     _vector,
     alert_out,
@@ -136,8 +136,8 @@ class Queries(NetworkBase):
                 state=cast(State, last.state) if here else "no_data",
                 raw_state=cast(State, last.raw_state or last.state) if here else None,
                 epoch=last.epoch,
-                displacement_enu_mm=_d(last) if here else [None, None, None],
-                sigma_enu_mm=_s(last) if here else [None, None, None],
+                displacement_enu_mm=_displacement_mm(last) if here else [None, None, None],
+                sigma_enu_mm=_sigma_mm(last) if here else [None, None, None],
                 p_value=last.p_value if here else None,
             )
             station_model = fitted.get(last.station)

@@ -223,11 +223,13 @@ def _latest_rows(
     return [r for r in found if r is not None]
 
 
-def _d(r: StationEpoch) -> list[float]:
+def _displacement_mm(r: StationEpoch) -> list[float]:
+    """The row's displacement (mm) in the network's axes: E, N, U or x, y, z (``axes``)."""
     return [r.d1_mm, r.d2_mm, r.d3_mm]
 
 
-def _s(r: StationEpoch) -> list[float]:
+def _sigma_mm(r: StationEpoch) -> list[float]:
+    """Its standard deviations (mm), the same axes."""
     return [r.s1_mm, r.s2_mm, r.s3_mm]
 
 

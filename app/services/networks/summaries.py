@@ -20,7 +20,7 @@ from app.db import (
     StationSummary,
     now,
 )
-from app.services.networks.rows import _d
+from app.services.networks.rows import _displacement_mm
 from geodesy._typing import FloatArray
 from geodesy.monitoring import (
     SEVERITY,
@@ -111,7 +111,7 @@ def _redecide(
     for r, h in zip(rows, held, strict=True):
         if r.epoch_key >= key and h.level != level:
             start = r.epoch if h.run_start is None else rows[h.run_start].epoch
-            alert = _new_alert(net, station, r.epoch, h.level, level, _d(r), start)
+            alert = _new_alert(net, station, r.epoch, h.level, level, _displacement_mm(r), start)
             (here if r.epoch_key == key else later).append(alert)
         r.state = h.state
         level = h.level
