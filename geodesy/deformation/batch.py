@@ -143,6 +143,7 @@ class DeformationBatch:
             similarity=fit,
             global_test=self.global_test.at(b),
             stations=self.stations[b].records(self.ids, stable),
+            arrays=self.stations[b],
             decided=bool(self.decided[b]),
             history=self.history[b],
             options=self.options,

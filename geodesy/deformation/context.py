@@ -182,6 +182,7 @@ class FitContext:
             similarity=fit,
             global_test=gt,
             stations=arrays.records(self.ids, stable),
+            arrays=arrays,
             decided=decided,
             history=tuple(history),
             options=self.options,

@@ -94,6 +94,9 @@ class DeformationResult:
         Of that fit.
     stations : tuple of StationRecord
         In the order of the input.
+    arrays : StationArrays
+        The same figures as (n, ...) arrays, stations in the order of the input: what a
+        consumer of every station reads instead of stacking the records again.
     decided : bool
         False when the global test still fails with the minimum of stations left.
     history : tuple of str
@@ -111,6 +114,7 @@ class DeformationResult:
     similarity: SimilarityResult
     global_test: GlobalTest
     stations: tuple[StationRecord, ...]
+    arrays: StationArrays
     decided: bool
     history: tuple[str, ...]
     options: AnalysisOptions

@@ -125,10 +125,10 @@ class StationState:
 
 def station_states(result: DeformationResult, thresholds: Thresholds) -> tuple[StationState, ...]:
     """The state of every station of an analysis (epoch against the reference epoch)."""
-    recs = result.stations
-    d_mm = 1e3 * np.array([r.motion_enu_m for r in recs]).reshape(-1, 3)
-    s_mm = 1e3 * np.array([r.motion_sigma_enu_m for r in recs]).reshape(-1, 3)
-    states = thresholds.classify(d_mm, [r.significant for r in recs])
+    recs, arrays = result.stations, result.arrays
+    d_mm = 1e3 * arrays.motion_enu_m.reshape(-1, 3)
+    s_mm = 1e3 * arrays.motion_sigma_enu_m.reshape(-1, 3)
+    states = thresholds.classify(d_mm, arrays.significant.tolist())
     return tuple(
         StationState(r.id, state, d_mm[k], s_mm[k], r.p_value)
         for k, (r, state) in enumerate(zip(recs, states, strict=True))

@@ -55,7 +55,7 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
     else:
         R = np.eye(3)
     en = (source_xyz - centre) @ R.T
-    disp = np.array([s.displacement_enu_m[:2] for s in result.stations])
+    disp = result.arrays.displacement_enu_m[:, :2]
     extent = max(float(np.ptp(en[:, 0])), float(np.ptp(en[:, 1])), 1.0)
     largest = max(float(np.abs(disp).max()), 1e-6)
     # the largest arrow drawn at about 15 % of the network size, with a 1-2-5 factor
@@ -101,8 +101,8 @@ def plan(result: DeformationResult, source_xyz: np.ndarray) -> tuple[bytes, floa
 def vertical(result: DeformationResult) -> bytes:
     """Bar chart of the Up displacements (mm) with 1-sigma and 95 % error bars."""
     ids = [s.id for s in result.stations]
-    up = np.array([1e3 * s.displacement_enu_m[2] for s in result.stations])
-    sig = np.array([1e3 * s.sigma_enu_m[2] for s in result.stations])
+    up = 1e3 * result.arrays.displacement_enu_m[:, 2]
+    sig = 1e3 * result.arrays.sigma_enu_m[:, 2]
     colours = ["tab:red" if s.moved else "tab:blue" for s in result.stations]
     fig = Figure(figsize=(7, 3.5))
     ax = fig.subplots()

@@ -62,17 +62,17 @@ def deformation_fields(result: DeformationResult, source_xyz: np.ndarray) -> dic
     """The fields of ``geodesy analyze --json`` and of the service's analysis responses
     (JSON-ready): :func:`similarity_fields`, the global test, the detection and one record
     per station with its source position ``source_xyz`` ((n, 3) float, metres)."""
-    recs = result.stations
+    recs, a = result.stations, result.arrays
     # one conversion per array for all stations (a per-element loop costs more than the fit)
     columns = {
         "xyz_m": np.asarray(source_xyz).tolist(),
-        "residual_ecef_m": np.array([s.displacement_ecef_m for s in recs]).tolist(),
-        "displacement_enu_m": np.array([s.displacement_enu_m for s in recs]).tolist(),
-        "sigma_enu_m": np.array([s.sigma_enu_m for s in recs]).tolist(),
-        "covariance_enu_m2": np.array([s.covariance_enu_m2 for s in recs]).tolist(),
-        "w_enu": _nullable(np.array([s.w_enu for s in recs])),
-        "redundancy_enu": _nullable(np.array([s.redundancy_enu for s in recs])),
-        "mdb_enu_m": _nullable(np.array([s.mdb_enu_m for s in recs])),
+        "residual_ecef_m": a.displacement_ecef_m.tolist(),
+        "displacement_enu_m": a.displacement_enu_m.tolist(),
+        "sigma_enu_m": a.sigma_enu_m.tolist(),
+        "covariance_enu_m2": a.covariance_enu_m2.tolist(),
+        "w_enu": _nullable(a.w_enu),
+        "redundancy_enu": _nullable(a.redundancy_enu),
+        "mdb_enu_m": _nullable(a.mdb_enu_m),
     }
     stations = [
         {
