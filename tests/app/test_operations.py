@@ -25,7 +25,7 @@ from geodesy.samples import SAMPLE_DATASETS
 from tests.app.conftest import DATA
 from tests.app.server import ROOT
 
-HEAD = "0007"
+HEAD = "0008"
 """The newest migration."""
 
 
@@ -336,27 +336,36 @@ def _network(conn, network_id: str) -> None:
     )
 
 
-def _station_row(conn, network_id: str, station: str) -> None:
+OLD_COLUMNS = "d1_mm, d2_mm, d3_mm, s1_mm, s2_mm, s3_mm"
+"""The station rows' figures before 0008."""
+COLUMNS = ", ".join(
+    [*(f"displacement_{k}_mm" for k in (1, 2, 3)), *(f"sigma_{k}_mm" for k in (1, 2, 3))]
+)
+
+
+def _station_row(conn, network_id: str, station: str, columns: str = COLUMNS) -> None:
     conn.execute(
         text(
             "INSERT INTO station_epochs (network_id, station, epoch_key, epoch, state, "
-            "d1_mm, d2_mm, d3_mm, s1_mm, s2_mm, s3_mm, p_value) "
-            "VALUES (:n, :s, 1, 2025.0, 'ok', 0, 0, 0, 1, 1, 1, 0.5)"
+            f"{columns}, p_value) VALUES (:n, :s, 1, 2025.0, 'ok', 1, 2, 3, 4, 5, 6, 0.5)"
         ),
         {"n": network_id, "s": station},
     )
 
 
-def test_0007_gives_every_network_row_its_network(tmp_path: Path, database_url) -> None:
+def test_0007_and_0008_give_every_network_row_its_network_and_names(
+    tmp_path: Path, database_url
+) -> None:
     """0007 adds the foreign keys: a 0006 database's rows of no network are removed (they
     were unreachable), the others kept; then a network's rows go with it, a row of no
-    network is refused, and a dataset of a removed network stays, without it."""
+    network is refused, and a dataset of a removed network stays, without it. 0008 renames
+    the station rows' figures, their values kept."""
     db = Database(_url(tmp_path, database_url))
     _upgrade_to(db, "0006")
     with db.engine.begin() as conn:
         _network(conn, "n")
-        _station_row(conn, "n", "A")
-        _station_row(conn, "gone", "B")  # a network that no longer exists
+        _station_row(conn, "n", "A", OLD_COLUMNS)
+        _station_row(conn, "gone", "B", OLD_COLUMNS)  # a network that no longer exists
         conn.execute(
             text(
                 "INSERT INTO datasets (id, name, format, files, original_names, summary, "
@@ -367,9 +376,9 @@ def test_0007_gives_every_network_row_its_network(tmp_path: Path, database_url) 
     db.upgrade()
     assert db.revision() == HEAD
     with db.engine.connect() as conn:
-        rows = conn.execute(text("SELECT network_id, station FROM station_epochs")).all()
+        rows = conn.execute(text(f"SELECT network_id, station, {COLUMNS} FROM station_epochs"))
         owners = dict(conn.execute(text("SELECT id, network_id FROM datasets")).all())
-    assert [tuple(r) for r in rows] == [("n", "A")]
+    assert [tuple(r) for r in rows] == [("n", "A", 1, 2, 3, 4, 5, 6)]  # 0008: the names
     assert owners == {"d1": "n", "d2": None}
     found = inspect(db.engine)
     for table in ("network_epochs", "station_epochs", "station_summaries", "alerts"):

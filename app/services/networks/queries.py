@@ -202,7 +202,15 @@ class Queries(NetworkBase):
             net = self._row(s, network_id)
             c = StationEpoch
             query = select(
-                c.epoch, c.d1_mm, c.d2_mm, c.d3_mm, c.s1_mm, c.s2_mm, c.s3_mm, c.state, c.raw_state
+                c.epoch,
+                c.displacement_1_mm,
+                c.displacement_2_mm,
+                c.displacement_3_mm,
+                c.sigma_1_mm,
+                c.sigma_2_mm,
+                c.sigma_3_mm,
+                c.state,
+                c.raw_state,
             ).where(c.network_id == network_id, c.station == station)
             if start is not None:
                 query = query.where(c.epoch_key >= epoch_key(start))

@@ -119,12 +119,12 @@ class Recording(NetworkBase):
                     "epoch": epoch,
                     "state": held.state,
                     "raw_state": raw,
-                    "d1_mm": float(d[0]),
-                    "d2_mm": float(d[1]),
-                    "d3_mm": float(d[2]),
-                    "s1_mm": float(sd[0]),
-                    "s2_mm": float(sd[1]),
-                    "s3_mm": float(sd[2]),
+                    "displacement_1_mm": float(d[0]),
+                    "displacement_2_mm": float(d[1]),
+                    "displacement_3_mm": float(d[2]),
+                    "sigma_1_mm": float(sd[0]),
+                    "sigma_2_mm": float(sd[1]),
+                    "sigma_3_mm": float(sd[2]),
                     "p_value": st.p_value,
                 }
             )

@@ -225,12 +225,12 @@ def _latest_rows(
 
 def _displacement_mm(r: StationEpoch) -> list[float]:
     """The row's displacement (mm) in the network's axes: E, N, U or x, y, z (``axes``)."""
-    return [r.d1_mm, r.d2_mm, r.d3_mm]
+    return [r.displacement_1_mm, r.displacement_2_mm, r.displacement_3_mm]
 
 
 def _sigma_mm(r: StationEpoch) -> list[float]:
     """Its standard deviations (mm), the same axes."""
-    return [r.s1_mm, r.s2_mm, r.s3_mm]
+    return [r.sigma_1_mm, r.sigma_2_mm, r.sigma_3_mm]
 
 
 def alert_out(a: Alert) -> AlertOut:
