@@ -16,11 +16,7 @@ from app.services.errors import (
     QueueFullError,
     ServiceError,
 )
-from geodesy.cli import (
-    EXIT_CONVERGENCE,
-    EXIT_INPUT,
-    EXIT_USAGE,
-)
+from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_USAGE
 from geodesy.exceptions import ConvergenceError
 
 COMMANDS = {

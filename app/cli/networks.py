@@ -12,31 +12,13 @@ from pydantic import ValidationError
 
 from app.config import Settings
 from app.db import Database
-from app.schemas import (
-    LevelsIn,
-    NetworkIn,
-    PersistenceIn,
-    ReferenceIn,
-    ThresholdsIn,
-    TrainingIn,
-)
+from app.schemas import LevelsIn, NetworkIn, PersistenceIn, ReferenceIn, ThresholdsIn, TrainingIn
 from app.services.datasets import DatasetStore
-from app.services.errors import (
-    ConflictError,
-    InvalidFileError,
-    InvalidRequestError,
-    ServiceError,
-)
+from app.services.errors import ConflictError, InvalidFileError, InvalidRequestError, ServiceError
 from app.services.jobs import JobRunner
 from app.services.networks import NetworkService
 from geodesy._words import counted
-from geodesy.cli import (
-    EXIT_INPUT,
-    EXIT_OK,
-    cli_message,
-    error_text,
-    progress,
-)
+from geodesy.cli import EXIT_INPUT, EXIT_OK, cli_message, error_text, progress
 from geodesy.exceptions import GeodesyError
 from geodesy.io import read_stations
 from geodesy.options import AnalysisOptions

@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from geodesy.cli import (
-    option_flags,
-)
+from geodesy.cli import option_flags
 from geodesy.exceptions import OptionError
 from geodesy.io import FORMATS
 from geodesy.monitoring import (

@@ -9,12 +9,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from app.cli.networks import _service
-from app.schemas import (
-    StatusOut,
-)
-from geodesy.cli import (
-    EXIT_OK,
-)
+from app.schemas import StatusOut
+from geodesy.cli import EXIT_OK
 from geodesy.report.monitoring import render_monitoring_html
 
 

@@ -27,10 +27,7 @@ from app.schemas.common import (
     SimilarityOptionsIn,
     Vector3,
 )
-from app.schemas.datasets import (
-    DatasetOut,
-    DatasetRef,
-)
+from app.schemas.datasets import DatasetOut, DatasetRef
 from app.schemas.networks import (
     AlertOut,
     EpochIngestOut,

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import (
-    Field,
-)
+from pydantic import Field
 
 from app.schemas.common import AnalysisOptionsIn, EstimationOptionsIn, Model
 from app.schemas.datasets import DatasetRef

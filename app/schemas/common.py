@@ -4,14 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    Strict,
-    create_model,
-)
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, create_model
 
 from geodesy.epochs import EPOCH_RANGE_YEARS, parse_epoch
 from geodesy.options import (

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import (
-    Field,
-    model_validator,
-)
+from pydantic import Field, model_validator
 
 from app.schemas.common import AnalysisOptionsIn, EpochText, List3, Model, NullableList3, Number
 from app.schemas.similarity import GlobalTestOut

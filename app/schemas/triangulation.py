@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import (
-    Field,
-    model_validator,
-)
+from pydantic import Field, model_validator
 
 from app.schemas.common import Flag, Matrix3, Model, Number, Vector3
 from geodesy.limits import MAX_COORDINATE

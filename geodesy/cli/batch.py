@@ -12,9 +12,7 @@ import numpy as np
 from geodesy._words import counted
 from geodesy.cli.common import EXIT_OK, _ids, _options, _select, progress
 from geodesy.io import read_stations
-from geodesy.options import (
-    EstimationOptions,
-)
+from geodesy.options import EstimationOptions
 from geodesy.reprocess import reprocess, write_estimates_csv
 
 

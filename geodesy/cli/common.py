@@ -12,12 +12,7 @@ import numpy as np
 
 from geodesy.exceptions import StationFileError
 from geodesy.io import FORMATS, SINEX_CONSTRAINTS, read_stations
-from geodesy.options import (
-    AnalysisOptions,
-    EstimationOptions,
-    OptionsT,
-    option_fields,
-)
+from geodesy.options import AnalysisOptions, EstimationOptions, OptionsT, option_fields
 from geodesy.pairing import EpochPair, pair_epochs
 
 EXIT_OK, EXIT_USAGE, EXIT_INPUT, EXIT_CONVERGENCE = 0, 2, 3, 4

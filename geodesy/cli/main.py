@@ -27,9 +27,7 @@ from geodesy.cli.common import (
 from geodesy.cli.pairs import _cmd_analyze, _cmd_demo, _cmd_estimate, _cmd_report
 from geodesy.cli.triangulate import _cmd_triangulate
 from geodesy.exceptions import ConvergenceError, GeodesyError, OptionError, StationFileError
-from geodesy.options import (
-    options_table,
-)
+from geodesy.options import options_table
 
 
 def _parser(plugins: dict[str, EntryPoint]) -> argparse.ArgumentParser:

@@ -9,10 +9,7 @@ from pathlib import Path
 
 from geodesy.cli.common import EXIT_OK, _notes, _options, _pair, _UndecidableError
 from geodesy.io import read_stations
-from geodesy.options import (
-    AnalysisOptions,
-    EstimationOptions,
-)
+from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.pairing import EpochPair, pair_epochs
 from geodesy.report import format_deformation_report, format_similarity_report
 from geodesy.report.serialize import deformation_fields, similarity_fields

@@ -32,15 +32,8 @@ from geodesy.covariance.checks import (
     validate_covariances,
     validate_full_covariance,
 )
-from geodesy.covariance.epochs import (
-    CombinedCovariance,
-    EpochCovariances,
-    epoch_covariances,
-)
-from geodesy.covariance.inverse import (
-    inverse_spd,
-    inverse_spd_rows,
-)
+from geodesy.covariance.epochs import CombinedCovariance, EpochCovariances, epoch_covariances
+from geodesy.covariance.inverse import inverse_spd, inverse_spd_rows
 
 __all__ = [
     "ASYMMETRIC",

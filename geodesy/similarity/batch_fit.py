@@ -22,12 +22,7 @@ from geodesy.rotation import (
 )
 from geodesy.similarity._design import Design
 from geodesy.similarity._iterate import CONDITION_LIMIT, STEP_RTOL
-from geodesy.similarity._parameters import (
-    FIXED_PARAMETERS,
-    N_PARAMETERS,
-    parameter_basis,
-    restrict,
-)
+from geodesy.similarity._parameters import FIXED_PARAMETERS, N_PARAMETERS, parameter_basis, restrict
 from geodesy.similarity._uncertainty import PPB
 from geodesy.similarity._weights import block_normal
 from geodesy.similarity.batch_result import SimilarityBatch, empty_batch

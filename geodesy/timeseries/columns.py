@@ -15,10 +15,7 @@ from geodesy.covariance import cov_from_sigma_corr
 from geodesy.io._common import file_error, parse_float, split_records
 from geodesy.io.ngl import TENV3_FIELDS, TXYZ2_FIELDS
 from geodesy.io.pbo import POS_FIELDS
-from geodesy.timeseries.series import (
-    TimeSeries,
-    enu_from_ecef,
-)
+from geodesy.timeseries.series import TimeSeries, enu_from_ecef
 
 _MJD0 = np.datetime64("1858-11-17T00:00:00", "s")
 

@@ -33,11 +33,7 @@ from geodesy.timeseries.columns import (
     _Table,
     _table,
 )
-from geodesy.timeseries.series import (
-    SERIES_CSV_COLUMNS,
-    TimeSeries,
-    covariance_from_upper,
-)
+from geodesy.timeseries.series import SERIES_CSV_COLUMNS, TimeSeries, covariance_from_upper
 
 
 def _read_tenv3(path: str | Path) -> TimeSeries:

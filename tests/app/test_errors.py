@@ -17,11 +17,7 @@ from app.services import errors
 from app.services.errors import LibraryError, ServiceError
 from geodesy.cli import EXIT_CONVERGENCE, EXIT_INPUT, EXIT_USAGE
 from geodesy.exceptions import ConvergenceError, FrameError, OptionError, TimeBudgetError
-from tests.app.conftest import (
-    assert_problem,
-    post_similarity,
-    upload_series,
-)
+from tests.app.conftest import assert_problem, post_similarity, upload_series
 
 APP = Path(app.__file__).parent
 HTTP_NAMES = {"ProblemError", "HTTPException", "JSONResponse", "status_code"}

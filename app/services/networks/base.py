@@ -10,29 +10,10 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from app.db import (
-    Alert,
-    Database,
-    Network,
-    NetworkEpoch,
-    ReferenceModelRow,
-)
-from app.schemas import (
-    NetworkOut,
-    PersistenceIn,
-)
-from app.services.datasets import (
-    DatasetStore,
-    _utc,
-    is_time_series,
-    uploaded_names,
-)
-from app.services.errors import (
-    ConflictError,
-    InvalidReferenceError,
-    LibraryError,
-    NotFoundError,
-)
+from app.db import Alert, Database, Network, NetworkEpoch, ReferenceModelRow
+from app.schemas import NetworkOut, PersistenceIn
+from app.services.datasets import DatasetStore, _utc, is_time_series, uploaded_names
+from app.services.errors import ConflictError, InvalidReferenceError, LibraryError, NotFoundError
 from app.services.networks.rows import (
     _epoch_count,
     _persistence,
@@ -43,12 +24,7 @@ from app.services.networks.rows import (
 from app.services.webhooks import IPNetwork
 from geodesy.exceptions import GeodesyError
 from geodesy.io import read_sinex
-from geodesy.monitoring import (
-    ExpectedPositions,
-    ReferenceModel,
-    SolutionReference,
-    VelocityTable,
-)
+from geodesy.monitoring import ExpectedPositions, ReferenceModel, SolutionReference, VelocityTable
 from geodesy.stations import StationSet
 
 T = TypeVar("T")

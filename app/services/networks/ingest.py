@@ -7,25 +7,10 @@ from functools import partial
 
 from sqlalchemy.orm import Session
 
-from app.db import (
-    Alert,
-    Network,
-    NetworkEpoch,
-    ReferenceModelRow,
-    now,
-)
-from app.schemas import (
-    EpochIngestOut,
-)
-from app.services.datasets import (
-    read_stored_epoch,
-)
-from app.services.errors import (
-    BusyError,
-    ConflictError,
-    LibraryError,
-    TooManyStationsError,
-)
+from app.db import Alert, Network, NetworkEpoch, ReferenceModelRow, now
+from app.schemas import EpochIngestOut
+from app.services.datasets import read_stored_epoch
+from app.services.errors import BusyError, ConflictError, LibraryError, TooManyStationsError
 from app.services.networks.base import _ANY_MODEL, STALE_RETRIES, _StaleError
 from app.services.networks.refit import Refits
 from app.services.networks.rows import (
@@ -40,10 +25,7 @@ from app.services.networks.rows import (
 )
 from geodesy.deformation import DeformationResult
 from geodesy.exceptions import GeodesyError
-from geodesy.monitoring import (
-    ReferenceModel,
-    refit_due,
-)
+from geodesy.monitoring import ReferenceModel, refit_due
 from geodesy.options import AnalysisOptions
 from geodesy.pairing import pair_epochs
 from geodesy.reprocess import EpochAnalysis, analyze_epochs

@@ -9,12 +9,7 @@ from typing import cast
 import numpy as np
 from sqlalchemy import select
 
-from app.db import (
-    Alert,
-    NetworkEpoch,
-    StationEpoch,
-    StationSummary,
-)
+from app.db import Alert, NetworkEpoch, StationEpoch, StationSummary
 from app.schemas import (
     AlertOut,
     ExpectedSeriesOut,
@@ -25,9 +20,7 @@ from app.schemas import (
     StationStatusOut,
     StatusOut,
 )
-from app.services.errors import (
-    NotFoundError,
-)
+from app.services.errors import NotFoundError
 from app.services.networks.base import NetworkBase
 from app.services.networks.rows import (
     _displacement_mm,
@@ -52,12 +45,7 @@ from geodesy.monitoring import (
     expected_track,
     trend_from_sums,
 )
-from geodesy.report.monitoring import (
-    AlertRecord,
-    MonitoringReport,
-    StationStatus,
-    StationTrack,
-)
+from geodesy.report.monitoring import AlertRecord, MonitoringReport, StationStatus, StationTrack
 from geodesy.similarity import PARAMETER_NAMES
 from geodesy.stations import StationSet
 

@@ -9,19 +9,9 @@ import numpy as np
 from sqlalchemy import insert
 from sqlalchemy.orm import Session
 
-from app.db import (
-    Alert,
-    Network,
-    NetworkEpoch,
-    StationEpoch,
-)
+from app.db import Alert, Network, NetworkEpoch, StationEpoch
 from app.services.networks.base import NetworkBase
-from app.services.networks.rows import (
-    _parameters_of,
-    _persistence,
-    _series_origin,
-    _thresholds,
-)
+from app.services.networks.rows import _parameters_of, _persistence, _series_origin, _thresholds
 from app.services.networks.summaries import (
     _accumulate,
     _new_alert,
@@ -32,12 +22,7 @@ from app.services.networks.summaries import (
     _window_of,
 )
 from geodesy.deformation import DeformationResult
-from geodesy.monitoring import (
-    Held,
-    State,
-    hold_states,
-    station_states,
-)
+from geodesy.monitoring import Held, State, hold_states, station_states
 
 
 class Recording(NetworkBase):

@@ -18,16 +18,9 @@ from app.db import (
     StationSummary,
     now,
 )
-from app.schemas import (
-    EpochIngestOut,
-)
-from app.services.datasets import (
-    DatasetFiles,
-)
-from app.services.errors import (
-    BusyError,
-    LibraryError,
-)
+from app.schemas import EpochIngestOut
+from app.services.datasets import DatasetFiles
+from app.services.errors import BusyError, LibraryError
 from app.services.networks.base import STALE_RETRIES, _StaleError
 from app.services.networks.record import Recording
 from app.services.networks.rows import (
@@ -38,12 +31,7 @@ from app.services.networks.rows import (
     read_network_epoch,
 )
 from geodesy.exceptions import GeodesyError
-from geodesy.monitoring import (
-    ReferenceModel,
-    TrainingWindow,
-    reanalyze,
-    refit_model,
-)
+from geodesy.monitoring import ReferenceModel, TrainingWindow, reanalyze, refit_model
 from geodesy.options import AnalysisOptions
 
 

@@ -11,21 +11,8 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.db import (
-    Alert,
-    Network,
-    NetworkEpoch,
-    ReferenceModelRow,
-    StationEpoch,
-    StationSummary,
-)
-from app.schemas import (
-    AlertOut,
-    EpochIngestOut,
-    EpochSummary,
-    GlobalTestOut,
-    ReferenceOut,
-)
+from app.db import Alert, Network, NetworkEpoch, ReferenceModelRow, StationEpoch, StationSummary
+from app.schemas import AlertOut, EpochIngestOut, EpochSummary, GlobalTestOut, ReferenceOut
 from app.services.datasets import (
     DatasetFiles,
     DatasetStore,
@@ -33,17 +20,11 @@ from app.services.datasets import (
     is_time_series,
     read_stored_epoch,
 )
-from app.services.errors import (
-    InvalidRequestError,
-)
+from app.services.errors import InvalidRequestError
 from geodesy._typing import FloatArray
 from geodesy.deformation import DeformationResult
 from geodesy.epochs import parse_epoch
-from geodesy.monitoring import (
-    Persistence,
-    Thresholds,
-    TrainingWindow,
-)
+from geodesy.monitoring import Persistence, Thresholds, TrainingWindow
 from geodesy.stations import StationSet
 
 EPOCH_KEY_PER_YEAR = 100_000

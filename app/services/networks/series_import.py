@@ -7,21 +7,12 @@ from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
-from app.schemas import (
-    EpochIngestOut,
-    SeriesFileOut,
-    SeriesImportOut,
-)
-from app.services.errors import (
-    ConflictError,
-)
+from app.schemas import EpochIngestOut, SeriesFileOut, SeriesImportOut
+from app.services.errors import ConflictError
 from app.services.networks.ingest import Ingestion
 from app.services.networks.rows import _add_epoch
 from geodesy.exceptions import GeodesyError
-from geodesy.monitoring import (
-    AlignRule,
-    align_series,
-)
+from geodesy.monitoring import AlignRule, align_series
 from geodesy.stations import StationSet
 from geodesy.timeseries import TimeSeries, read_series
 

@@ -20,19 +20,9 @@ from typing import Any
 
 from sqlalchemy import select
 
-from app.db import (
-    Network,
-)
-from app.schemas import (
-    NetworkIn,
-    NetworkOut,
-    ReferenceIn,
-)
-from app.services.errors import (
-    ConflictError,
-    InvalidWebhookError,
-    NotFoundError,
-)
+from app.db import Network
+from app.schemas import NetworkIn, NetworkOut, ReferenceIn
+from app.services.errors import ConflictError, InvalidWebhookError, NotFoundError
 from app.services.networks.queries import Queries
 from app.services.networks.rows import _epoch_of
 from app.services.networks.series_import import SeriesImports

@@ -13,21 +13,10 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import insert, select, update
 from sqlalchemy.orm import Session
 
-from app.db import (
-    Alert,
-    Network,
-    StationEpoch,
-    StationSummary,
-    now,
-)
+from app.db import Alert, Network, StationEpoch, StationSummary, now
 from app.services.networks.rows import _displacement_mm
 from geodesy._typing import FloatArray
-from geodesy.monitoring import (
-    SEVERITY,
-    Persistence,
-    State,
-    hold_states,
-)
+from geodesy.monitoring import SEVERITY, Persistence, State, hold_states
 
 
 def _new_alert(
