@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 
 from app.deps import StoreDep
 from app.errors import ProblemError
-from app.schemas import DatasetOut
+from app.schemas import DatasetOut, DatasetStationsGeoJSON, DatasetStationsOut
 from app.services.datasets import stations_geojson
 from geodesy.epochs import parse_epoch
 from geodesy.exceptions import EpochError
@@ -67,6 +67,7 @@ def get_dataset(dataset_id: str, store: StoreDep) -> DatasetOut:
 
 @router.get(
     "/datasets/{dataset_id}/stations",
+    response_model=DatasetStationsOut | DatasetStationsGeoJSON,
     summary="Stations as JSON or GeoJSON, a page at a time (next_cursor, X-Next-Cursor)",
 )
 def get_stations(
@@ -86,7 +87,7 @@ def get_stations(
     ] = None,
     limit: PageLimit = 1000,
     cursor: Cursor = None,
-) -> dict[str, Any]:
+) -> DatasetStationsOut | DatasetStationsGeoJSON:
     if epoch is not None:
         try:
             parse_epoch(epoch)
@@ -99,18 +100,22 @@ def get_stations(
     if next_cursor is not None:
         response.headers["X-Next-Cursor"] = next_cursor
     if format == "geojson":
-        return {**stations_geojson(page), "next_cursor": next_cursor}
-    return {
-        "frame": page.frame,
-        "total": len(sset),
-        "next_cursor": next_cursor,
-        "stations": [
-            {
-                "id": sid,
-                "xyz_m": page.xyz[k].tolist(),
-                "cov_m2": page.cov[k].tolist(),
-                "epoch": float(page.epochs[k]) if np.isfinite(page.epochs[k]) else None,
-            }
-            for k, sid in enumerate(page.ids)
-        ],
-    }
+        return DatasetStationsGeoJSON.model_validate(
+            {**stations_geojson(page), "next_cursor": next_cursor}
+        )
+    return DatasetStationsOut.model_validate(
+        {
+            "frame": page.frame,
+            "total": len(sset),
+            "next_cursor": next_cursor,
+            "stations": [
+                {
+                    "id": sid,
+                    "xyz_m": page.xyz[k].tolist(),
+                    "cov_m2": page.cov[k].tolist(),
+                    "epoch": float(page.epochs[k]) if np.isfinite(page.epochs[k]) else None,
+                }
+                for k, sid in enumerate(page.ids)
+            ],
+        }
+    )

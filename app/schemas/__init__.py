@@ -27,7 +27,16 @@ from app.schemas.common import (
     SimilarityOptionsIn,
     Vector3,
 )
-from app.schemas.datasets import DatasetOut, DatasetRef
+from app.schemas.datasets import (
+    DatasetOut,
+    DatasetRef,
+    DatasetStationOut,
+    DatasetStationsGeoJSON,
+    DatasetStationsOut,
+    PointGeometry,
+    StationFeature,
+    StationProperties,
+)
 from app.schemas.networks import (
     AlertOut,
     EpochIngestOut,
@@ -89,6 +98,9 @@ __all__ = [
     "CorrespondenceIn",
     "DatasetOut",
     "DatasetRef",
+    "DatasetStationOut",
+    "DatasetStationsGeoJSON",
+    "DatasetStationsOut",
     "EllipseOut",
     "EpochIn",
     "EpochIngestOut",
@@ -115,6 +127,7 @@ __all__ = [
     "ParametersPoint",
     "PersistenceIn",
     "PlaneIn",
+    "PointGeometry",
     "Problem",
     "ReferenceIn",
     "ReferenceOut",
@@ -130,8 +143,10 @@ __all__ = [
     "SimilarityOptionsIn",
     "SimilarityRequest",
     "SimilarityResponse",
+    "StationFeature",
     "StationIn",
     "StationOut",
+    "StationProperties",
     "StationStatusOut",
     "StatusOut",
     "ThresholdsIn",
