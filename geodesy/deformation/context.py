@@ -29,6 +29,10 @@ from geodesy.similarity.estimate import estimate_validated
 
 @dataclass
 class FitContext:
+    """One analysis's inputs (validated), its options, and the fits of the station subsets
+    its search tried (kept by mask): what the detection strategies
+    (:mod:`geodesy.deformation.detection`) work on."""
+
     src: FloatArray
     tgt: FloatArray
     covs: EpochCovariances
@@ -61,6 +65,7 @@ class FitContext:
         return estimate_validated(self.src[mask], self.tgt[mask], covs, self.estimation, ids)
 
     def test(self, fit: SimilarityResult) -> GlobalTest:
+        """The global test of ``fit`` with the analysis's options."""
         o = self.options
         return global_test(
             2 * fit.cost,
@@ -168,6 +173,8 @@ class FitContext:
         return bool(usable(self.src, mask, self.options.model))
 
     def result(self, stable: BoolArray, history: list[str], decided: bool) -> DeformationResult:
+        """The result of the search's ``stable`` set: its fit, global test and station
+        records; undecidable when the final set fails the global test."""
         fit = self.fit(stable)
         gt = self.test(fit)
         st = self.station_tests(stable, fit)

@@ -11,6 +11,7 @@ UNDECIDABLE = "the global test fails on the final stable set: undecidable."
 
 
 def describe_test(gt: GlobalTest, n: int) -> str:
+    """The decision line of a global test ``gt`` of ``n`` stations."""
     verdict = "passes" if gt.passed else "fails"
     return (
         f"{n} stations: global test {gt.distribution} = {gt.statistic:.3f}, "

@@ -17,6 +17,7 @@ from geodesy.stations import StationSet
 
 
 def enu_rotation(xyz_m: FloatArray) -> FloatArray:
+    """The (3, 3) rotation from ECEF to East, North, Up at ``xyz_m`` ((3,), m, GRS80)."""
     lon, lat, _ = ecef2geodetic(np.asarray(xyz_m)[None])
     return ecef2enu_matrix(lon, lat)[0]
 

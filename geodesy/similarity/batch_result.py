@@ -122,6 +122,8 @@ def concatenate(parts: Sequence[SimilarityBatch]) -> SimilarityBatch:
 def empty_batch(
     B: int, errors: Sequence[str | None], uncertainty: Uncertainty = "apriori"
 ) -> SimilarityBatch:
+    """A batch of ``B`` problems of which none has an estimate (NaN figures), each failed
+    for its ``errors`` entry."""
     nan = np.full
     return SimilarityBatch(
         nan((B, 7), np.nan),

@@ -172,6 +172,8 @@ class Layout:
 
 
 def layout_of(version: str, path: str) -> Layout:
+    """The layout of a file of SINEX ``version`` (its header's): blank-separated fields for
+    0.05, the fixed columns of 1.00 on; a file error naming ``path`` for any other."""
     if not _VERSION_RE.fullmatch(version):
         raise file_error(
             path,
