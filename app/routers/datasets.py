@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
@@ -87,7 +87,7 @@ def get_stations(
     ] = None,
     limit: PageLimit = 1000,
     cursor: Cursor = None,
-) -> DatasetStationsOut | DatasetStationsGeoJSON:
+) -> dict[str, Any]:  # validated once, against response_model
     if epoch is not None:
         try:
             parse_epoch(epoch)
@@ -100,22 +100,18 @@ def get_stations(
     if next_cursor is not None:
         response.headers["X-Next-Cursor"] = next_cursor
     if format == "geojson":
-        return DatasetStationsGeoJSON.model_validate(
-            {**stations_geojson(page), "next_cursor": next_cursor}
-        )
-    return DatasetStationsOut.model_validate(
-        {
-            "frame": page.frame,
-            "total": len(sset),
-            "next_cursor": next_cursor,
-            "stations": [
-                {
-                    "id": sid,
-                    "xyz_m": page.xyz[k].tolist(),
-                    "cov_m2": page.cov[k].tolist(),
-                    "epoch": float(page.epochs[k]) if np.isfinite(page.epochs[k]) else None,
-                }
-                for k, sid in enumerate(page.ids)
-            ],
-        }
-    )
+        return {**stations_geojson(page), "next_cursor": next_cursor}
+    return {
+        "frame": page.frame,
+        "total": len(sset),
+        "next_cursor": next_cursor,
+        "stations": [
+            {
+                "id": sid,
+                "xyz_m": page.xyz[k].tolist(),
+                "cov_m2": page.cov[k].tolist(),
+                "epoch": float(page.epochs[k]) if np.isfinite(page.epochs[k]) else None,
+            }
+            for k, sid in enumerate(page.ids)
+        ],
+    }

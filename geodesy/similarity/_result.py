@@ -255,10 +255,11 @@ class SimilarityResult:
         """
         return self.transformation(points)
 
-    @property
+    @cached_property
     def transformation(self) -> Similarity:
         """The fitted transformation as a value, to apply, invert (``inv``), compose
-        (``@``), print as a matrix or a PROJ pipeline."""
+        (``@``), print as a matrix or a PROJ pipeline (built once: :meth:`transform` runs
+        on it in every round of a detection)."""
         return Similarity(self.quaternion_increment, self.translation)
 
     def transform_covariance(self, points: ArrayLike) -> FloatArray:

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any, TypeVar
 
-from sqlalchemy import func, select
+from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -65,9 +65,7 @@ class NetworkBase:
         return net
 
     def _out(self, s: Session, net: Network) -> NetworkOut:
-        count = s.scalar(
-            select(func.count()).select_from(NetworkEpoch).where(NetworkEpoch.network_id == net.id)
-        )
+        count = _epoch_count(s, net.id)
         return NetworkOut(
             id=net.id,
             name=net.name,
@@ -78,7 +76,7 @@ class NetworkBase:
             reference=_reference_out(s, net),
             persistence=PersistenceIn(**_persistence(net).__dict__),
             webhook_url=net.webhook_url,
-            epochs=int(count or 0) + (0 if _reference_has_row(s, net) else 1),
+            epochs=count + (0 if _reference_has_row(s, net) else 1),
             created=_utc(net.created).isoformat(),
         )
 
