@@ -118,7 +118,7 @@ def install(app: FastAPI, *, guard: KeyGuard) -> None:
             403: "Forbidden",
             404: "Not found",
             405: "Method not allowed",
-            409: "ConflictError",
+            409: "Conflict",
             413: "Content too large",
             429: "Too many requests",
         }

@@ -43,13 +43,13 @@ class ConflictError(ServiceError):
     """The request contradicts what is stored: a name taken, an epoch already there, a
     concurrent change."""
 
-    title = "ConflictError"
+    title = "Conflict"
 
 
 class BusyError(ServiceError):
     """The stored data kept changing under the request; retrying later succeeds."""
 
-    title = "BusyError"
+    title = "Busy"
 
 
 class QueueFullError(ServiceError):

@@ -83,14 +83,30 @@ STATUSES = {
     "JobInterruptedError": 500,
     "InternalError": 500,
 }
+TITLES = {  # the problem documents' titles and types are part of the API
+    "NotFoundError": "Not found",
+    "ConflictError": "Conflict",
+    "BusyError": "Busy",
+    "QueueFullError": "Too many requests",
+    "InvalidRequestError": "Invalid request",
+    "InvalidDataError": "Invalid data",
+    "InvalidFileError": "Invalid file",
+    "InvalidWebhookError": "Invalid webhook",
+    "InvalidReferenceError": "Invalid reference",
+    "NotGeocentricError": "Not geocentric",
+    "TooManyStationsError": "Too many stations",
+    "JobInterruptedError": "Interrupted",
+    "InternalError": "Internal error",
+}
 USAGE = {"NotFoundError", "ConflictError", "QueueFullError", "BusyError"}
 
 
 @pytest.mark.parametrize("cls", REFUSALS, ids=lambda c: c.__name__)
 def test_each_refusal_has_its_status_title_exit_code_and_fields(cls) -> None:
     err = cls("station 'A' is wrong", station="A")
+    assert set(TITLES) == {c.__name__ for c in REFUSALS}
     assert problem_of(err) == {
-        "title": cls.title,
+        "title": TITLES[cls.__name__],
         "status": STATUSES.get(cls.__name__, 422),
         "detail": "station 'A' is wrong",
         "station": "A",
