@@ -16,6 +16,7 @@ from geodesy.rotation import (
     quaternion_derivative_matrices,
     quaternion_jacobian,
 )
+from geodesy.similarity._uncertainty import PPB
 from geodesy.similarity.transform import Similarity
 
 PARAMETER_NAMES: tuple[str, ...] = (
@@ -44,12 +45,16 @@ class SimilarityResult:
     ----------
     method : str
         Estimator used.
+    transformation : Similarity
+        The fitted transformation as a value, to apply, invert (``inv``), compose
+        (``@``), print as a matrix or a PROJ pipeline. The seven attributes below up to
+        ``quaternion_increment`` are read from it.
     translation : (3,) ndarray
         Translation at the frame origin (m).
     scale : float
-        Scale factor ``s`` (dimensionless).
+        Scale factor ``s`` (dimensionless); exactly 1 when ``model`` fixes it.
     scale_change_ppb : float
-        ``(s - 1) * 1e9`` (ppb).
+        ``(s - 1) * 1e9`` (ppb); exactly 0 when ``model`` fixes the scale.
     rotation_matrix : (3, 3) ndarray
         Rotation ``R`` (orthonormal, det +1).
     rotation_vector_mas : (3,) ndarray
@@ -120,14 +125,7 @@ class SimilarityResult:
     """
 
     method: Method
-    translation: FloatArray
-    scale: float
-    scale_change_ppb: float
-    rotation_matrix: FloatArray
-    rotation_vector_mas: FloatArray
-    rotation_axis: FloatArray
-    rotation_angle_deg: float
-    quaternion_increment: FloatArray
+    transformation: Similarity
     covariance: FloatArray
     rotation_axis_covariance: FloatArray
     rotation_angle_sigma_deg: float
@@ -176,6 +174,48 @@ class SimilarityResult:
         """Covariance of the fitted residuals per station (n, 3, 3), m^2 (see the class
         docstring)."""
         return _read_only(self._residual_covariance())
+
+    # The transformation's parts, read from the value; the rigid and translation models fix
+    # the scale, so theirs is exactly 1 (the increment of a unit quaternion leaves rounding).
+    @property
+    def translation(self) -> FloatArray:
+        """Translation at the frame origin (3,), m."""
+        return self.transformation.translation
+
+    @property
+    def quaternion_increment(self) -> FloatArray:
+        """``q - (1, 0, 0, 0)`` (4,) of the unnormalised quaternion (see the class docstring)."""
+        return self.transformation.quaternion_increment
+
+    @property
+    def scale_change_ppb(self) -> float:
+        """``(s - 1) * 1e9`` (ppb); exactly 0 for the rigid and translation models."""
+        return PPB * self.transformation.scale_change if self.model == "similarity" else 0.0
+
+    @property
+    def scale(self) -> float:
+        """Scale factor ``s`` (dimensionless); exactly 1 for the rigid and translation models."""
+        return 1.0 + self.transformation.scale_change if self.model == "similarity" else 1.0
+
+    @cached_property
+    def rotation_matrix(self) -> FloatArray:
+        """Rotation ``R`` (3, 3), orthonormal, det +1."""
+        return _read_only(self.transformation.rotation_matrix)
+
+    @cached_property
+    def rotation_vector_mas(self) -> FloatArray:
+        """``angle * axis`` (3,), mas: the rx, ry, rz of :data:`PARAMETER_NAMES`."""
+        return _read_only(self.transformation.rotation_vector_mas)
+
+    @cached_property
+    def rotation_axis(self) -> FloatArray:
+        """Unit rotation axis (3,); the zero vector if the angle is exactly zero."""
+        return _read_only(self.transformation.rotation_axis)
+
+    @property
+    def rotation_angle_deg(self) -> float:
+        """Rotation angle about :attr:`rotation_axis`, in [0, 180] (degrees)."""
+        return self.transformation.rotation_angle_deg
 
     @property
     def parameters(self) -> FloatArray:
@@ -254,13 +294,6 @@ class SimilarityResult:
             ``p + (S - I) p + t`` to keep the small motion exact.
         """
         return self.transformation(points)
-
-    @cached_property
-    def transformation(self) -> Similarity:
-        """The fitted transformation as a value, to apply, invert (``inv``), compose
-        (``@``), print as a matrix or a PROJ pipeline (built once: :meth:`transform` runs
-        on it in every round of a detection)."""
-        return Similarity(self.quaternion_increment, self.translation)
 
     def transform_covariance(self, points: ArrayLike) -> FloatArray:
         """Covariance (n, 3, 3), m^2, of :meth:`transform` of error-free points.

@@ -34,7 +34,6 @@ from geodesy.options import (
     Uncertainty,
     resolve,
 )
-from geodesy.rotation import RAD2MAS, rotvec_from_quaternion
 from geodesy.similarity._iterate import (
     IterationOutcome,
     StepFunction,
@@ -63,6 +62,7 @@ from geodesy.similarity.gauss_helmert import (
     modified_gauss_helmert_step,
 )
 from geodesy.similarity.gauss_newton import gauss_newton_step
+from geodesy.similarity.transform import Similarity
 
 _STEPS: dict[str, StepFunction] = {
     "gauss_newton": gauss_newton_step,
@@ -398,10 +398,8 @@ def _build_result(
 ) -> SimilarityResult:
     state: ModelState = outcome.state
     dq, tau = state.theta[:4], state.theta[4:]
-    # |q|^2 - 1; exactly 0 when the model fixes the scale (restrict() leaves rounding)
-    scale_change = 0.0 if problem.model != "similarity" else 2.0 * dq[0] + float(dq @ dq)
-    rotvec_rad = rotvec_from_quaternion(state.q)
-    rotvec_mas = RAD2MAS * rotvec_rad
+    transformation = Similarity(dq, problem.translation_to_origin(tau, state.s_minus_i))
+    rotvec_mas = transformation.rotation_vector_mas
     src_centroid = centroid(src)
     G = parameter_jacobian(problem, state)
     G_centroid = G.copy()  # Molodensky-Badekas: translation of the centroid instead of the origin
@@ -412,18 +410,10 @@ def _build_result(
         c[fixed, :] = 0.0
         c[:, fixed] = 0.0
     axis_cov, angle_sigma_deg = axis_angle_covariance(rotvec_mas, cov7[3:6, 3:6])
-    angle_rad = float(np.linalg.norm(rotvec_rad))
     L = problem.length
     return SimilarityResult(
         method=opts.method,
-        translation=problem.translation_to_origin(tau, state.s_minus_i),
-        scale=1.0 + scale_change,
-        scale_change_ppb=1e9 * scale_change,
-        rotation_matrix=state.S / (state.q @ state.q),  # R = S / s
-        rotation_vector_mas=rotvec_mas,
-        rotation_axis=rotvec_rad / angle_rad if angle_rad > 0 else np.zeros(3),
-        rotation_angle_deg=float(np.degrees(angle_rad)),
-        quaternion_increment=dq.copy(),
+        transformation=transformation,
         covariance=cov7,
         rotation_axis_covariance=axis_cov,
         rotation_angle_sigma_deg=angle_sigma_deg,

@@ -14,6 +14,7 @@ Gauss-Newton vs. Gauss-Helmert", IPSJ SIG Technical Report (CVIM), 2011.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -134,7 +135,24 @@ class Similarity:
     @property
     def rotation_vector_mas(self) -> FloatArray:
         """``angle * axis`` (3,), mas."""
-        return RAD2MAS * rotvec_from_quaternion(self.quaternion)
+        return RAD2MAS * self._rotation_vector_rad
+
+    @property
+    def rotation_axis(self) -> FloatArray:
+        """Unit rotation axis (3,); the zero vector if the angle is exactly zero."""
+        w = self._rotation_vector_rad
+        angle = float(np.linalg.norm(w))
+        return w / angle if angle > 0 else np.zeros(3)
+
+    @property
+    def rotation_angle_deg(self) -> float:
+        """Rotation angle about :attr:`rotation_axis`, in [0, 180] (degrees)."""
+        return float(np.degrees(np.linalg.norm(self._rotation_vector_rad)))
+
+    @cached_property
+    def _rotation_vector_rad(self) -> FloatArray:
+        # read by the three properties above and by the fit's records: computed once
+        return rotvec_from_quaternion(self.quaternion)
 
     @property
     def parameters(self) -> FloatArray:

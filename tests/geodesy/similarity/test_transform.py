@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from geodesy import InputShapeError, estimate_similarity
 from geodesy.similarity import Similarity
@@ -82,9 +83,31 @@ def test_the_fit_returns_its_transformation(istanbul) -> None:
     fit = estimate_similarity(src, tgt, a.cov, b.cov)
     t = fit.transformation
     np.testing.assert_array_equal(t(src), fit.transform(src))
-    np.testing.assert_allclose(t.parameters, fit.parameters, rtol=1e-12, atol=1e-12)
-    assert t.scale == pytest.approx(fit.scale, rel=1e-15)
-    np.testing.assert_allclose(t.rotation_matrix, fit.rotation_matrix, atol=1e-15)
+    np.testing.assert_array_equal(t.parameters, fit.parameters)
     assert t.to_proj_pipeline() == fit.to_proj_pipeline()
+    # the fit's transform fields are the value's, and agree with scipy's rotation and with
+    # the homogeneous matrix
+    R = fit.rotation_matrix
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+    rotvec_rad = np.radians(fit.rotation_angle_deg) * fit.rotation_axis
+    np.testing.assert_allclose(rotvec_rad * 180 / np.pi * 3.6e6, fit.rotation_vector_mas)
+    np.testing.assert_allclose(Rotation.from_rotvec(rotvec_rad).as_matrix(), R, atol=1e-15)
+    np.testing.assert_allclose(t.as_matrix()[:3, :3], fit.scale * R, rtol=0, atol=1e-15)
+    assert fit.scale_change_ppb == pytest.approx((fit.scale - 1.0) * 1e9, rel=1e-6)
+    np.testing.assert_array_equal(fit.quaternion, t.quaternion)
+    for name in ("rotation_matrix", "rotation_vector_mas", "rotation_axis", "translation"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(fit, name)[0] = 1.0
     # the inverse carries epoch 2 back onto epoch 1 as the fit's residuals allow
     np.testing.assert_allclose(t.inv()(tgt), src, atol=0.05)
+
+
+@pytest.mark.parametrize("model", ["rigid", "translation"])
+def test_a_fixed_scale_is_exactly_one_in_the_fit(istanbul, model: str) -> None:
+    """The increment of a unit quaternion leaves rounding in ``|q|^2``; the fit of a model
+    that fixes the scale reports it as exactly 1 (0 ppb), its transformation as computed."""
+    a, b = istanbul
+    fit = estimate_similarity(a.xyz, b.xyz, a.cov, b.cov, model=model)
+    assert fit.scale == 1.0 and fit.scale_change_ppb == 0.0 and fit.parameters[6] == 0.0
+    assert abs(fit.transformation.scale_change) < 1e-15
+    np.testing.assert_allclose(fit.transformation(a.xyz), fit.transform(a.xyz), rtol=0)
