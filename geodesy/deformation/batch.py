@@ -39,7 +39,7 @@ from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.frames import LocalAxes, local_axes_of_epochs
 from geodesy.limits import MAX_COORDINATE
 from geodesy.options import AnalysisOptions, EstimationOptions
-from geodesy.similarity.batch import CHUNK_STATIONS, batch_runs, stacked_inputs
+from geodesy.similarity.batch import batch_runs, chunks, stacked_inputs
 from geodesy.similarity.batch_fit import BatchFit, fit_batch
 from geodesy.similarity.batch_result import SimilarityBatch, concatenate
 from geodesy.similarity.estimate import result_at
@@ -222,18 +222,7 @@ def analyze_deformation_batch(
     names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
     if len(names) != n or len(set(names)) != n:
         raise InputShapeError("analyze_deformation_batch: ids must be unique, one per station.")
-    chunk = max(1, CHUNK_STATIONS // max(n, 1))
-    parts = [
-        _Search(
-            src[k : k + chunk],
-            tgt[k : k + chunk],
-            cs[k : k + chunk],
-            ct[k : k + chunk],
-            names,
-            opts,
-        )
-        for k in range(0, B, chunk)
-    ]
+    parts = [_Search(src[k], tgt[k], cs[k], ct[k], names, opts) for k in chunks(B, n)]
     for part in parts:
         part.run()
     return _collect(parts, names, opts, (src, tgt, cs, ct))

@@ -12,6 +12,8 @@ gets an error message and NaN results; the others are unaffected.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -88,19 +90,8 @@ def estimate_similarity_batch(
     present = np.ones((B, n), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     if present.shape != (B, n):
         raise InputShapeError(f"estimate_similarity_batch: expected mask ({B}, {n}).")
-    # chunks of problems whose arrays stay in cache: one call of 100,000 problems costs
-    # twice what 25 calls of 4,000 do
-    chunk = max(1, CHUNK_STATIONS // max(n, 1))
     parts = [
-        fit_batch(
-            src[k : k + chunk],
-            tgt[k : k + chunk],
-            cs[k : k + chunk],
-            ct[k : k + chunk],
-            present[k : k + chunk],
-            opts,
-        ).estimate
-        for k in range(0, B, chunk)
+        fit_batch(src[k], tgt[k], cs[k], ct[k], present[k], opts).estimate for k in chunks(B, n)
     ]
     return parts[0] if len(parts) == 1 else concatenate(parts)
 
@@ -133,3 +124,15 @@ def stacked_inputs(
 
 CHUNK_STATIONS = 40_000
 """Stations (summed over problems) per vectorised pass."""
+
+
+def chunks(B: int, n: int) -> Iterator[slice]:
+    """Slices of the batch axis of ``B`` problems of ``n`` stations, parts of about
+    :data:`CHUNK_STATIONS` stations.
+
+    Parts whose arrays stay in cache: one pass over 100,000 problems costs twice what
+    25 passes over 4,000 do.
+    """
+    size = max(1, CHUNK_STATIONS // max(n, 1))
+    for k in range(0, B, size):
+        yield slice(k, k + size)

@@ -10,11 +10,11 @@ import pytest
 from geodesy import AnalysisOptions, analyze_deformation, analyze_deformation_batch
 from geodesy.covariance import block_diagonal
 from geodesy.deformation import DeformationResult
-from geodesy.deformation import batch as deformation_batch
 from geodesy.deformation.batch import DeformationBatch
 from geodesy.exceptions import GeodesyError, InputShapeError, OptionError
 from geodesy.pairing import analyze_pairs, pair_epochs, stack_pairs
 from geodesy.samples import synthetic_monitoring_epochs
+from geodesy.similarity import batch as similarity_batch
 from tests.networks import regional_batch
 
 
@@ -176,7 +176,7 @@ def test_chunks_do_not_change_the_result(monkeypatch: pytest.MonkeyPatch) -> Non
     args, ids = _monitoring_stack(12)
     options = AnalysisOptions(alpha=0.001)
     whole = analyze_deformation_batch(*args, ids=ids, options=options)
-    monkeypatch.setattr(deformation_batch, "CHUNK_STATIONS", 5 * len(ids))  # 5 epochs a chunk
+    monkeypatch.setattr(similarity_batch, "CHUNK_STATIONS", 5 * len(ids))  # 5 epochs a chunk
     parts = analyze_deformation_batch(*args, ids=ids, options=options)
     assert parts.history == whole.history
     np.testing.assert_array_equal(parts.stable, whole.stable)
