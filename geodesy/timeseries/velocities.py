@@ -14,6 +14,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,23 +84,17 @@ def fit_file(
     steps, series = options.steps_of(series)
     if options.screen_outliers:
         series = screen_outliers(series, periods_yr=options.periods_yr, steps=steps)
+    # the trajectory's terms, the same for a fit and for a step search
+    terms: dict[str, Any] = {
+        "noise": options.noise,
+        "periods_yr": options.periods_yr,
+        "steps": steps,
+        "reference_epoch": options.reference_epoch,
+    }
     if options.find_steps:
-        search = find_steps(
-            series,
-            noise=options.noise,
-            periods_yr=options.periods_yr,
-            steps=steps,
-            reference_epoch=options.reference_epoch,
-        )
+        search = find_steps(series, **terms)
         return series, search.trajectory, search
-    fit = fit_trajectory(
-        series,
-        noise=options.noise,
-        periods_yr=options.periods_yr,
-        steps=steps,
-        reference_epoch=options.reference_epoch,
-    )
-    return series, fit, None
+    return series, fit_trajectory(series, **terms), None
 
 
 @dataclass(frozen=True)
