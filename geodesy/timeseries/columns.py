@@ -45,6 +45,13 @@ class _Table:
                     )
             return out  # every cell a number after all (e.g. Fortran "1.0D-03")
 
+    def refuse(self, bad: np.ndarray, field: str, message: Callable[..., str]) -> None:
+        """Raise the file error of the first record where ``bad`` (n,) bool holds, naming
+        its line and ``field``; ``message(k)`` says what is wrong with record ``k``."""
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise file_error(self.path, message(k), line=int(self.lines[k]), field=field)
+
 
 def _table(
     path: str | Path,
@@ -60,14 +67,11 @@ def _table(
 
 def _one_site(table: _Table, col: int = 0) -> str:
     site = table.cells[0, col]
-    bad = np.flatnonzero(table.cells[:, col] != site)
-    if bad.size:
-        raise file_error(
-            table.path,
-            f"station {str(table.cells[bad[0], col])!r} in a file of {str(site)!r}.",
-            line=int(table.lines[bad[0]]),
-            field=table.fields[col],
-        )
+    table.refuse(
+        table.cells[:, col] != site,
+        table.fields[col],
+        lambda k: f"station {str(table.cells[k, col])!r} in a file of {str(site)!r}.",
+    )
     return str(site)
 
 
@@ -91,14 +95,9 @@ def _dates(table: _Table, col: int, fmt: str, text: np.ndarray | None = None) ->
     column) in ``fmt``; a bad one is named by line and field."""
     values = table.cells[:, col] if text is None else text
     parsed = pd.to_datetime(pd.Series(values), format=fmt, errors="coerce")
-    bad = np.flatnonzero(parsed.isna().to_numpy())
-    if bad.size:
-        raise file_error(
-            table.path,
-            f"not a date: {str(values[bad[0]])!r}.",
-            line=int(table.lines[bad[0]]),
-            field=table.fields[col],
-        )
+    table.refuse(
+        parsed.isna().to_numpy(), table.fields[col], lambda k: f"not a date: {str(values[k])!r}."
+    )
     return parsed.to_numpy().astype("datetime64[s]")
 
 
@@ -124,23 +123,15 @@ def _covariance(
                 f"{first}); their correlations are taken as zero."
             )
             corr = np.where(bad[:, None], 0.0, corr)
-    for k in range(3):
-        bad = np.flatnonzero(~(sig[:, k] >= 0))
-        if bad.size:
-            raise file_error(
-                table.path,
-                f"negative standard deviation {sig[bad[0], k]}.",
-                line=int(table.lines[bad[0]]),
-                field=names[k],
-            )
-        bad = np.flatnonzero(~(np.abs(corr[:, k]) <= 1))
-        if bad.size:
-            raise file_error(
-                table.path,
-                f"correlation {corr[bad[0], k]} outside [-1, 1].",
-                line=int(table.lines[bad[0]]),
-                field=names[3 + k],
-            )
+    for c in range(3):
+        table.refuse(
+            ~(sig[:, c] >= 0), names[c], lambda k, c=c: f"negative standard deviation {sig[k, c]}."
+        )
+        table.refuse(
+            ~(np.abs(corr[:, c]) <= 1),
+            names[3 + c],
+            lambda k, c=c: f"correlation {corr[k, c]} outside [-1, 1].",
+        )
     cov = cov_from_sigma_corr(sig, corr)
     return 0.5 * (cov + cov.transpose(0, 2, 1))  # exactly symmetric (the CSV keeps one triangle)
 

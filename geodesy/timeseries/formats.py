@@ -199,12 +199,11 @@ def _read_neu(path: str | Path) -> TimeSeries:
     v = t.numbers([1, 2, 3, 4, 5, 6, 7, 8])
     year, doy = v[:, 0].astype(int), v[:, 1].astype(int)
     leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
-    bad = np.flatnonzero((doy < 1) | (doy > 365 + leap) | (v[:, 1] != doy))
-    if bad.size:
-        raise file_error(
-            path, f"day of year {v[bad[0], 1]:g} is not a day of {year[bad[0]]}.",
-            line=int(t.lines[bad[0]]), field="doy",
-        )  # fmt: skip
+    t.refuse(
+        (doy < 1) | (doy > 365 + leap) | (v[:, 1] != doy),
+        "doy",
+        lambda k: f"day of year {v[k, 1]:g} is not a day of {year[k]}.",
+    )
     days = (year - 1970).astype("datetime64[Y]").astype("datetime64[D]") + (doy - 1).astype(
         "timedelta64[D]"
     )
@@ -227,9 +226,7 @@ def _read_jpl_series(path: str | Path) -> TimeSeries:
         pd.DataFrame(ymdhms, columns=["year", "month", "day", "hour", "minute", "second"]),
         errors="coerce",
     )
-    if when.isna().any():
-        k = int(np.flatnonzero(when.isna().to_numpy())[0])
-        raise file_error(path, "not a date and time.", line=int(t.lines[k]), field="year")
+    t.refuse(when.isna().to_numpy(), "year", lambda k: "not a date and time.")
     found: list[str] = []  # JPL's files hold "correlations" up to 1.5 (LHAS: 238 of 3762)
     cov = _covariance(t, v[:, 3:6], v[:, 6:9], SERIES[4:10], found)
     station = Path(path).name.split(".")[0].upper()
@@ -263,11 +260,11 @@ def _read_csv(path: str | Path) -> TimeSeries:
     site = _one_site(t)
     v = t.numbers(list(range(1, 11)))
     epochs = v[:, 0]
-    if np.any(np.diff(epochs) <= 0):
-        k = int(np.flatnonzero(np.diff(epochs) <= 0)[0]) + 1
-        raise file_error(
-            path, "epochs must strictly increase.", line=int(t.lines[k]), field="epoch"
-        )
+    t.refuse(
+        np.concatenate([[False], np.diff(epochs) <= 0]),
+        "epoch",
+        lambda k: "epochs must strictly increase.",
+    )
     return TimeSeries(
         site,
         epochs,
