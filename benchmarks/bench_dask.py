@@ -19,16 +19,18 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import sys
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-import distributed
-
 from geodesy.cli import main as geodesy
 from geodesy.io import write_station_csv
 from geodesy.samples import synthetic_monitoring_epochs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.dask_cluster import loopback_cluster
 
 
 def timed_batch(files: list[str], out: Path, scheduler: str | None) -> tuple[float, bytes]:
@@ -90,14 +92,7 @@ def compare(title: str, run: Callable[[str, str | None], tuple[float, object]]) 
     seconds, expected = run("local", None)
     results = {"in process": seconds}
     for workers in (1, 2):
-        with distributed.LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=40,
-        ) as cluster:
+        with loopback_cluster(workers) as cluster:
             seconds, output = run(f"dask{workers}", cluster.scheduler_address)
         assert output == expected
         results[f"dask, {workers} worker(s)"] = seconds

@@ -22,14 +22,9 @@ REFERENCE = DATA / "istanbul_1997-10.csv"
 @pytest.fixture(scope="module")
 def cluster():
     """A LocalCluster of 2 worker processes on 127.0.0.1 (no dashboard)."""
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    ) as c:
+    from tests.dask_cluster import loopback_cluster
+
+    with loopback_cluster(2) as c:
         yield c
 
 
