@@ -84,13 +84,7 @@ def test_the_summaries_of_a_0003_database_get_their_latest_state(
     db = Database(_url(tmp_path, database_url))
     _upgrade_to(db, "0003")
     with db.engine.begin() as conn:
-        conn.execute(
-            text(
-                "INSERT INTO networks (id, name, options, thresholds, created) "
-                "VALUES ('n', 'n', '{}', '{}', :c)"
-            ),
-            {"c": now()},
-        )
+        _network(conn, "n")
         for station, key, state in (("A", 1, "ok"), ("A", 2, "alarm"), ("B", 1, "warning")):
             conn.execute(
                 text(
@@ -124,14 +118,8 @@ def test_a_0004_network_keeps_deciding_each_epoch_alone(tmp_path: Path, database
     db = Database(_url(tmp_path, database_url))
     _upgrade_to(db, "0004")
     with db.engine.begin() as conn:
-        conn.execute(
-            text(
-                "INSERT INTO networks (id, name, options, thresholds, created) VALUES "
-                "('n', 'old', '{}', :t, :c)"
-            ),
-            {"t": '{"horizontal_mm": {"warning": 1, "alarm": 2}, "vertical_mm": '
-             '{"warning": 1, "alarm": 2}}', "c": now()},
-        )  # fmt: skip
+        thresholds = '{"horizontal_mm": {"warning": 1, "alarm": 2}, "vertical_mm": {"warning": 1, "alarm": 2}}'
+        _network(conn, "n", name="old", thresholds=thresholds)
     db.upgrade()
     assert db.revision() == HEAD
     networks = NetworkService(db, DatasetStore(db, tmp_path / "var"), 100, notify=print)
@@ -152,13 +140,7 @@ def test_a_0005_network_with_a_webhook_gets_its_secret(tmp_path: Path, database_
             ("b", None),
             ("c", "https://e.org/"),
         ):
-            conn.execute(
-                text(
-                    "INSERT INTO networks (id, name, options, thresholds, webhook_url, created) "
-                    "VALUES (:i, :i, '{}', '{}', :u, :c)"
-                ),
-                {"i": network_id, "u": url, "c": now()},
-            )
+            _network(conn, network_id, webhook_url=url)
     db.upgrade()
     assert db.revision() == HEAD
     with db.engine.connect() as conn:
@@ -326,13 +308,14 @@ def test_an_ingest_that_died_leaves_no_dataset_after_a_restart(app_client) -> No
         assert own.json()["id"] in kept and client.get(f"/v1/networks/{net}").json()["epochs"] == 2
 
 
-def _network(conn, network_id: str) -> None:
+def _network(
+    conn, network_id: str, *, name: str | None = None, thresholds: str = "{}", **more: str | None
+) -> None:
+    """A network row with the columns of every revision (``more``: columns of later ones)."""
+    values = {"id": network_id, "name": name or network_id, "options": "{}"}
+    values |= {"thresholds": thresholds, "created": now(), **more}
     conn.execute(
-        text(
-            "INSERT INTO networks (id, name, options, thresholds, created) "
-            "VALUES (:i, :i, '{}', '{}', :c)"
-        ),
-        {"i": network_id, "c": now()},
+        text(f"INSERT INTO networks ({', '.join(values)}) VALUES (:{', :'.join(values)})"), values
     )
 
 
