@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from geodesy.cli import option_flags
+from geodesy.cli import option_flags, scheduler_flag
 from geodesy.exceptions import OptionError
 from geodesy.io import FORMATS
 from geodesy.monitoring import (
@@ -24,6 +24,9 @@ DEFAULT_WARNING_MM = (
     DEFAULT_THRESHOLDS.horizontal_warning_mm,
     DEFAULT_THRESHOLDS.vertical_warning_mm,
 )
+
+
+SCHEDULER_DEFAULT = "GEODESY_DASK_SCHEDULER, unset: in this process"
 
 
 DEFAULT_ALARM_MM = (DEFAULT_THRESHOLDS.horizontal_alarm_mm, DEFAULT_THRESHOLDS.vertical_alarm_mm)
@@ -145,12 +148,7 @@ def parser() -> argparse.ArgumentParser:
     ingest.add_argument("files", metavar="FILE", nargs="+")
     ingest.add_argument("--format", choices=FORMATS, help="default: detected from the content")
     ingest.add_argument("--epoch", help="epoch of a file that gives none (one FILE only)")
-    ingest.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="dask.distributed scheduler (tcp://host:8786) that runs the analyses "
-        "(default: GEODESY_DASK_SCHEDULER; unset: in this process)",
-    )
+    scheduler_flag(ingest, "the analyses", SCHEDULER_DEFAULT)
     imp = sub.add_parser(
         "import",
         parents=[store],
@@ -174,11 +172,7 @@ def parser() -> argparse.ArgumentParser:
         help="records to network epochs: one a UTC day (at noon), or records at the same "
         "time (default: %(default)s)",
     )
-    imp.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="dask.distributed scheduler that runs the analyses (default: GEODESY_DASK_SCHEDULER)",
-    )
+    scheduler_flag(imp, "the analyses", SCHEDULER_DEFAULT)
     imp.add_argument("--json", action="store_true", help="what the import did, as JSON")
     alerts = sub.add_parser("alerts", parents=[store], help="the network's alerts")
     alerts.add_argument("name", metavar="NAME")

@@ -28,6 +28,7 @@ from geodesy.cli.common import (
     error_text,
     option_flags,
     progress,
+    scheduler_flag,
 )
 from geodesy.cli.main import main
 
@@ -42,4 +43,5 @@ __all__ = [
     "main",
     "option_flags",
     "progress",
+    "scheduler_flag",
 ]

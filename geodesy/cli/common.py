@@ -68,6 +68,17 @@ def _two_files() -> argparse.ArgumentParser:
     return p
 
 
+def scheduler_flag(parser: argparse.ArgumentParser, tasks: str, default: str) -> None:
+    """The ``--scheduler ADDRESS`` flag of a command whose ``tasks`` (e.g. "the epochs") can
+    run on a ``dask.distributed`` cluster; ``default`` says where they run without it."""
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help=f"run {tasks} as tasks of this dask.distributed scheduler (tcp://host:8786; "
+        f"pip install 'geodesy[dask]'); default: {default}. The results are the same.",
+    )
+
+
 def option_flags(cls: type, title: str, skip: type | None = None) -> argparse.ArgumentParser:
     """One flag per field of the options class ``cls`` (less those of ``skip``).
 

@@ -23,6 +23,7 @@ from geodesy.cli.common import (
     _two_files,
     _UndecidableError,
     error_text,
+    scheduler_flag,
 )
 from geodesy.cli.pairs import _cmd_analyze, _cmd_demo, _cmd_estimate, _cmd_report
 from geodesy.cli.triangulate import _cmd_triangulate
@@ -76,12 +77,7 @@ def _parser(plugins: dict[str, EntryPoint]) -> argparse.ArgumentParser:
         "-o", "--output", required=True, help="results CSV (parameters and sigmas per epoch)"
     )
     bat.add_argument("--plot", help="PNG of the parameters against epoch with sigma bands")
-    bat.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run the epochs as tasks of this dask.distributed scheduler (tcp://host:8786; "
-        "pip install 'geodesy[dask]'); default: in this process. The results are the same.",
-    )
+    scheduler_flag(bat, "the epochs", "in this process")
     tri = sub.add_parser(
         "triangulate",
         help="3-D points with covariances from two calibrated images",

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesy.cli.common import scheduler_flag
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
@@ -84,12 +85,7 @@ def parser() -> argparse.ArgumentParser:
     vel = sub.add_parser("velocity", parents=[common], help="velocities of many stations")
     vel.add_argument("files", metavar="FILES", nargs="+")
     vel.add_argument("-o", "--output", required=True, help="CSV, one row per station and method")
-    vel.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="fit the stations as tasks of this dask.distributed scheduler (tcp://host:8786; "
-        "pip install 'geodesy[dask]'); default: in this process. The rows are the same.",
-    )
+    scheduler_flag(vel, "the stations' fits", "in this process")
     return p
 
 
