@@ -8,6 +8,7 @@ each option must change what it documents.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 from pathlib import Path
 
@@ -269,3 +270,22 @@ def test_openapi_has_every_option_with_its_default(client, model, cls: type) -> 
 def test_the_docs_show_the_options_table_of_the_code() -> None:
     page = (Path(__file__).resolve().parents[2] / "docs" / "options.md").read_text()
     assert options_table() in page  # regenerate with `geodesy options`
+
+
+@pytest.mark.parametrize(
+    ("function", "cls"),
+    [(estimate_similarity, EstimationOptions), (analyze_deformation, AnalysisOptions)],
+)
+def test_the_keywords_of_a_function_are_its_options(function, cls) -> None:
+    """The public functions spell their options out as keywords (so that ``help()`` and
+    editors show them) and build the options object from them: the keywords must be the
+    fields of the options class with its defaults, or one would be dropped without a
+    word."""
+    not_options = {"cross_cov", "options", "ids"}
+    keywords = {
+        name: p.default
+        for name, p in inspect.signature(function).parameters.items()
+        if p.kind is p.KEYWORD_ONLY and name not in not_options
+    }
+    fields = {f.name: f.default for f in dataclasses.fields(cls)}
+    assert keywords == fields
