@@ -98,13 +98,17 @@ class StationOut(Model):
 
 
 class GlobalTestOut(Model):
-    statistic: float
-    distribution: str
-    dof: int
-    critical_value: float
+    """The test that all stations follow one similarity (geodesy.GlobalTest)."""
+
+    statistic: float = Field(
+        description="2J (chi^2 form) or 2J / f / sigma0^2 (F form), dimensionless."
+    )
+    distribution: str = Field(description='"chi2(f)" or "F(f, f0)".')
+    dof: int = Field(description="f = 3n - m: 3 per station less the parameters.")
+    critical_value: float = Field(description="Quantile 1 - alpha of the distribution.")
     p_value: float
-    alpha: float
-    passed: bool
+    alpha: float = Field(description="Significance level of the test.")
+    passed: bool = Field(description="p_value >= alpha: no evidence against one similarity.")
     variance_factor: float = Field(description="2J / dof (dimensionless).")
 
 
