@@ -41,7 +41,7 @@ from geodesy.limits import MAX_COORDINATE
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.similarity.batch import batch_runs, chunks, stacked_inputs
 from geodesy.similarity.batch_fit import BatchFit, fit_batch
-from geodesy.similarity.batch_result import SimilarityBatch, concatenate
+from geodesy.similarity.batch_result import PerProblem, SimilarityBatch, concatenate
 from geodesy.similarity.estimate import result_at
 
 BATCH_DETECTIONS = ("exclusion", "none")
@@ -58,7 +58,7 @@ def batch_analysis_runs(options: AnalysisOptions) -> bool:
 
 
 @dataclass(frozen=True)
-class DeformationBatch:
+class DeformationBatch(PerProblem):
     """The analyses of ``B`` epochs of the same stations (NaN figures where ``errors``
     names an epoch).
 
@@ -101,14 +101,6 @@ class DeformationBatch:
     # state, for result()
     _inputs: tuple[FloatArray, ...] = field(repr=False, compare=False)
     _fits: _FitState = field(repr=False, compare=False)
-
-    def __len__(self) -> int:
-        return self.stable.shape[0]
-
-    @property
-    def ok(self) -> BoolArray:
-        """(B,) bool: the epochs with an analysis."""
-        return np.array([e is None for e in self.errors])
 
     @property
     def moved(self) -> BoolArray:

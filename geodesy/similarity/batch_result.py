@@ -14,8 +14,22 @@ from geodesy.options import Uncertainty
 from geodesy.similarity._result import SimilarityResult
 
 
+class PerProblem:
+    """What a batch's result says of its ``B`` problems: how many, and which have one."""
+
+    errors: tuple[str | None, ...]
+
+    def __len__(self) -> int:
+        return len(self.errors)
+
+    @property
+    def ok(self) -> BoolArray:
+        """(B,) bool: the problems (epochs) with a result, ``errors`` None."""
+        return np.array([e is None for e in self.errors])
+
+
 @dataclass(frozen=True)
-class SimilarityBatch:
+class SimilarityBatch(PerProblem):
     """The estimates of ``B`` problems (NaN rows where ``errors`` names a problem).
 
     Attributes
@@ -48,14 +62,6 @@ class SimilarityBatch:
     converged: BoolArray
     errors: tuple[str | None, ...]
     uncertainty: Uncertainty = "apriori"
-
-    def __len__(self) -> int:
-        return self.cost.shape[0]
-
-    @property
-    def ok(self) -> BoolArray:
-        """(B,) bool: the problems with an estimate."""
-        return np.array([e is None for e in self.errors])
 
     @property
     def sigmas(self) -> FloatArray:
