@@ -82,51 +82,51 @@ def _snapshot(c: httpx.Client, net: str) -> dict:
     }
 
 
+@pytest.fixture
+def server(tmp_path: Path, database_url):
+    """The service (``python -m app``) with 2 worker processes, on both databases."""
+    live = Server(
+        tmp_path / "var", workers=2, **({"database_url": database_url} if database_url else {})
+    )
+    yield live
+    live.stop()
+
+
 @pytest.mark.slow
-def test_concurrent_ingests_equal_a_sequential_run(tmp_path: Path, database_url) -> None:
+def test_concurrent_ingests_equal_a_sequential_run(server: Server) -> None:
     epochs = _epochs()
-    settings = {"workers": 2, **({"database_url": database_url} if database_url else {})}
-    server = Server(tmp_path / "var", **settings)
-    try:
-        with httpx.Client(base_url=server.url, timeout=120) as c:
-            for round_ in range(3):
-                sequential = _network(c, f"sequential-{round_}")
-                assert set(_post_all(server.url, sequential, epochs)) == {201}
-                concurrent = _network(c, f"concurrent-{round_}")
-                assert _post_all(server.url, concurrent, epochs[:1]) == [201]  # the reference
-                with ThreadPoolExecutor(2) as pool:  # two clients, alternate epochs
-                    parts = [epochs[1::2], epochs[2::2]]
-                    codes = pool.map(_post_all, [server.url] * 2, [concurrent] * 2, parts)
-                    assert {code for part in codes for code in part} == {201}
-                a, b = _snapshot(c, sequential), _snapshot(c, concurrent)
-                assert len(a["alerts"]) >= len(epochs) - 2  # S05 changes at every epoch
-                assert a["alerts"] == b["alerts"] and a["states"] == b["states"]
-                assert a["series"] == b["series"] and a["epochs"] == b["epochs"] == len(epochs)
-                for sid, v in a["velocities"].items():  # sums in another order: round-off
-                    np.testing.assert_allclose(b["velocities"][sid], v, rtol=1e-9, atol=1e-9)
-    finally:
-        server.stop()
+    with httpx.Client(base_url=server.url, timeout=120) as c:
+        for round_ in range(3):
+            sequential = _network(c, f"sequential-{round_}")
+            assert set(_post_all(server.url, sequential, epochs)) == {201}
+            concurrent = _network(c, f"concurrent-{round_}")
+            assert _post_all(server.url, concurrent, epochs[:1]) == [201]  # the reference
+            with ThreadPoolExecutor(2) as pool:  # two clients, alternate epochs
+                parts = [epochs[1::2], epochs[2::2]]
+                codes = pool.map(_post_all, [server.url] * 2, [concurrent] * 2, parts)
+                assert {code for part in codes for code in part} == {201}
+            a, b = _snapshot(c, sequential), _snapshot(c, concurrent)
+            assert len(a["alerts"]) >= len(epochs) - 2  # S05 changes at every epoch
+            assert a["alerts"] == b["alerts"] and a["states"] == b["states"]
+            assert a["series"] == b["series"] and a["epochs"] == b["epochs"] == len(epochs)
+            for sid, v in a["velocities"].items():  # sums in another order: round-off
+                np.testing.assert_allclose(b["velocities"][sid], v, rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.slow
-def test_the_same_epoch_from_two_clients_is_201_and_409(tmp_path: Path, database_url) -> None:
+def test_the_same_epoch_from_two_clients_is_201_and_409(server: Server) -> None:
     epochs = _epochs(4)
-    settings = {"workers": 2, **({"database_url": database_url} if database_url else {})}
-    server = Server(tmp_path / "var", **settings)
-    try:
-        with httpx.Client(base_url=server.url, timeout=120) as c:
-            for round_ in range(6):
-                net = _network(c, f"race-{round_}")
-                start = threading.Barrier(2)
+    with httpx.Client(base_url=server.url, timeout=120) as c:
+        for round_ in range(6):
+            net = _network(c, f"race-{round_}")
+            start = threading.Barrier(2)
 
-                def post(body: dict, net: str = net, start: threading.Barrier = start) -> int:
-                    with httpx.Client(base_url=server.url, timeout=120) as own:
-                        start.wait()
-                        return own.post(f"{net}/epochs", json=body).status_code
+            def post(body: dict, net: str = net, start: threading.Barrier = start) -> int:
+                with httpx.Client(base_url=server.url, timeout=120) as own:
+                    start.wait()
+                    return own.post(f"{net}/epochs", json=body).status_code
 
-                for body in epochs[:2]:  # the reference epoch, then an analysed one
-                    with ThreadPoolExecutor(2) as pool:
-                        assert sorted(pool.map(post, [body, body])) == [201, 409]
-                assert c.get(net).json()["epochs"] == 2
-    finally:
-        server.stop()
+            for body in epochs[:2]:  # the reference epoch, then an analysed one
+                with ThreadPoolExecutor(2) as pool:
+                    assert sorted(pool.map(post, [body, body])) == [201, 409]
+            assert c.get(net).json()["epochs"] == 2
