@@ -119,33 +119,50 @@ def vertical(result: DeformationResult) -> bytes:
 def convergence(traces: Mapping[str, Sequence[float]]) -> bytes:
     """J - J_final per iteration for every method (log scale)."""
     final = min(min(t) for t in traces.values())
-    fig = Figure(figsize=(7, 3.5))
-    ax = fig.subplots()
-    for name, trace in traces.items():
-        gap = np.maximum(np.asarray(trace) - final, 1e-18 * final)
-        ax.semilogy(range(len(trace)), gap, "o-", label=name)
-    ax.set_xlabel("iteration (from the identity)")
-    ax.set_ylabel("J - J_min")
-    ax.set_title("Convergence of the iterative methods")
-    ax.legend()
-    ax.grid(alpha=0.3, which="both")
-    return _png(fig)
+    gaps = {
+        name: np.maximum(np.asarray(trace) - final, 1e-18 * final) for name, trace in traces.items()
+    }
+    return _per_iteration(
+        gaps, "iteration (from the identity)", "J - J_min", "Convergence of the iterative methods"
+    )
 
 
 def cancellation(with_conditioning: Sequence[float], without: Sequence[float]) -> bytes:
     """|J_k / J_ref - 1| per iteration with and without conditioning (seed 001, Table 3);
     ``J_ref`` is the last conditioned value."""
     ref = with_conditioning[-1]
+    gaps = {
+        label: np.maximum(np.abs(np.asarray(trace) / ref - 1.0), 1e-17)
+        for label, trace in (("conditioned", with_conditioning), ("raw coordinates", without))
+    }
+    return _per_iteration(
+        gaps,
+        "iteration (Gauss-Newton from the identity)",
+        "|J_k / J_final - 1|",
+        "Cancellation: J per iteration with and without conditioning",
+        eps_line=True,
+    )
+
+
+def _per_iteration(
+    curves: Mapping[str, FloatArray],
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    *,
+    eps_line: bool = False,
+) -> bytes:
+    """Curves against the iteration number on a log axis (with ``eps_line``, the
+    precision of a double as a dotted line)."""
     fig = Figure(figsize=(7, 3.5))
     ax = fig.subplots()
-    for label, trace in (("conditioned", with_conditioning), ("raw coordinates", without)):
-        t = np.asarray(trace)
-        rel = np.maximum(np.abs(t / ref - 1.0), 1e-17)
-        ax.semilogy(range(len(t)), rel, "o-", label=label)
-    ax.axhline(np.finfo(float).eps, color="k", lw=0.5, ls=":", label="double precision")
-    ax.set_xlabel("iteration (Gauss-Newton from the identity)")
-    ax.set_ylabel("|J_k / J_final - 1|")
-    ax.set_title("Cancellation: J per iteration with and without conditioning")
+    for label, y in curves.items():
+        ax.semilogy(range(len(y)), y, "o-", label=label)
+    if eps_line:
+        ax.axhline(np.finfo(float).eps, color="k", lw=0.5, ls=":", label="double precision")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3, which="both")
     return _png(fig)
