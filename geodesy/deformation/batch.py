@@ -34,7 +34,12 @@ from geodesy.deformation.station_tests import (
     station_arrays,
     usable,
 )
-from geodesy.deformation.statistics import GlobalTests, global_tests, point_tests
+from geodesy.deformation.statistics import (
+    GlobalTests,
+    global_test_settings,
+    global_tests,
+    point_tests,
+)
 from geodesy.exceptions import InputShapeError, OptionError
 from geodesy.frames import LocalAxes, local_axes_of_epochs
 from geodesy.limits import MAX_COORDINATE
@@ -271,14 +276,7 @@ class _Search:
             ok = fit.estimate.ok
             if not ok.any():  # every fit failed: nothing to test (the values are NaN)
                 break
-            gt = global_tests(
-                2 * fit.estimate.cost,
-                fit.estimate.dof,
-                alpha=o.alpha,
-                variance_known=o.variance_known,
-                prior_variance=o.prior_variance,
-                prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
-            )
+            gt = global_tests(2 * fit.estimate.cost, fit.estimate.dof, **global_test_settings(o))
             counts = self.mask[idx].sum(axis=1).tolist()
             for k in np.flatnonzero(ok).tolist():
                 self.history[idx[k]].append(describe_test(gt.at(k), counts[k]))

@@ -20,7 +20,13 @@ from geodesy.deformation.station_tests import (
     station_arrays,
     usable,
 )
-from geodesy.deformation.statistics import GlobalTest, critical_two_j, global_test, point_tests
+from geodesy.deformation.statistics import (
+    GlobalTest,
+    critical_two_j,
+    global_test,
+    global_test_settings,
+    point_tests,
+)
 from geodesy.frames import LocalAxes, local_axes
 from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.similarity import SimilarityResult
@@ -66,15 +72,7 @@ class FitContext:
 
     def test(self, fit: SimilarityResult) -> GlobalTest:
         """The global test of ``fit`` with the analysis's options."""
-        o = self.options
-        return global_test(
-            2 * fit.cost,
-            fit.dof,
-            alpha=o.alpha,
-            variance_known=o.variance_known,
-            prior_variance=o.prior_variance,
-            prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
-        )
+        return global_test(2 * fit.cost, fit.dof, **global_test_settings(self.options))
 
     def station_tests(self, mask: BoolArray, fit: SimilarityResult) -> StationParts:
         """Every station w.r.t. ``fit`` of the stations in ``mask``, and its tests.
@@ -159,14 +157,7 @@ class FitContext:
 
     def critical_two_j(self, dof: int) -> float:
         """The largest 2J that passes :meth:`test` at ``dof``."""
-        o = self.options
-        return critical_two_j(
-            dof,
-            alpha=o.alpha,
-            variance_known=o.variance_known,
-            prior_variance=o.prior_variance,
-            prior_dof=np.inf if o.prior_dof is None else o.prior_dof,
-        )
+        return critical_two_j(dof, **global_test_settings(self.options))
 
     def usable(self, mask: BoolArray) -> bool:
         """At least 3 stations, not collinear (a rigid/similarity fit is determined)."""

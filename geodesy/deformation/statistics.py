@@ -33,12 +33,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 from scipy import optimize, stats
 
 from geodesy._typing import BoolArray, FloatArray, IntArray
+
+if TYPE_CHECKING:
+    from geodesy.options import AnalysisOptions
 
 ELLIPSE_95_SCALE = float(np.sqrt(stats.chi2.ppf(0.95, 2)))
 """Factor from 1-sigma to 95 % horizontal error ellipse (2.4477)."""
@@ -130,6 +133,27 @@ def global_tests(
         variance_factor=vf,
         alpha=alpha,
         prior_dof=prior_dof if per_dof else None,
+    )
+
+
+class GlobalTestSettings(TypedDict):
+    """The keywords of :func:`global_test`, :func:`global_tests` and :func:`critical_two_j`
+    that an analysis's options set (:func:`global_test_settings`)."""
+
+    alpha: float
+    variance_known: bool
+    prior_variance: float
+    prior_dof: float
+
+
+def global_test_settings(options: AnalysisOptions) -> GlobalTestSettings:
+    """The global test's keywords of ``options``; its ``prior_dof`` None (infinite) is
+    ``inf`` here."""
+    return GlobalTestSettings(
+        alpha=options.alpha,
+        variance_known=options.variance_known,
+        prior_variance=options.prior_variance,
+        prior_dof=np.inf if options.prior_dof is None else options.prior_dof,
     )
 
 
