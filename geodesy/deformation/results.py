@@ -4,7 +4,7 @@ figures as arrays over stations (and epochs, for a batch)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -149,25 +149,32 @@ class DeformationResult:
         raise UnknownStationError(station_id)
 
 
+def _shape(*trailing: int, flag: bool = False) -> dict[str, Any]:
+    """The metadata of a field of :class:`StationArrays`: floats with the shape
+    ``trailing`` after the stations' axes, or a bool ``flag``."""
+    return {"trailing": trailing, "flag": flag}
+
+
 @dataclass(frozen=True)
 class StationArrays:
     """The figures of :class:`StationRecord` for every station (..., n): the same names,
     shapes and units, with the stations (and epochs, for a batch) on the leading axes."""
 
-    displacement_ecef_m: FloatArray
-    displacement_enu_m: FloatArray
-    covariance_enu_m2: FloatArray
-    sigma_enu_m: FloatArray
-    statistic: FloatArray
-    dof: FloatArray
-    p_value: FloatArray
-    significant: BoolArray
-    w_enu: FloatArray
-    redundancy_enu: FloatArray
-    mdb_enu_m: FloatArray
-    motion_enu_m: FloatArray
-    motion_covariance_enu_m2: FloatArray
-    motion_sigma_enu_m: FloatArray
+    # each with its shape after the stations' axes (for empty())
+    displacement_ecef_m: FloatArray = field(metadata=_shape(3))
+    displacement_enu_m: FloatArray = field(metadata=_shape(3))
+    covariance_enu_m2: FloatArray = field(metadata=_shape(3, 3))
+    sigma_enu_m: FloatArray = field(metadata=_shape(3))
+    statistic: FloatArray = field(metadata=_shape())
+    dof: FloatArray = field(metadata=_shape())
+    p_value: FloatArray = field(metadata=_shape())
+    significant: BoolArray = field(metadata=_shape(flag=True))
+    w_enu: FloatArray = field(metadata=_shape(3))
+    redundancy_enu: FloatArray = field(metadata=_shape(3))
+    mdb_enu_m: FloatArray = field(metadata=_shape(3))
+    motion_enu_m: FloatArray = field(metadata=_shape(3))
+    motion_covariance_enu_m2: FloatArray = field(metadata=_shape(3, 3))
+    motion_sigma_enu_m: FloatArray = field(metadata=_shape(3))
 
     @classmethod
     def empty(cls, *shape: int) -> StationArrays:
@@ -175,10 +182,10 @@ class StationArrays:
         (e.g. epochs, stations), to fill in."""
         return cls(
             **{
-                f: np.zeros(shape, dtype=bool)
-                if trailing is None
-                else np.full((*shape, *trailing), np.nan)
-                for f, trailing in _TRAILING.items()
+                f.name: np.zeros(shape, dtype=bool)
+                if f.metadata["flag"]
+                else np.full((*shape, *f.metadata["trailing"]), np.nan)
+                for f in fields(cls)
             }
         )
 
@@ -210,20 +217,3 @@ class StationArrays:
 
 STATION_FIELDS = tuple(f.name for f in fields(StationArrays))
 """The names of :class:`StationArrays`' arrays (those of :class:`StationRecord`'s figures)."""
-_TRAILING: dict[str, tuple[int, ...] | None] = {
-    "displacement_ecef_m": (3,),
-    "displacement_enu_m": (3,),
-    "covariance_enu_m2": (3, 3),
-    "sigma_enu_m": (3,),
-    "statistic": (),
-    "dof": (),
-    "p_value": (),
-    "significant": None,  # bool
-    "w_enu": (3,),
-    "redundancy_enu": (3,),
-    "mdb_enu_m": (3,),
-    "motion_enu_m": (3,),
-    "motion_covariance_enu_m2": (3, 3),
-    "motion_sigma_enu_m": (3,),
-}
-"""Each array's shape after the stations' axes (None: a bool flag)."""

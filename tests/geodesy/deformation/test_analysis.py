@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from itertools import combinations
 
 import numpy as np
@@ -11,6 +12,7 @@ from scipy import stats
 from experiments.detection_rates import simulate
 from geodesy import DETECTIONS, OptionError, analyze_deformation, estimate_similarity
 from geodesy.deformation import detection
+from geodesy.deformation.results import STATION_FIELDS, StationArrays, StationRecord
 from tests.networks import make_network, perturb
 
 SHIFT_M = (0.025, -0.020, 0.050)  # E, N, U: about 4-6 sigma of a displacement
@@ -149,3 +151,19 @@ def test_combinatorial_beyond_twelve_stations_and_its_limits(monkeypatch) -> Non
 
 def test_every_detection_has_its_search() -> None:
     assert set(detection.STRATEGIES) == set(DETECTIONS)
+
+
+def test_the_arrays_hold_the_records_figures(istanbul) -> None:
+    """``result.arrays`` has every figure of a station record (the same names, the stations
+    on the leading axis), and ``StationArrays.empty`` the shapes the analysis gives."""
+    a, b = istanbul
+    result = analyze_deformation(a.xyz, b.xyz, a.cov, b.cov, ids=a.ids)
+    per_station = {f.name for f in dataclasses.fields(StationRecord)}
+    assert per_station - set(STATION_FIELDS) == {"id", "stable", "moved", "ellipse"}
+    empty = StationArrays.empty(2, len(a.ids))
+    for name in STATION_FIELDS:
+        column = getattr(result.arrays, name)
+        assert getattr(empty, name).shape == (2, *column.shape), name
+        assert getattr(empty, name).dtype == column.dtype, name
+        for k, record in enumerate(result.stations):
+            np.testing.assert_array_equal(getattr(record, name), column[k], err_msg=name)
