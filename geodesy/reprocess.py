@@ -125,21 +125,15 @@ def estimate_chunk(
     select: Selector | None = None,
 ) -> list[EpochEstimate]:
     """Read, pair and estimate the epochs ``keys`` (one task of :func:`reprocess`)."""
-    pairs: dict[str, EpochPair] = {}
-    failed: dict[str, str] = {}
-    for key in keys:
-        try:
-            pair = pair_epochs(reference, read(key))
-            pairs[key] = pair if select is None else select(pair)
-        except (GeodesyError, OSError) as err:
-            failed[key] = str(err)
+    read_sets, failed = _read_all(keys, read)
+    pairs = _pair_all(dict.fromkeys(read_sets, reference), read_sets, select, failed)
     batch = estimate_pairs(list(pairs.values()), options)
     index = {key: i for i, key in enumerate(pairs)}
     sigmas = batch.reported_sigmas
     out = []
     for key in keys:
         i = index.get(key)
-        error = failed.get(key) if i is None else batch.errors[i]
+        error = str(failed[key]) if i is None else batch.errors[i]
         if i is None or error is not None:
             out.append(EpochEstimate(key, None, 0, None, None, None, error))
             continue
@@ -220,23 +214,9 @@ def analyze_chunk(
     select: Selector | None = None,
 ) -> list[EpochAnalysis]:
     """Read, pair and analyse the epochs ``keys`` (one task of :func:`analyze_epochs`)."""
-    out: dict[str, EpochAnalysis] = {}
-    read_sets: dict[str, StationSet] = {}
-    for key in keys:
-        try:
-            read_sets[key] = read(key)
-        except (GeodesyError, OSError) as err:
-            out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
-    expected = _expected(reference, read_sets, out)
-    pairs: dict[str, EpochPair] = {}
-    for key, stations in read_sets.items():
-        if key in out:
-            continue
-        try:
-            pair = pair_epochs(expected[key], stations)
-            pairs[key] = pair if select is None else select(pair)
-        except (GeodesyError, OSError) as err:
-            out[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+    read_sets, failed = _read_all(keys, read)
+    pairs = _pair_all(_expected(reference, read_sets, failed), read_sets, select, failed)
+    out = {k: EpochAnalysis(k, None, str(err), type(err).__name__) for k, err in failed.items()}
     # the chunk's epochs of the same stations as one batch
     for key, result in zip(pairs, analyze_pairs(list(pairs.values()), options), strict=True):
         if isinstance(result, GeodesyError):
@@ -247,20 +227,56 @@ def analyze_chunk(
     return [out[key] for key in keys]
 
 
+Failures = dict[str, Exception]
+"""Why an epoch of a chunk has no pair, by key: the error of reading or pairing it."""
+
+
+def _read_all(keys: Sequence[str], read: Reader) -> tuple[dict[str, StationSet], Failures]:
+    """The station sets of ``keys`` that could be read, and the errors of the others."""
+    read_sets: dict[str, StationSet] = {}
+    failed: Failures = {}
+    for key in keys:
+        try:
+            read_sets[key] = read(key)
+        except (GeodesyError, OSError) as err:
+            failed[key] = err
+    return read_sets, failed
+
+
+def _pair_all(
+    references: Mapping[str, StationSet],
+    read_sets: Mapping[str, StationSet],
+    select: Selector | None,
+    failed: Failures,
+) -> dict[str, EpochPair]:
+    """Each epoch that has a reference paired with it (and ``select``-ed); the errors of
+    those that cannot be paired go to ``failed``."""
+    pairs: dict[str, EpochPair] = {}
+    for key, reference in references.items():
+        try:
+            pair = pair_epochs(reference, read_sets[key])
+            pairs[key] = pair if select is None else select(pair)
+        except (GeodesyError, OSError) as err:
+            failed[key] = err
+    return pairs
+
+
 def _expected(
     reference: StationSet | ExpectedPositions,
     read_sets: Mapping[str, StationSet],
-    failed: dict[str, EpochAnalysis],
+    failed: Failures,
 ) -> dict[str, StationSet]:
     """The reference of each epoch read: the one reference epoch, or the model's
-    expected positions at the epoch (one prediction for the whole chunk)."""
+    expected positions at the epoch (one prediction for the whole chunk); an epoch
+    without a date goes to ``failed`` when a model needs it."""
     if isinstance(reference, StationSet):
         return dict.fromkeys(read_sets, reference)
     dated = {}
     for key, stations in read_sets.items():
         if stations.epoch is None:
-            err = InputShapeError(f"{key}: the epoch is unknown; the reference model needs it")
-            failed[key] = EpochAnalysis(key, None, str(err), type(err).__name__)
+            failed[key] = InputShapeError(
+                f"{key}: the epoch is unknown; the reference model needs it"
+            )
         else:
             dated[key] = stations.epoch
     return dict(zip(dated, reference.at(list(dated.values())), strict=True)) if dated else {}
