@@ -53,14 +53,24 @@ class _Table:
             raise file_error(self.path, message(k), line=int(self.lines[k]), field=field)
 
 
+def _data_line(line: str) -> bool:
+    """Neither blank nor a comment (``#``)."""
+    return bool(line.strip()) and not line.lstrip().startswith("#")
+
+
 def _table(
     path: str | Path,
     fields: tuple[str, ...],
-    min_fields: int,
-    is_record: Callable[[str], bool],
-    lines_text: list[str] | None = None,
+    is_record: Callable[[str], bool] = _data_line,
+    text: list[str] | None = None,
+    *,
+    min_fields: int | None = None,
 ) -> _Table:
-    rows, numbers = split_records(path, fields, min_fields, is_record, lines_text)
+    """The records of ``path`` (or of its lines ``text``) that ``is_record`` accepts
+    (default: the lines neither blank nor comments), as text fields with their line
+    numbers; a record of fewer than ``min_fields`` fields (default: all) is an error."""
+    required = len(fields) if min_fields is None else min_fields
+    rows, numbers = split_records(path, fields, required, is_record, text)
     rows = [parts[: len(fields)] + [""] * (len(fields) - len(parts)) for parts in rows]
     return _Table(str(path), fields, np.array(rows, dtype=str), np.array(numbers))
 

@@ -37,7 +37,7 @@ from geodesy.timeseries.series import SERIES_CSV_COLUMNS, TimeSeries, covariance
 
 
 def _read_tenv3(path: str | Path) -> TimeSeries:
-    t = _table(path, TENV3, len(TENV3), ngl_record)
+    t = _table(path, TENV3, ngl_record)
     site = _one_site(t)
     v = t.numbers([7, 8, 9, 10, 11, 12, *range(14, 23)])
     enu = np.column_stack([v[:, 0] + v[:, 1], v[:, 2] + v[:, 3], v[:, 4] + v[:, 5]])
@@ -49,7 +49,7 @@ def _read_tenv3(path: str | Path) -> TimeSeries:
 
 
 def _read_tenv(path: str | Path) -> TimeSeries:
-    t = _table(path, TENV, len(TENV), ngl_record)
+    t = _table(path, TENV, ngl_record)
     site = _one_site(t)
     v = t.numbers(list(range(6, 9)) + list(range(10, 16)))
     cov = _covariance(t, v[:, 3:6], v[:, 6:9], TENV[10:16])
@@ -58,14 +58,14 @@ def _read_tenv(path: str | Path) -> TimeSeries:
 
 
 def _read_txyz2(path: str | Path) -> TimeSeries:
-    t = _table(path, TXYZ2, 12, ngl_record)
+    t = _table(path, TXYZ2, ngl_record, min_fields=12)
     site = _one_site(t)
     when = _noon(_dates(t, 1, "%y%b%d"))
     return _from_xyz(t, site, "txyz2", when, t.numbers(list(range(3, 12))), (0, 2, 1))
 
 
 def _read_xyz(path: str | Path) -> TimeSeries:
-    t = _table(path, XYZ, len(XYZ), ngl_record)
+    t = _table(path, XYZ, ngl_record)
     site = _one_site(t)
     when = _dates(t, 1, "%Y-%m-%dT%H:%M:%S")
     return _from_xyz(t, site, "xyz", when, t.numbers(list(range(2, 11))), (0, 1, 2))
@@ -103,7 +103,7 @@ def _read_pos(path: str | Path) -> TimeSeries:
     reference, frame, site = _header(text, path)
     if site is None:
         raise file_error(path, "no '4-character ID' header line: not a PBO .pos file?")
-    t = _table(path, POS, 24, lambda ln: bool(_POS_RECORD.match(ln)), text)
+    t = _table(path, POS, lambda ln: bool(_POS_RECORD.match(ln)), text, min_fields=24)
     when = _dates(
         t, 0, "%Y%m%d %H%M%S", np.char.add(np.char.add(t.cells[:, 0], " "), t.cells[:, 1])
     )
@@ -193,9 +193,7 @@ def _read_gage(path: str | Path) -> TimeSeries:
 def _read_neu(path: str | Path) -> TimeSeries:
     text = read_text_lines(path)
     reference, frame, site = _header(text, path)
-    t = _table(
-        path, NEU, len(NEU), lambda ln: bool(ln.strip()) and not ln.lstrip().startswith("#"), text
-    )
+    t = _table(path, NEU, text=text)
     v = t.numbers([1, 2, 3, 4, 5, 6, 7, 8])
     year, doy = v[:, 0].astype(int), v[:, 1].astype(int)
     leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
@@ -217,9 +215,7 @@ def _read_neu(path: str | Path) -> TimeSeries:
 
 
 def _read_jpl_series(path: str | Path) -> TimeSeries:
-    t = _table(
-        path, SERIES, len(SERIES), lambda ln: bool(ln.strip()) and not ln.lstrip().startswith("#")
-    )
+    t = _table(path, SERIES)
     v = t.numbers(list(range(1, 10)))
     ymdhms = t.numbers(list(range(11, 17))).astype(int)
     when = pd.to_datetime(
@@ -253,7 +249,6 @@ def _read_csv(path: str | Path) -> TimeSeries:
     t = _table(
         path,
         SERIES_CSV_COLUMNS,
-        len(SERIES_CSV_COLUMNS),
         lambda ln: bool(ln.strip()),
         [""] * (header + 1) + [ln.replace(",", " ") for ln in text[header + 1 :]],
     )
