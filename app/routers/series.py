@@ -11,6 +11,7 @@ from app.deps import JobsDep
 from app.routers import now_or_queued
 from app.schemas import JobOut, SeriesFitResult
 from app.services.series import SeriesFitRequest
+from geodesy.timeseries import SEASONAL_PERIODS_YR, TRAJECTORY_NOISE
 
 router = APIRouter(tags=["time series"])
 
@@ -35,10 +36,10 @@ def post_series_fit(
     noise: Annotated[
         str,
         Form(description="white, powerlaw+white, flicker+white or randomwalk+white."),
-    ] = "powerlaw+white",
+    ] = TRAJECTORY_NOISE,
     periods: Annotated[
         str, Form(max_length=200, description="Seasonal periods, years, comma-separated.")
-    ] = "1,0.5",
+    ] = ",".join(f"{p:g}" for p in SEASONAL_PERIODS_YR),
     steps: Annotated[
         str, Form(max_length=2000, description="Epochs of offsets (ISO dates or decimal years).")
     ] = "",

@@ -24,6 +24,7 @@ from geodesy.timeseries import (
     midas_velocity,
 )
 from geodesy.timeseries.document import trajectory_document
+from geodesy.timeseries.model import SEASONAL_PERIODS_YR, TRAJECTORY_NOISE
 from geodesy.timeseries.velocities import SeriesOptions, fit_file
 
 STORED_NAME = "uploaded-series-file.txt"
@@ -38,8 +39,8 @@ class SeriesFitRequest:
     filename: str
     text: str
     format: str | None = None
-    noise: str = "powerlaw+white"
-    periods_yr: tuple[float, ...] = (1.0, 0.5)
+    noise: str = TRAJECTORY_NOISE
+    periods_yr: tuple[float, ...] = SEASONAL_PERIODS_YR
     steps: tuple[str, ...] = ()
     reference_epoch: str | None = None
     screen_outliers: bool = False

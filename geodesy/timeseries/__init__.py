@@ -12,6 +12,8 @@ fit with the noise model (:mod:`.noise` the fast likelihood, :mod:`.maximise` it
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
 from geodesy.timeseries.model import (
     NOISE_MODELS,
+    SEASONAL_PERIODS_YR,
+    TRAJECTORY_NOISE,
     ComponentFit,
     NoiseEstimate,
     NoiseModel,
@@ -28,7 +30,9 @@ from geodesy.timeseries.trajectory import fit_trajectory
 __all__ = [
     "ENU",
     "NOISE_MODELS",
+    "SEASONAL_PERIODS_YR",
     "SERIES_FORMATS",
+    "TRAJECTORY_NOISE",
     "ComponentFit",
     "FoundStep",
     "MidasVelocity",

@@ -24,7 +24,12 @@ from geodesy.cli.common import scheduler_flag
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries.document import trajectory_document
 from geodesy.timeseries.midas import MidasVelocity, midas_velocity
-from geodesy.timeseries.model import NOISE_MODELS, Trajectory
+from geodesy.timeseries.model import (
+    NOISE_MODELS,
+    SEASONAL_PERIODS_YR,
+    TRAJECTORY_NOISE,
+    Trajectory,
+)
 from geodesy.timeseries.readers import SERIES_FORMATS
 from geodesy.timeseries.stepsearch import StepSearch
 from geodesy.timeseries.trajectory import fit_trajectory
@@ -48,13 +53,15 @@ def parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--format", choices=SERIES_FORMATS, help="default: from the content")
     common.add_argument(
-        "--noise", choices=NOISE_MODELS, default="powerlaw+white", help="default: %(default)s"
+        "--noise", choices=NOISE_MODELS, default=TRAJECTORY_NOISE, help="default: %(default)s"
     )
     common.add_argument(
         "--periods",
         type=_floats,
-        default=(1.0, 0.5),
-        help="periods of the seasonal terms, years, comma-separated (default: 1,0.5)",
+        default=SEASONAL_PERIODS_YR,
+        help="periods of the seasonal terms, years, comma-separated (default: "
+        + ",".join(f"{p:g}" for p in SEASONAL_PERIODS_YR)
+        + ")",
     )
     common.add_argument(
         "--steps",

@@ -30,6 +30,14 @@ NOISE_MODELS: tuple[NoiseModel, ...] = (
 )
 
 
+TRAJECTORY_NOISE: NoiseModel = "powerlaw+white"
+"""The noise model of a trajectory fit unless told otherwise (:func:`fit_trajectory`, the
+step search, ``geodesy series``, ``POST /v1/series/fit``)."""
+
+SEASONAL_PERIODS_YR: tuple[float, ...] = (1.0, 0.5)
+"""The periods of the seasonal terms unless told otherwise: annual and semi-annual (yr)."""
+
+
 FIXED_INDEX = {"flicker+white": -1.0, "randomwalk+white": -2.0}
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from geodesy.epochs import EpochLike
 from geodesy.exceptions import OptionError
-from geodesy.timeseries.model import Postseismic
+from geodesy.timeseries.model import SEASONAL_PERIODS_YR, Postseismic
 from geodesy.timeseries.series import TimeSeries
 from geodesy.timeseries.trajectory import fit_trajectory
 
@@ -21,7 +21,7 @@ def screen_outliers(
     series: TimeSeries,
     *,
     factor: float = OUTLIER_IQR_FACTOR,
-    periods_yr: Sequence[float] = (1.0, 0.5),
+    periods_yr: Sequence[float] = SEASONAL_PERIODS_YR,
     steps: Sequence[EpochLike] = (),
     postseismic: Sequence[Postseismic] = (),
 ) -> TimeSeries:

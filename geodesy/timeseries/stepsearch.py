@@ -28,7 +28,14 @@ import numpy as np
 from geodesy._typing import FloatArray
 from geodesy.epochs import EpochLike, decimal_year, parse_epoch, to_datetime
 from geodesy.exceptions import OptionError
-from geodesy.timeseries.model import ComponentFit, NoiseModel, Postseismic, Trajectory
+from geodesy.timeseries.model import (
+    SEASONAL_PERIODS_YR,
+    TRAJECTORY_NOISE,
+    ComponentFit,
+    NoiseModel,
+    Postseismic,
+    Trajectory,
+)
 from geodesy.timeseries.noise import RecordPrecision, one_blas_thread
 from geodesy.timeseries.series import TimeSeries, days_since_first
 from geodesy.timeseries.trajectory import fit_trajectory
@@ -62,8 +69,8 @@ class StepSearch:
 def find_steps(
     series: TimeSeries,
     *,
-    noise: NoiseModel = "powerlaw+white",
-    periods_yr: Sequence[float] = (1.0, 0.5),
+    noise: NoiseModel = TRAJECTORY_NOISE,
+    periods_yr: Sequence[float] = SEASONAL_PERIODS_YR,
     steps: Sequence[EpochLike] = (),
     postseismic: Sequence[Postseismic] = (),
     reference_epoch: EpochLike | None = None,

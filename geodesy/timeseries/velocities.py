@@ -23,7 +23,7 @@ from geodesy.epochs import EpochLike, parse_epoch
 from geodesy.exceptions import GeodesyError
 from geodesy.parallel import map_chunks
 from geodesy.timeseries.midas import midas_velocity
-from geodesy.timeseries.model import NoiseModel, Trajectory
+from geodesy.timeseries.model import SEASONAL_PERIODS_YR, TRAJECTORY_NOISE, NoiseModel, Trajectory
 from geodesy.timeseries.outliers import screen_outliers
 from geodesy.timeseries.readers import read_series
 from geodesy.timeseries.series import TimeSeries
@@ -48,8 +48,8 @@ class SeriesOptions:
     """
 
     format: str | None = None
-    noise: NoiseModel = "powerlaw+white"
-    periods_yr: tuple[float, ...] = (1.0, 0.5)
+    noise: NoiseModel = TRAJECTORY_NOISE
+    periods_yr: tuple[float, ...] = SEASONAL_PERIODS_YR
     steps: tuple[str, ...] = ()
     step_list: str | None = None
     reference_epoch: str | None = None
