@@ -139,8 +139,6 @@ def test_test_modules_share_helpers_only_through_support_modules() -> None:
 
 MAX_LINES = 400
 LONGER = {
-    "geodesy/similarity/estimate.py": "the one estimate: validation, the start, the iteration "
-    "and the result's assembly read best as one path (about a quarter is its docstring)",
     "geodesy/deformation/batch.py": "the batched analysis is one detection loop over epochs; "
     "its station algebra is shared with the single analysis (station_tests)",
     "geodesy/similarity/batch_fit.py": "the kernels of the batch are one vectorised iteration "

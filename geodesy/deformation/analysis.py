@@ -14,8 +14,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from geodesy.checks import validate_points
 from geodesy.covariance import epoch_covariances
-from geodesy.deformation.context import FitContext
+from geodesy.deformation.context import CONTEXT, FitContext
 from geodesy.deformation.detection import STRATEGIES
 from geodesy.deformation.results import DeformationResult
 from geodesy.exceptions import InputShapeError
@@ -29,7 +30,6 @@ from geodesy.options import (
     Uncertainty,
     resolve,
 )
-from geodesy.similarity.estimate import validate_points
 
 _DEFAULT = AnalysisOptions()
 
@@ -122,7 +122,7 @@ def analyze_deformation(
     n = src.shape[0] if src.ndim == 2 else 0
     names = tuple(ids) if ids is not None else tuple(str(i) for i in range(n))
     if len(names) != n or len(set(names)) != n:
-        raise InputShapeError("analyze_deformation: ids must be unique, one per station.")
+        raise InputShapeError(f"{CONTEXT}ids must be unique, one per station.")
     covs = epoch_covariances(
         source_cov,
         target_cov,
@@ -130,9 +130,9 @@ def analyze_deformation(
         n,
         mode=opts.covariance,
         ids=names,
-        context="analyze_deformation: ",
+        context=CONTEXT,
     )
-    src, tgt = validate_points(src, tgt, names)
+    src, tgt = validate_points(src, tgt, names, CONTEXT)
     ctx = FitContext(src, tgt, covs, names, opts, opts.estimation)
     fit_all = ctx.fit(np.ones(n, dtype=bool))  # raises for < 3 stations, collinear, ...
     stable, history, decided = STRATEGIES[opts.detection](ctx, fit_all)

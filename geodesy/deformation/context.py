@@ -32,6 +32,9 @@ from geodesy.options import AnalysisOptions, EstimationOptions
 from geodesy.similarity import SimilarityResult
 from geodesy.similarity.estimate import estimate_validated
 
+CONTEXT = "analyze_deformation: "
+"""What the errors of an analysis start with: the function the user called."""
+
 
 @dataclass
 class FitContext:
@@ -68,7 +71,9 @@ class FitContext:
         if scale is not None:  # robust down-weighting: inflate both epochs' covariance
             covs = covs.inflated(scale[mask])
         ids = [i for i, m in zip(self.ids, mask, strict=True) if m]
-        return estimate_validated(self.src[mask], self.tgt[mask], covs, self.estimation, ids)
+        return estimate_validated(
+            self.src[mask], self.tgt[mask], covs, self.estimation, ids, CONTEXT
+        )
 
     def test(self, fit: SimilarityResult) -> GlobalTest:
         """The global test of ``fit`` with the analysis's options."""

@@ -11,6 +11,7 @@ import numpy as np
 from geodesy import packed
 from geodesy._typing import BoolArray, FloatArray
 from geodesy.budget import check_budget
+from geodesy.checks import COLLINEAR_RTOL
 from geodesy.covariance import block_defects, defect_text
 from geodesy.options import EstimationOptions
 from geodesy.rotation import (
@@ -27,7 +28,6 @@ from geodesy.similarity._uncertainty import PPB
 from geodesy.similarity._weights import block_normal
 from geodesy.similarity.batch_result import SimilarityBatch, empty_batch
 from geodesy.similarity.closed_form import closed_form_theta
-from geodesy.similarity.estimate import COLLINEAR_RTOL
 
 
 @dataclass(frozen=True)

@@ -15,16 +15,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from geodesy._typing import FloatArray
+from geodesy.checks import check_geometry, validate_points
 from geodesy.conditioning import ConditionedProblem, centroid, condition
 from geodesy.covariance import (
     CombinedCovariance,
     EpochCovariances,
     epoch_covariances,
     propagate,
-    station_label,
 )
-from geodesy.exceptions import ConvergenceError, DegenerateGeometryError, InputShapeError
-from geodesy.limits import MAX_COORDINATE
+from geodesy.exceptions import ConvergenceError, DegenerateGeometryError
 from geodesy.options import (
     Covariance,
     EstimationOptions,
@@ -70,9 +69,6 @@ _STEPS: dict[str, StepFunction] = {
     "gauss_helmert_full": gauss_helmert_full_step,
     "modified_gauss_helmert": modified_gauss_helmert_step,
 }
-COLLINEAR_RTOL = 1e-9
-"""Second singular value of the centred source, relative to the first, below which
-the stations count as collinear."""
 _CONTEXT = "estimate_similarity: "
 _DEFAULT = EstimationOptions()
 
@@ -219,7 +215,7 @@ def estimate_similarity(
     # the keywords are this function's parameters: the options are built from them (and
     # validated) in one place, geodesy.options
     opts = resolve(options, EstimationOptions.from_mapping(locals()), "estimate_similarity")
-    src, tgt = validate_points(source, target, ids)
+    src, tgt = validate_points(source, target, ids, _CONTEXT)
     covs = epoch_covariances(
         source_cov,
         target_cov,
@@ -238,19 +234,21 @@ def estimate_validated(
     covs: EpochCovariances,
     opts: EstimationOptions,
     ids: Sequence[str] | None = None,
+    context: str = _CONTEXT,
 ) -> SimilarityResult:
     """:func:`estimate_similarity` of inputs already validated: finite (n, 3) coordinates
     (m) and :func:`~geodesy.covariance.epoch_covariances`. The deformation analysis fits
     subsets of validated stations this way (a sub-matrix of a valid covariance is valid:
-    checking it again would cost a Cholesky factorisation per fit)."""
+    checking it again would cost a Cholesky factorisation per fit); its errors name
+    ``context``, the function the user called."""
     method, model = opts.method, opts.model
     if src.shape[0] < 3:
         raise DegenerateGeometryError(
-            f"{_CONTEXT}need at least 3 stations for the {N_PARAMETERS[model]} parameters of "
+            f"{context}need at least 3 stations for the {N_PARAMETERS[model]} parameters of "
             f"the {model} model, got {src.shape[0]}."
         )
     if model != "translation":
-        _check_geometry(src)
+        check_geometry(src, context)
     c = None if opts.centre is None else np.array(opts.centre)
     problem = condition(
         src, tgt, *covs.packed_rows(), centre=c, enabled=opts.conditioning, model=model
@@ -279,7 +277,7 @@ def estimate_validated(
         except DegenerateGeometryError as err:
             # The geometry passed at the initial value, so this is where the iteration went.
             raise ConvergenceError(
-                f"{_CONTEXT}{method} diverged: it ended after {outcome.iterations} iterations "
+                f"{context}{method} diverged: it ended after {outcome.iterations} iterations "
                 f"at scale {outcome.state.q @ outcome.state.q:.6g} where the normal matrix is "
                 "singular. Start from initial='isotropic' or use a Gauss-Helmert method.",
                 iterations=outcome.iterations,
@@ -290,7 +288,7 @@ def estimate_validated(
     )
     if not outcome.converged:
         raise ConvergenceError(
-            f"{_CONTEXT}{method} did not converge in {outcome.iterations} iterations "
+            f"{context}{method} did not converge in {outcome.iterations} iterations "
             f"(last relative change of J {_last_relative_change(outcome):.3g}, tol {opts.tol:g}; "
             f"last step norm {outcome.last_step_norm:.3g})."
             + ("" if opts.conditioning else " Without conditioning J is noisy; loosen `tol`."),
@@ -328,63 +326,6 @@ def result_at(
 def _last_relative_change(outcome: IterationOutcome) -> float:
     a, b = outcome.cost_trace[-2:]
     return abs(a - b) / a if a else float("inf")
-
-
-def validate_points(
-    source: ArrayLike, target: ArrayLike, ids: Sequence[str] | None
-) -> tuple[FloatArray, FloatArray]:
-    """The coordinates of both epochs as float arrays (n, 3), m: shapes that match, ids
-    of the right length, finite values within :data:`MAX_COORDINATE`, naming the station."""
-    src = np.asarray(source, dtype=float)
-    tgt = np.asarray(target, dtype=float)
-    if src.ndim != 2 or src.shape[1] != 3:
-        raise InputShapeError(f"{_CONTEXT}Expected `source` to have shape (n, 3), got {src.shape}.")
-    if tgt.shape != src.shape:
-        raise InputShapeError(
-            f"{_CONTEXT}Expected `target` to have shape {src.shape} like `source`, got {tgt.shape}."
-        )
-    if ids is not None and len(ids) != src.shape[0]:
-        raise InputShapeError(f"{_CONTEXT}got {len(ids)} ids for {src.shape[0]} stations.")
-    for name, arr in (("source", src), ("target", tgt)):
-        if np.isfinite(arr).all() and np.abs(arr).max(initial=0.0) <= MAX_COORDINATE:
-            continue  # the common case, without per-station reductions
-        bad = ~np.isfinite(arr).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise InputShapeError(
-                f"{_CONTEXT}`{name}` of {station_label(i, ids)} holds NaN or inf."
-            )
-        huge = (np.abs(arr) > MAX_COORDINATE).any(axis=1)
-        if huge.any():
-            i = int(np.argmax(huge))
-            raise InputShapeError(
-                f"{_CONTEXT}`{name}` of {station_label(i, ids)} exceeds {MAX_COORDINATE:g} "
-                "in magnitude."
-            )
-    return src, tgt
-
-
-GRAM_CLEAR_RATIO = 1e-12
-"""Eigenvalue ratio of the centred scatter matrix above which the stations are clearly not
-collinear (singular-value ratio 1e-6, far above :data:`COLLINEAR_RTOL`)."""
-
-
-def _check_geometry(src: FloatArray) -> None:
-    x = src - centroid(src)
-    # The 3x3 scatter matrix settles the common case with one product: its eigenvalues are
-    # the squared singular values, exact to ~1e-16 of the largest. Only a network near the
-    # collinearity threshold needs the SVD of the (n, 3) array, whose squares would drown.
-    eig = np.linalg.eigvalsh(x.T @ x)
-    if eig[2] > 0 and eig[1] > GRAM_CLEAR_RATIO * eig[2]:
-        return
-    sv = np.linalg.svd(x, compute_uv=False)
-    if not sv[0] > 0:
-        raise DegenerateGeometryError(f"{_CONTEXT}all stations coincide.")
-    if sv[1] <= COLLINEAR_RTOL * sv[0]:
-        raise DegenerateGeometryError(
-            f"{_CONTEXT}the stations are collinear: the rotation about their line is not "
-            "determined (need 3 non-collinear stations)."
-        )
 
 
 def _build_result(

@@ -10,7 +10,13 @@ import pytest
 from scipy import stats
 
 from experiments.detection_rates import simulate
-from geodesy import DETECTIONS, OptionError, analyze_deformation, estimate_similarity
+from geodesy import (
+    DETECTIONS,
+    GeodesyError,
+    OptionError,
+    analyze_deformation,
+    estimate_similarity,
+)
 from geodesy.deformation import detection
 from geodesy.deformation.results import STATION_FIELDS, StationArrays, StationRecord
 from tests.networks import make_network, perturb
@@ -85,6 +91,23 @@ def test_bad_arguments(kwargs, message: str) -> None:
         analyze_deformation(
             net.source_true, net.target_true, net.source_cov, net.target_cov, **kwargs
         )
+
+
+def test_errors_name_the_function_called() -> None:
+    """The analysis checks its points and fits through the estimator's code; its errors
+    still name analyze_deformation, the function the user called."""
+    x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]) + 6.4e6
+    c = np.broadcast_to(np.eye(3) * 1e-6, (3, 3, 3))
+    bad = x.copy()
+    bad[1, 0] = np.nan
+    cases = [
+        ((bad, x, c, c), "`source` of station 1 \\('B'\\) holds NaN"),
+        ((x, x.copy(), c, c), "the stations are collinear"),
+        ((x[:2], x[:2].copy(), c[:2], c[:2]), "need at least 3 stations"),
+    ]
+    for args, message in cases:
+        with pytest.raises(GeodesyError, match=f"^analyze_deformation: {message}"):
+            analyze_deformation(*args, ids=list("ABC")[: len(args[0])])
 
 
 def _exhaustive(src, tgt, scov, tcov, inflation: float) -> tuple[str, ...]:
