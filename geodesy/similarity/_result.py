@@ -47,7 +47,7 @@ class SimilarityResult:
         Estimator used.
     transformation : Similarity
         The fitted transformation as a value, to apply, invert (``inv``), compose
-        (``@``), print as a matrix or a PROJ pipeline. The seven attributes below up to
+        (``@``), print as a matrix or a PROJ pipeline. The eight attributes below up to
         ``quaternion_increment`` are read from it.
     translation : (3,) ndarray
         Translation at the frame origin (m).
