@@ -26,10 +26,11 @@ DEFAULT_WARNING_MM = (
 )
 
 
-SCHEDULER_DEFAULT = "GEODESY_DASK_SCHEDULER, unset: in this process"
-
-
 DEFAULT_ALARM_MM = (DEFAULT_THRESHOLDS.horizontal_alarm_mm, DEFAULT_THRESHOLDS.vertical_alarm_mm)
+
+
+SCHEDULER_DEFAULT = "GEODESY_DASK_SCHEDULER, unset: in this process"
+"""Where the analyses of ``ingest`` and ``import`` run without ``--scheduler``."""
 
 
 def _levels(text: str) -> tuple[float, float]:

@@ -20,11 +20,12 @@ from app.services.errors import (
 from geodesy.exceptions import GeodesyError
 from geodesy.timeseries import (
     NOISE_MODELS,
+    SEASONAL_PERIODS_YR,
     SERIES_FORMATS,
+    TRAJECTORY_NOISE,
     midas_velocity,
 )
 from geodesy.timeseries.document import trajectory_document
-from geodesy.timeseries.model import SEASONAL_PERIODS_YR, TRAJECTORY_NOISE
 from geodesy.timeseries.velocities import SeriesOptions, fit_file
 
 STORED_NAME = "uploaded-series-file.txt"
