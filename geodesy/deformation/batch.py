@@ -115,7 +115,7 @@ class DeformationBatch(PerProblem):
     def result(self, b: int) -> DeformationResult:
         """The :class:`DeformationResult` of epoch ``b``, as :func:`analyze_deformation`
         gives it: its similarity built from the batch's estimate (the model evaluated
-        once at it, no iteration), its records from :attr:`stations`. An epoch in
+        once at it, no iteration), its arrays from :attr:`stations`. An epoch in
         ``errors`` is analysed alone, which raises the library's error for it."""
         if self.errors[b] is not None:
             src, tgt, cs, ct = (a[b] for a in self._inputs)
@@ -135,11 +135,10 @@ class DeformationBatch(PerProblem):
             [i for i, m in zip(self.ids, stable, strict=True) if m],
         )
         return DeformationResult(
-            stable_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if m),
-            moved_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if not m),
+            ids=self.ids,
+            stable=stable.copy(),
             similarity=fit,
             global_test=self.global_test.at(b),
-            stations=self.stations[b].records(self.ids, stable),
             arrays=self.stations[b],
             decided=bool(self.decided[b]),
             history=self.history[b],

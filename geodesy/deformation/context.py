@@ -180,11 +180,10 @@ class FitContext:
             decided = False
             history.append(UNDECIDABLE)
         return DeformationResult(
-            stable_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if m),
-            moved_ids=tuple(s for s, m in zip(self.ids, stable, strict=True) if not m),
+            ids=self.ids,
+            stable=stable.copy(),
             similarity=fit,
             global_test=gt,
-            stations=arrays.records(self.ids, stable),
             arrays=arrays,
             decided=decided,
             history=tuple(history),

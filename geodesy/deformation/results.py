@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -87,16 +88,22 @@ class DeformationResult:
 
     Attributes
     ----------
+    ids : tuple of str
+        The stations, in the order of the input.
+    stable : (n,) ndarray of bool
+        In the stable set the final similarity is fitted to (the others moved).
     stable_ids, moved_ids : tuple of str
+        The two sets, from ``stable``.
     similarity : SimilarityResult
         The similarity fitted to the stable set.
     global_test : GlobalTest
         Of that fit.
     stations : tuple of StationRecord
-        In the order of the input.
+        In the order of the input; built from ``arrays`` when first read.
     arrays : StationArrays
         The same figures as (n, ...) arrays, stations in the order of the input: what a
-        consumer of every station reads instead of stacking the records again.
+        consumer of every station reads (the monitoring states, the JSON fields) without
+        building the records.
     decided : bool
         False when the global test still fails with the minimum of stations left.
     history : tuple of str
@@ -109,16 +116,34 @@ class DeformationResult:
         (:func:`geodesy.frames.local_axes`).
     """
 
-    stable_ids: tuple[str, ...]
-    moved_ids: tuple[str, ...]
+    ids: tuple[str, ...]
+    stable: BoolArray
     similarity: SimilarityResult
     global_test: GlobalTest
-    stations: tuple[StationRecord, ...]
     arrays: StationArrays
     decided: bool
     history: tuple[str, ...]
     options: AnalysisOptions
     axes: LocalAxes
+
+    def __post_init__(self) -> None:
+        self.stable.flags.writeable = False
+
+    @cached_property
+    def stable_ids(self) -> tuple[str, ...]:
+        """The stations of the stable set, in the order of the input."""
+        return tuple(i for i, m in zip(self.ids, self.stable.tolist(), strict=True) if m)
+
+    @cached_property
+    def moved_ids(self) -> tuple[str, ...]:
+        """The stations outside it (detected as moved), in the order of the input."""
+        return tuple(i for i, m in zip(self.ids, self.stable.tolist(), strict=True) if not m)
+
+    @cached_property
+    def stations(self) -> tuple[StationRecord, ...]:
+        """The record of every station, in the order of the input (from :attr:`arrays`,
+        when first read: most consumers of many epochs read the arrays alone)."""
+        return self.arrays.records(self.ids, self.stable)
 
     @property
     def axes_labels(self) -> AxesLabels:

@@ -125,13 +125,14 @@ class StationState:
 
 def station_states(result: DeformationResult, thresholds: Thresholds) -> tuple[StationState, ...]:
     """The state of every station of an analysis (epoch against the reference epoch)."""
-    recs, arrays = result.stations, result.arrays
+    arrays = result.arrays
     d_mm = 1e3 * arrays.motion_enu_m.reshape(-1, 3)
     s_mm = 1e3 * arrays.motion_sigma_enu_m.reshape(-1, 3)
     states = thresholds.classify(d_mm, arrays.significant.tolist())
+    p_values = arrays.p_value.tolist()
     return tuple(
-        StationState(r.id, state, d_mm[k], s_mm[k], r.p_value)
-        for k, (r, state) in enumerate(zip(recs, states, strict=True))
+        StationState(sid, state, d_mm[k], s_mm[k], p_values[k])
+        for k, (sid, state) in enumerate(zip(result.ids, states, strict=True))
     )
 
 
